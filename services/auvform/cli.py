@@ -1,0 +1,205 @@
+"""The `auvsim` command: a thin layer that parses arguments and calls library functions.
+
+Heavy imports (fmpy, zenoh, numpy, matplotlib) are deferred into each verb so that `auvsim --help`
+is instant. User errors (AuvsimError) are printed as one line on stderr with a non-zero exit code;
+tracebacks are for bugs only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from auvform import __version__
+from auvform.errors import AuvsimError
+
+
+def _cmd_build_fmus(args: argparse.Namespace) -> int:
+    from auvform.vehicle.fmu_build import build_fmus
+
+    for path in build_fmus(args.out):
+        print(path)
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from auvform.vehicle.demo import run_demo
+
+    run_demo(model=args.model, duration=args.duration)
+    return 0
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=None, help="output directory (default: runs/<mission>-<time>)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (overrides the mission's seed)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a mission field by path, e.g. --set channel.loss.p=0.1 (repeatable)")
+    p.add_argument("--transport", choices=("zenoh", "inproc"), default="zenoh",
+                   help="zenoh: one OS process per vehicle over Zenoh (default); inproc: all in this process")
+    p.add_argument("--realtime", action="store_true", help="pace simulation time to the wall clock")
+    p.add_argument("--rtf", type=float, default=1.0, help="real-time factor with --realtime (default 1)")
+    p.add_argument("--connect", default=None, metavar="ENDPOINT",
+                   help="use an existing Zenoh router (e.g. tcp/10.0.0.1:7447) instead of starting one")
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from auvform.processes.launcher import run_command
+
+    return run_command(args)
+
+
+def _cmd_agent(args: argparse.Namespace) -> int:
+    from auvform.processes.agent_process import main as agent_main
+
+    return agent_main(args)
+
+
+def _cmd_mission(args: argparse.Namespace) -> int:
+    from auvform.processes.mission_process import main as mission_main
+
+    return mission_main(args)
+
+
+def _cmd_recorder(args: argparse.Namespace) -> int:
+    from auvform.processes.recorder_process import main as recorder_main
+
+    return recorder_main(args)
+
+
+def _cmd_router(args: argparse.Namespace) -> int:
+    from auvform.processes.router_process import main as router_main
+
+    return router_main(args)
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from auvform.analysis.report import analyze_command
+
+    return analyze_command(args.mcap, as_json=args.json, plots_dir=args.plots, csv_dir=args.csv,
+                           band_m=args.band)
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from auvform.config.loader import load_mission
+
+    for path in args.missions:
+        mission = load_mission(path)
+        print(f"{path}: ok ({len(mission.vehicles)} vehicles, {mission.timing.duration_s:g} s)")
+    return 0
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from auvform.experiments.paper import paper_command
+
+    return paper_command(args)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from auvform.experiments.bench import bench_command
+
+    return bench_command(args)
+
+
+def _add_service_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--mission", type=Path, required=True, help="mission file (YAML)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--run-id", required=True, help="run identifier shared by every process of the run")
+    p.add_argument("--prefix", default="auvsim", help="Zenoh key prefix (default: auvsim)")
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh router endpoint to connect to (repeatable)")
+    p.add_argument("--zenoh-config", type=Path, default=None, help="Zenoh JSON5 config file (TLS, ACL)")
+    p.add_argument("--realtime", action="store_true")
+    p.add_argument("--rtf", type=float, default=1.0)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `auvsim` and its verbs."""
+    parser = argparse.ArgumentParser(prog="auvsim", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"auvsim {__version__}")
+    sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
+
+    p = sub.add_parser("build-fmus", help="build the vehicle FMUs and print their paths")
+    p.add_argument("--out", type=Path, default=None, help="output directory (default: the FMU cache)")
+    p.set_defaults(func=_cmd_build_fmus)
+
+    p = sub.add_parser("demo", help="fly one vehicle FMU through a short manoeuvre and print its track")
+    p.add_argument("--model", default="Remus100", choices=("Remus100", "Unicycle"))
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("run", help="run a mission (router, recorder, mission service, one process per AUV)")
+    p.add_argument("mission", type=Path, nargs="?", help="mission file (YAML)")
+    p.add_argument("--from", dest="from_run", type=Path, default=None, metavar="RUN.mcap",
+                   help="repeat the run recorded in RUN.mcap (same mission, overrides and seed)")
+    p.add_argument("--live", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                   help="also serve the run to Foxglove over WebSocket (default port 8765)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _add_run_options(p)
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("validate", help="check mission files and report every problem")
+    p.add_argument("missions", type=Path, nargs="+")
+    p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser("agent", help="run one AUV (for distributed deployment)")
+    _add_service_options(p)
+    p.add_argument("--id", dest="vehicle_id", required=True, help="vehicle id from the mission")
+    p.set_defaults(func=_cmd_agent)
+
+    p = sub.add_parser("mission", help="run the mission service (time coordination, formation changes)")
+    _add_service_options(p)
+    p.add_argument("--progress", action="store_true", help="show a progress line on stderr")
+    p.set_defaults(func=_cmd_mission)
+
+    p = sub.add_parser("recorder", help="record a run to MCAP")
+    _add_service_options(p)
+    p.add_argument("--out", type=Path, required=True, help="MCAP file to write")
+    p.add_argument("--live", type=int, default=None, metavar="PORT")
+    p.set_defaults(func=_cmd_recorder)
+
+    p = sub.add_parser("router", help="run a Zenoh router (for runs without an external zenohd)")
+    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                   help="endpoint to listen on (default tcp/127.0.0.1:7447; repeatable)")
+    p.add_argument("--zenoh-config", type=Path, default=None)
+    p.set_defaults(func=_cmd_router)
+
+    p = sub.add_parser("analyze", help="metrics, plots and tables from a run's MCAP log")
+    p.add_argument("mcap", type=Path)
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument("--csv", type=Path, default=None, metavar="DIR", help="write tidy CSV tables into DIR")
+    p.add_argument("--band", type=float, default=None, metavar="M",
+                   help="settling band in metres (default: 5 %% of l_d)")
+    p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("paper", help="reproduce the paper's scenarios and print the table of figures")
+    p.add_argument("--vehicle", choices=("Unicycle", "Remus100", "both"), default="both")
+    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser("bench", help="measure co-simulation throughput (inproc vs zenoh) and agent memory")
+    p.add_argument("--duration", type=float, default=600.0)
+    p.add_argument("--quick", action="store_true", help="a shorter run for a smoke check")
+    p.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `auvsim` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except AuvsimError as exc:
+        print(f"auvsim {args.verb}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"auvsim {args.verb}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,328 @@
+"""Load a mission YAML into typed objects: parse, apply `--set` overrides, build, cross-check.
+
+Every problem becomes a ConfigError that names the file, the field path (e.g.
+`vehicles[f1].formation.l_d`) and the offending value.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import re
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from auvform.comms.params import ChannelParams, preset
+from auvform.config import schema
+from auvform.errors import ConfigError
+
+# Fields whose values are angles (radians, or strings like "pi/2" or "90deg").
+_ANGLE_FIELDS = {"psi", "alpha_d", "heading", "angle"}
+_ANGLE_RE = re.compile(
+    r"^\s*(?P<sign>[-+])?\s*(?:(?P<num>\d+(?:\.\d*)?)\s*\*?\s*)?pi\s*(?:/\s*(?P<den>\d+(?:\.\d*)?))?\s*$"
+)
+
+
+def parse_angle(value: Any, path: str) -> float:
+    """An angle in radians from a number, "pi/2"-style text or "90deg"."""
+    if isinstance(value, bool):
+        raise ConfigError(path, f"expected an angle, got {value!r}")
+    if isinstance(value, int | float):
+        return float(value)
+    if isinstance(value, str):
+        text = value.strip()
+        if text.endswith("deg"):
+            try:
+                return math.radians(float(text[:-3]))
+            except ValueError:
+                pass
+        m = _ANGLE_RE.match(text)
+        if m:
+            num = float(m["num"]) if m["num"] else 1.0
+            den = float(m["den"]) if m["den"] else 1.0
+            sign = -1.0 if m["sign"] == "-" else 1.0
+            if den != 0.0:
+                return sign * num * math.pi / den
+        try:
+            return float(text)
+        except ValueError:
+            pass
+    raise ConfigError(path, f"expected an angle (radians, 'pi/2' or '90deg'), got {value!r}")
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _build(tp: Any, raw: Any, path: str, field_name: str = "") -> Any:
+    """Build a value of type `tp` from YAML data, with errors naming `path`."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if raw is None and type(None) in args:
+            return None
+        non_none = [a for a in args if a is not type(None)]
+        return _build(non_none[0], raw, path, field_name)
+    if origin is typing.Literal:
+        if raw not in args:
+            raise ConfigError(path, f"must be one of {', '.join(map(str, args))} (got {raw!r})")
+        return raw
+    if dataclasses.is_dataclass(tp):
+        return _build_dataclass(tp, raw, path)
+    if origin is tuple:
+        if not isinstance(raw, list | tuple):
+            raise ConfigError(path, f"expected a list, got {raw!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_build(args[0], item, f"{path}[{i}]", field_name) for i, item in enumerate(raw))
+        if len(raw) != len(args):
+            raise ConfigError(path, f"expected {len(args)} values, got {len(raw)}")
+        return tuple(_build(a, item, f"{path}[{i}]", field_name) for i, (a, item) in enumerate(zip(args, raw)))
+    if origin is dict:
+        if not isinstance(raw, Mapping):
+            raise ConfigError(path, f"expected a mapping, got {raw!r}")
+        return {str(k): _build(args[1], v, f"{path}.{k}", field_name) for k, v in raw.items()}
+    if tp is float:
+        if field_name in _ANGLE_FIELDS:
+            return parse_angle(raw, path)
+        if isinstance(raw, bool) or not isinstance(raw, int | float):
+            raise ConfigError(path, f"expected a number, got {raw!r}")
+        return float(raw)
+    if tp is int:
+        if isinstance(raw, bool) or not isinstance(raw, int):
+            raise ConfigError(path, f"expected an integer, got {raw!r}")
+        return raw
+    if tp is str:
+        if not isinstance(raw, str):
+            raise ConfigError(path, f"expected a string, got {raw!r}")
+        return raw
+    if tp is bool:
+        if not isinstance(raw, bool):
+            raise ConfigError(path, f"expected true or false, got {raw!r}")
+        return raw
+    raise TypeError(f"unsupported schema type {_type_name(tp)} at {path}")
+
+
+def _build_dataclass(cls: Any, raw: Any, path: str) -> Any:
+    if not isinstance(raw, Mapping):
+        raise ConfigError(path or cls.__name__, f"expected a mapping, got {raw!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        where = f"{path}.{unknown[0]}" if path else str(unknown[0])
+        raise ConfigError(where, f"unknown field (valid: {', '.join(fields)})")
+    kwargs: dict[str, Any] = {}
+    for name, f in fields.items():
+        sub = f"{path}.{name}" if path else name
+        if name in raw:
+            kwargs[name] = _build(hints[name], raw[name], sub, name)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(sub, "is required")
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        sub = f"{path}.{exc.field}" if path else exc.field
+        raise ConfigError(sub, exc.detail) from None
+
+
+def _vehicle_path(raw_vehicles: Any, index: int) -> str:
+    try:
+        return f"vehicles[{raw_vehicles[index]['id']}]"
+    except (KeyError, TypeError, IndexError):
+        return f"vehicles[{index}]"
+
+
+def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _channel(raw: Any) -> ChannelParams:
+    if raw is None:
+        return ChannelParams.perfect()
+    if isinstance(raw, str):
+        raw = {"preset": raw}
+    if not isinstance(raw, Mapping):
+        raise ConfigError("channel", f"expected a mapping or a preset name, got {raw!r}")
+    raw = dict(raw)
+    name = raw.pop("preset", None)
+    if name is not None:
+        base = preset(name)
+        as_dict = dataclasses.asdict(base)
+        if as_dict.get("tdma") is not None and isinstance(raw.get("tdma"), Mapping):
+            raw["tdma"] = _deep_merge(as_dict["tdma"], raw["tdma"])
+        raw = _deep_merge({k: v for k, v in as_dict.items()}, raw)
+    return _build_dataclass(ChannelParams, raw, "channel")
+
+
+def _build_mission(raw: Mapping[str, Any]) -> schema.Mission:
+    raw = dict(raw)
+    channel = _channel(raw.pop("channel", None))
+    vehicles_raw = raw.get("vehicles")
+    if not isinstance(vehicles_raw, list) or not vehicles_raw:
+        raise ConfigError("vehicles", "a mission needs a non-empty list of vehicles")
+    vehicles = []
+    for i, v in enumerate(vehicles_raw):
+        vehicles.append(_build(schema.VehicleSpec, v, _vehicle_path(vehicles_raw, i)))
+    raw["vehicles"] = []  # built above with id-based paths
+    mission = _build_dataclass(schema.Mission, {**raw, "vehicles": []}, "")
+    mission = dataclasses.replace(mission, vehicles=tuple(vehicles), channel=channel)
+    _cross_check(mission)
+    return mission
+
+
+def _cross_check(m: schema.Mission) -> None:
+    ids = m.ids
+    seen: set[str] = set()
+    for v in m.vehicles:
+        if v.id in seen:
+            raise ConfigError(f"vehicles[{v.id}].id", f"duplicate vehicle id {v.id!r}")
+        seen.add(v.id)
+    if len(ids) > 255:
+        raise ConfigError("vehicles", f"at most 255 vehicles fit the modem address space (got {len(ids)})")
+    leaders = [v.id for v in m.vehicles if v.role == "leader"]
+    if len(leaders) != 1:
+        raise ConfigError("vehicles", f"exactly one vehicle must have role leader (got {leaders or 'none'})")
+    for v in m.vehicles:
+        for name in ("leader", "fallback_leader"):
+            target = getattr(v, name)
+            if target is not None and target not in ids:
+                raise ConfigError(f"vehicles[{v.id}].{name}", f"no vehicle {target!r} (have {', '.join(ids)})")
+            if target == v.id:
+                raise ConfigError(f"vehicles[{v.id}].{name}", "a vehicle cannot follow itself")
+    _check_no_cycles({v.id: v.leader for v in m.followers}, "vehicles")
+    follower_ids = {v.id for v in m.followers}
+    for i, ip in enumerate(m.inflection_points):
+        where = f"inflection_points[{i}]"
+        for fid in (*ip.formations, *ip.leaders):
+            if fid not in follower_ids:
+                raise ConfigError(f"{where}", f"{fid!r} is not a follower (followers: {', '.join(follower_ids)})")
+        for fid, lid in ip.leaders.items():
+            if lid not in ids or lid == fid:
+                raise ConfigError(f"{where}.leaders.{fid}", f"invalid leader {lid!r}")
+        if ip.at.t is not None and ip.at.t > m.timing.duration_s:
+            raise ConfigError(f"{where}.at.t", f"{ip.at.t} s is after the end of the mission "
+                              f"({m.timing.duration_s} s)")
+    if m.channel.tdma is not None and m.channel.tdma.order is not None:
+        for vid in m.channel.tdma.order:
+            if vid not in ids:
+                raise ConfigError("channel.tdma.order", f"no vehicle {vid!r} (have {', '.join(ids)})")
+    ticks = m.timing.duration_s / m.timing.control_dt_s
+    if abs(ticks - round(ticks)) > 1e-6:
+        raise ConfigError("timing.duration_s", "must be a whole number of control steps "
+                          f"({m.timing.duration_s} / {m.timing.control_dt_s})")
+
+
+def _check_no_cycles(leader_of: Mapping[str, str | None], where: str) -> None:
+    for start in leader_of:
+        seen = [start]
+        cur = leader_of.get(start)
+        while cur is not None and cur in leader_of:
+            if cur in seen:
+                raise ConfigError(where, f"leader chain has a cycle: {' -> '.join([*seen, cur])}")
+            seen.append(cur)
+            cur = leader_of.get(cur)
+
+
+def _parse_override(text: str) -> tuple[list[str], Any]:
+    if "=" not in text:
+        raise ConfigError("--set", f"expected PATH=VALUE, got {text!r}")
+    path, value = text.split("=", 1)
+    parts = [p for p in re.split(r"\.", path.strip()) if p]
+    if not parts:
+        raise ConfigError("--set", f"empty path in {text!r}")
+    try:
+        parsed = yaml.safe_load(value) if value.strip() else ""
+    except yaml.YAMLError:
+        parsed = value
+    return parts, parsed
+
+
+def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """Apply `path=value` overrides to raw mission data (a copy is returned).
+
+    Path parts are mapping keys; list items are selected by index or, for lists of mappings with an
+    `id`, by id: `vehicles.f1.formation.l_d=3`. Intermediate mappings are created as needed.
+    """
+    out = copy.deepcopy(raw)
+    for text in overrides:
+        parts, value = _parse_override(text)
+        node: Any = out
+        for depth, key in enumerate(parts):
+            last = depth == len(parts) - 1
+            where = ".".join(parts[: depth + 1])
+            if isinstance(node, list):
+                idx = _list_index(node, key, where)
+                if last:
+                    node[idx] = value
+                else:
+                    node = node[idx]
+            elif isinstance(node, dict):
+                if last:
+                    node[key] = value
+                else:
+                    if key == "channel" and isinstance(node.get(key), str):
+                        node[key] = {"preset": node[key]}
+                    if not isinstance(node.get(key), dict | list):
+                        node[key] = {}
+                    node = node[key]
+            else:
+                raise ConfigError(f"--set {where}", f"cannot descend into {node!r}")
+    return out
+
+
+def _list_index(items: list[Any], key: str, where: str) -> int:
+    if key.isdigit() and int(key) < len(items):
+        return int(key)
+    for i, item in enumerate(items):
+        if isinstance(item, Mapping) and item.get("id") == key:
+            return i
+    raise ConfigError(f"--set {where}", f"no list item with index or id {key!r}")
+
+
+def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
+    """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else "YAML"
+        raise ConfigError(where, f"not valid YAML: {getattr(exc, 'problem', exc)}", source=source) from None
+    if not isinstance(raw, dict):
+        raise ConfigError("(top level)", "a mission file must be a mapping", source=source)
+    return raw
+
+
+def mission_from_data(raw: Mapping[str, Any], overrides: Iterable[str] = (), seed: int | None = None,
+                      source: str = "<mission>") -> schema.Mission:
+    """Build a validated Mission from raw data plus overrides (and a seed that overrides the file's)."""
+    try:
+        data = apply_overrides(dict(raw), overrides)
+        if seed is not None:
+            data["seed"] = seed
+        return _build_mission(data)
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.detail, source=source) from None
+
+
+def load_mission(path: Path | str, overrides: Iterable[str] = (), seed: int | None = None) -> schema.Mission:
+    """Read, override and validate a mission file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError("(file)", f"cannot read mission file: {exc.strerror}", source=str(path)) from None
+    return mission_from_data(load_mission_data(text, str(path)), overrides, seed, source=str(path))
+
+
+def resolved_config(mission: schema.Mission) -> dict[str, Any]:
+    """The fully resolved mission (defaults filled in) as plain data, for logs and reruns."""
+    return dataclasses.asdict(mission)

@@ -1,0 +1,302 @@
+"""The mission schema: typed, validated objects built from a mission YAML file.
+
+This module is the one place where mission fields, their types and their defaults are defined; the
+README's "Mission files" section describes them for users. `auvform.config.loader` turns YAML into
+these objects (and applies `--set path=value` overrides first); nothing else reads raw mission dicts.
+
+Angles: fields documented as angles accept radians as a number, or strings such as "pi/2",
+"-3*pi/4" or "90deg".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from auvform.comms.params import ChannelParams
+from auvform.errors import ConfigError
+
+VehicleModel = Literal["Remus100", "Unicycle"]
+Role = Literal["leader", "follower"]
+
+
+def _require(ok: bool, name: str, message: str) -> None:
+    if not ok:
+        raise ConfigError(name, message)
+
+
+def _finite(name: str, value: float) -> None:
+    _require(math.isfinite(value), name, f"must be a finite number (got {value})")
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial pose (NED, m; `psi` an angle) and surge speed of a vehicle."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    psi: float = 0.0
+    u: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("x", "y", "z", "psi", "u"):
+            _finite(name, getattr(self, name))
+        _require(self.z >= 0.0, "z", f"depth must be >= 0 (down positive), got {self.z}")
+        _require(self.u >= 0.0, "u", f"initial surge must be >= 0, got {self.u}")
+
+
+@dataclass(frozen=True)
+class FormationSpec:
+    """Where a follower holds station: `l_d` metres from its leader at bearing `alpha_d` (an angle from
+    the leader's bow, positive to starboard), `depth_offset` metres deeper than the leader."""
+
+    l_d: float
+    alpha_d: float
+    depth_offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        _finite("l_d", self.l_d)
+        _require(self.l_d > 0.0, "l_d", f"must be > 0 (got {self.l_d})")
+        _finite("alpha_d", self.alpha_d)
+        _finite("depth_offset", self.depth_offset)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """The follower's trajectory planner: `lalpha` (the paper's improved l-alpha) or `desai`.
+
+    `kv`, `kw` are the paper's gains (eqs. 9 and 12); `desai_d`, `desai_k1`, `desai_k2` parametrise the
+    Desai et al. (1998) separation-bearing baseline.
+    """
+
+    kind: Literal["lalpha", "desai"] = "lalpha"
+    kv: float = 1.0
+    kw: float = 10.0
+    desai_d: float = 0.5
+    desai_k1: float = 0.5
+    desai_k2: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("kv", "kw", "desai_d", "desai_k1", "desai_k2"):
+            value = getattr(self, name)
+            _finite(name, value)
+            _require(value >= 0.0, name, f"must be >= 0 (got {value})")
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """How a follower predicts its leader's pose from received samples: `paper` (eq. 5 over real
+    timestamps), `hold` (last sample) or `kalman` (constant turn-rate Kalman filter)."""
+
+    kind: Literal["paper", "hold", "kalman"] = "paper"
+    process_noise: float = 0.05
+    measurement_noise: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("process_noise", "measurement_noise"):
+            value = getattr(self, name)
+            _finite(name, value)
+            _require(value > 0.0, name, f"must be > 0 (got {value})")
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """One AUV of the mission."""
+
+    id: str
+    role: Role
+    model: VehicleModel = "Unicycle"
+    initial: InitialState = field(default_factory=InitialState)
+    parameters: dict[str, float] = field(default_factory=dict)
+    guidance: Literal["ideal", "los"] = "ideal"
+    los_lookahead_m: float = 10.0
+    leader: str | None = None
+    fallback_leader: str | None = None
+    formation: FormationSpec | None = None
+    controller: ControllerSpec = field(default_factory=ControllerSpec)
+    estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
+
+    def __post_init__(self) -> None:
+        _require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
+                 f"must be a non-empty name of letters, digits, '-' or '_' (got {self.id!r})")
+        for name, value in self.parameters.items():
+            _finite(f"parameters.{name}", value)
+        _finite("los_lookahead_m", self.los_lookahead_m)
+        _require(self.los_lookahead_m > 0, "los_lookahead_m", f"must be > 0 (got {self.los_lookahead_m})")
+        if self.role == "follower":
+            _require(self.leader is not None, "leader", "a follower must name its leader")
+            _require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")
+
+
+@dataclass(frozen=True)
+class TrajectoryPoint:
+    """A point of a quintic trajectory: time, position and velocity (NED)."""
+
+    t: float
+    x: float
+    y: float
+    vx: float
+    vy: float
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """A piece of a blended path: `line` (length), `curve` (radius, angle: signed, + to starboard) or
+    `turn` (a 180 degree turn of the given radius towards `direction`)."""
+
+    type: Literal["line", "curve", "turn"]
+    length: float = 0.0
+    radius: float = 0.0
+    angle: float = 0.0
+    direction: Literal["starboard", "port"] = "starboard"
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """The leader's trajectory (paper section 4.1).
+
+    - `line`: from `start` at `heading` and `speed`, forever.
+    - `quintic`: x(t), y(t) each a quintic through three `points` with positions and velocities.
+    - `blended`: `segments` chained from `start`/`heading` at `speed`, continuous in position and velocity.
+    - `waypoints`: a smooth path through `waypoints` at `speed`.
+    """
+
+    type: Literal["line", "quintic", "blended", "waypoints"]
+    start: tuple[float, float] = (0.0, 0.0)
+    heading: float = 0.0
+    speed: float = 1.0
+    depth: float = 0.0
+    points: tuple[TrajectoryPoint, ...] = ()
+    segments: tuple[SegmentSpec, ...] = ()
+    waypoints: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        _finite("speed", self.speed)
+        _require(self.speed > 0.0, "speed", f"must be > 0 (got {self.speed})")
+        _require(self.depth >= 0.0, "depth", f"must be >= 0 (got {self.depth})")
+        if self.type == "quintic":
+            _require(len(self.points) == 3, "points", f"a quintic needs exactly 3 points (got {len(self.points)})")
+        if self.type == "blended":
+            _require(len(self.segments) > 0, "segments", "a blended path needs at least one segment")
+        if self.type == "waypoints":
+            _require(len(self.waypoints) >= 2, "waypoints", "needs at least two waypoints")
+
+
+@dataclass(frozen=True)
+class Trigger:
+    """When an inflection point fires: at simulation time `t`, or when the leader comes within
+    `radius` metres of the point (`x`, `y`)."""
+
+    t: float | None = None
+    x: float | None = None
+    y: float | None = None
+    radius: float = 5.0
+
+    def __post_init__(self) -> None:
+        by_time = self.t is not None
+        by_place = self.x is not None or self.y is not None
+        _require(by_time != by_place, "at", "give either t, or x and y (when the leader reaches a point)")
+        if by_time:
+            _require(self.t >= 0.0 and math.isfinite(self.t), "t", f"must be >= 0 (got {self.t})")
+        else:
+            _require(self.x is not None and self.y is not None, "at", "a place trigger needs both x and y")
+            _require(self.radius > 0.0, "radius", f"must be > 0 (got {self.radius})")
+
+
+@dataclass(frozen=True)
+class InflectionPoint:
+    """A predefined formation change (paper section 3): a named `shape` for every follower with the
+    given `spacing`, and/or explicit `formations` per follower, and/or new `leaders` per follower."""
+
+    at: Trigger
+    label: str = ""
+    shape: Literal["line_abreast", "column", "wedge"] | None = None
+    spacing: float = 2.0
+    formations: dict[str, FormationSpec] = field(default_factory=dict)
+    leaders: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        _require(self.spacing > 0.0, "spacing", f"must be > 0 (got {self.spacing})")
+        _require(self.shape is not None or bool(self.formations) or bool(self.leaders), "shape",
+                 "an inflection point must change something: give shape, formations or leaders")
+
+
+@dataclass(frozen=True)
+class TimingSpec:
+    """Simulation time: `duration_s` of mission, control every `control_dt_s` (10 Hz by default).
+
+    `mode` lockstep (deterministic) or realtime (paced to the wall clock times `rtf`).
+    `max_window_s` caps a lockstep window (progress, place triggers); `liveliness_timeout_s` is the
+    wall-clock time after which a silent agent is dropped from the barrier.
+    """
+
+    duration_s: float = 120.0
+    control_dt_s: float = 0.1
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    rtf: float = 1.0
+    max_window_s: float = 5.0
+    liveliness_timeout_s: float = 10.0
+    telemetry_batch_ticks: int = 100
+
+    def __post_init__(self) -> None:
+        for name in ("duration_s", "control_dt_s", "rtf", "max_window_s", "liveliness_timeout_s"):
+            value = getattr(self, name)
+            _finite(name, value)
+            _require(value > 0.0, name, f"must be > 0 (got {value})")
+        _require(self.control_dt_s <= 1.0, "control_dt_s", f"must be <= 1 s (got {self.control_dt_s})")
+        _require(self.telemetry_batch_ticks >= 1, "telemetry_batch_ticks", "must be >= 1")
+
+    @property
+    def n_ticks(self) -> int:
+        """Number of control ticks in the mission."""
+        return round(self.duration_s / self.control_dt_s)
+
+
+@dataclass(frozen=True)
+class RecordingSpec:
+    """What the recorder writes: Foxglove display topics are decimated to `display_rate_hz` of sim time."""
+
+    display_rate_hz: float = 2.0
+
+    def __post_init__(self) -> None:
+        _require(self.display_rate_hz > 0.0, "display_rate_hz", f"must be > 0 (got {self.display_rate_hz})")
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A whole mission plan: vehicles, the leader's trajectory, inflection points, channel, timing."""
+
+    name: str
+    vehicles: tuple[VehicleSpec, ...]
+    leader_trajectory: TrajectorySpec
+    description: str = ""
+    seed: int = 0
+    timing: TimingSpec = field(default_factory=TimingSpec)
+    channel: ChannelParams = field(default_factory=ChannelParams.perfect)
+    inflection_points: tuple[InflectionPoint, ...] = ()
+    recording: RecordingSpec = field(default_factory=RecordingSpec)
+
+    def vehicle(self, vehicle_id: str) -> VehicleSpec:
+        """The vehicle with this id (ConfigError if there is none)."""
+        for v in self.vehicles:
+            if v.id == vehicle_id:
+                return v
+        raise ConfigError("vehicles", f"no vehicle with id {vehicle_id!r} (have {', '.join(self.ids)})")
+
+    @property
+    def ids(self) -> tuple[str, ...]:
+        return tuple(v.id for v in self.vehicles)
+
+    def address(self, vehicle_id: str) -> int:
+        """The modem address of a vehicle: its index in the vehicle list."""
+        return self.ids.index(vehicle_id)
+
+    @property
+    def leader(self) -> VehicleSpec:
+        return next(v for v in self.vehicles if v.role == "leader")
+
+    @property
+    def followers(self) -> tuple[VehicleSpec, ...]:
+        return tuple(v for v in self.vehicles if v.role == "follower")

@@ -1,0 +1,78 @@
+"""Deterministic lockstep time: the coordinator grants windows of control ticks.
+
+Agents step through a granted window without waiting for each other and synchronise once per
+window. A window never extends past the channel's conservative lookahead (a frame sent inside it
+cannot be consumed inside it, see `auvform.comms.lookahead`), past a time-triggered inflection point
+(so the command takes effect at its exact tick), past `timing.max_window_s`, or past the mission's
+end. With acoustic latencies the windows are about a second long; with a perfect channel, one tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from auvform.comms.lookahead import window_end_tick
+from auvform.config.schema import Mission
+from auvform.coordination.plan import MissionPlan
+from auvform.messages import FormationCommand, Grant, WindowReport
+from auvform.onboard.agent import make_tdma
+
+
+class LockstepCoordinator:
+    """Pure window arithmetic and formation bookkeeping of one lockstep run."""
+
+    def __init__(self, mission: Mission) -> None:
+        self.mission = mission
+        self.plan = MissionPlan(mission)
+        self.dt = mission.timing.control_dt_s
+        self.n_ticks = mission.timing.n_ticks
+        self.max_ticks = max(1, int(mission.timing.max_window_s / self.dt + 1e-9))
+        self.tdma = make_tdma(mission)
+        self.window = 0
+        self.tick = 0
+        self.active: list[str] = list(mission.ids)
+        self.frames_sent: dict[str, int] = {str(mission.address(v)): 0 for v in mission.ids}
+        self._dropped_pending: list[str] = []
+        self._commands_pending: list[FormationCommand] = []
+        self.leader_xy: tuple[float, float] | None = None
+
+    def _window_end(self, tick_start: int) -> int:
+        end = window_end_tick(tick_start, self.dt, self.mission.channel, self.tdma, self.max_ticks)
+        trigger = self.plan.next_time_trigger_tick(tick_start)
+        if trigger is not None:
+            end = min(end, trigger)
+        return min(max(end, tick_start + 1), self.n_ticks)
+
+    def _grant(self, commands: list[FormationCommand]) -> Grant:
+        if self.tick >= self.n_ticks:
+            return Grant(window=self.window, tick_start=self.tick, tick_end=self.tick,
+                         frames_sent=dict(self.frames_sent), stop=True)
+        dropped, self._dropped_pending = self._dropped_pending, []
+        extra, self._commands_pending = self._commands_pending, []
+        return Grant(window=self.window, tick_start=self.tick, tick_end=self._window_end(self.tick),
+                     frames_sent=dict(self.frames_sent), commands=[*extra, *commands], dropped=dropped)
+
+    def first_grant(self) -> Grant:
+        """Window 0, carrying every follower's initial formation."""
+        return self._grant(self.plan.initial_commands() + self.plan.due(0, None))
+
+    def next_grant(self, previous: Grant, reports: Mapping[str, WindowReport]) -> Grant:
+        """The window after `previous`, given the reports of the agents still active."""
+        for vid, rep in reports.items():
+            self.frames_sent[str(self.mission.address(vid))] = rep.frames_sent
+            if vid == self.mission.leader.id:
+                self.leader_xy = (rep.x, rep.y)
+        self.window = previous.window + 1
+        self.tick = previous.tick_end
+        return self._grant(self.plan.due(self.tick, self.leader_xy))
+
+    def drop(self, vehicle_id: str) -> list[FormationCommand]:
+        """Remove a lost agent from the barrier; returns the fallback commands this causes, which
+        are also sent with the next grant."""
+        if vehicle_id not in self.active:
+            return []
+        self.active.remove(vehicle_id)
+        self._dropped_pending.append(vehicle_id)
+        commands = self.plan.on_vehicle_lost(vehicle_id, self.tick * self.dt)
+        self._commands_pending.extend(commands)
+        return commands

@@ -1,0 +1,240 @@
+"""`auvsim agent`: one AUV as its own OS process, talking to the rest of the run over Zenoh.
+
+The agent publishes its pose only as acoustic frames on its medium key and learns others' poses only
+from frames its modem decodes. Ground truth goes to its telemetry key, which no controller reads.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import queue
+import threading
+import time
+from collections import defaultdict
+
+import zenoh
+
+from auvform.config.schema import Mission
+from auvform.errors import AuvsimError
+from auvform.messages import (
+    AcousticFrame,
+    FormationCommand,
+    Grant,
+    MessageError,
+    decode_formation_command,
+    decode_grant,
+    encode_batch,
+    encode_json,
+)
+from auvform.onboard import factory
+from auvform.onboard.agent import Agent
+from auvform.processes.common import StopFlag, log, service_mission
+from auvform.transport.keys import RunKeys
+from auvform.transport.zenoh_session import open_session, reliable_publisher
+
+# How long a lockstep agent waits for its next grant before concluding the coordinator is gone.
+GRANT_TIMEOUT_S = 60.0
+# How long it waits for frames that a grant says were sent (they normally arrive before the grant).
+FRAME_WAIT_S = 5.0
+
+
+class AgentLink:
+    """The agent's Zenoh side: medium, grants, formation commands, telemetry, reports, liveliness."""
+
+    def __init__(self, session: zenoh.Session, keys: RunKeys, mission: Mission, agent: Agent) -> None:
+        self.keys = keys
+        self.mission = mission
+        self.agent = agent
+        self.rejected = 0
+        self._lock = threading.Lock()
+        self._frames_arrived = threading.Condition(self._lock)
+        self._frames: dict[int, list[bytes]] = defaultdict(list)
+        self._admitted: dict[int, int] = defaultdict(int)
+        self.grants: queue.Queue[bytes] = queue.Queue()
+        self.commands: queue.Queue[FormationCommand] = queue.Queue()
+        self._addresses = {vid: mission.address(vid) for vid in mission.ids}
+        self.epoch: queue.Queue[float] = queue.Queue()
+        self.pub_medium = reliable_publisher(session, keys.medium(agent.id))
+        self.pub_telemetry = reliable_publisher(session, keys.telemetry(agent.id))
+        self.pub_report = reliable_publisher(session, keys.report(agent.id))
+        self._subs = [
+            session.declare_subscriber(keys.medium_all(), self._on_frame),
+            session.declare_subscriber(keys.grant(), lambda s: self.grants.put(s.payload.to_bytes())),
+            session.declare_subscriber(keys.formation(agent.id), self._on_command),
+            session.declare_subscriber(keys.start(), self._on_start),
+        ]
+        self.token = session.liveliness().declare_token(keys.alive("agent", agent.id))
+
+    def _on_frame(self, sample: zenoh.Sample) -> None:
+        sender_id = RunKeys.last_segment(str(sample.key_expr))
+        data = sample.payload.to_bytes()
+        address = self._addresses.get(sender_id)
+        if address is None or address == self.agent.address:
+            if address is None:
+                self.rejected += 1
+            return
+        try:
+            frame = AcousticFrame.decode(data)
+        except MessageError:
+            self.rejected += 1
+            return
+        if frame.sender != address:  # a frame must come from the modem whose key it is on
+            self.rejected += 1
+            return
+        with self._lock:
+            self._frames[address].append(data)
+            self._frames_arrived.notify_all()
+
+    def _on_command(self, sample: zenoh.Sample) -> None:
+        try:
+            self.commands.put(decode_formation_command(sample.payload.to_bytes()))
+        except MessageError:
+            self.rejected += 1
+
+    def _on_start(self, sample: zenoh.Sample) -> None:
+        try:
+            epoch = float(json.loads(sample.payload.to_bytes())["epoch"])
+        except (ValueError, KeyError, TypeError):
+            self.rejected += 1
+            return
+        self.epoch.put(epoch)
+
+    def admit(self, frames_sent: dict[str, int]) -> list[bytes]:
+        """The frames a lockstep grant says were sent, in (sender, seq) order; waits for stragglers."""
+        out: list[bytes] = []
+        deadline = time.monotonic() + FRAME_WAIT_S
+        with self._lock:
+            for key in sorted(frames_sent, key=int):
+                address = int(key)
+                if address == self.agent.address:
+                    continue
+                want = frames_sent[key]
+                while len(self._frames[address]) < want and time.monotonic() < deadline:
+                    self._frames_arrived.wait(timeout=0.05)
+                have = self._frames[address]
+                start = self._admitted[address]
+                stop = min(want, len(have))
+                if stop < want:
+                    log(self.agent.id, f"warning: {want - stop} frame(s) of address {address} never arrived")
+                out.extend(have[start:stop])
+                self._admitted[address] = max(start, stop)
+        return out
+
+    def take_arrived(self) -> list[bytes]:
+        """Realtime: every frame that arrived since the last call, in (sender, arrival) order."""
+        out: list[bytes] = []
+        with self._lock:
+            for address in sorted(self._frames):
+                have = self._frames[address]
+                out.extend(have[self._admitted[address]:])
+                self._admitted[address] = len(have)
+        return out
+
+    def flush_telemetry(self) -> None:
+        for kind, rows in self.agent.take_telemetry():
+            self.pub_telemetry.put(encode_batch(kind, self.agent.address, rows))
+
+    def close(self) -> None:
+        self.token.undeclare()
+        for sub in self._subs:
+            sub.undeclare()
+
+
+def _next_grant(link: AgentLink, stop: StopFlag) -> Grant | None:
+    deadline = time.monotonic() + GRANT_TIMEOUT_S
+    while not stop.is_set:
+        try:
+            data = link.grants.get(timeout=0.1)
+        except queue.Empty:
+            if time.monotonic() > deadline:
+                raise AuvsimError(f"no time grant for {GRANT_TIMEOUT_S:.0f} s: is the mission service running?")
+            continue
+        try:
+            return decode_grant(data)
+        except MessageError:
+            link.rejected += 1
+    return None
+
+
+def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
+    """Advance window by window as the coordinator grants them."""
+    agent = link.agent
+    batch = agent.mission.timing.telemetry_batch_ticks
+    expected = 0
+    while not stop.is_set:
+        grant = _next_grant(link, stop)
+        if grant is None or grant.stop:
+            break
+        if grant.window < expected:  # a duplicate or stale grant
+            continue
+        if agent.id in grant.dropped:
+            raise AuvsimError(f"dropped from the run by the coordinator at window {grant.window}")
+        expected = grant.window + 1
+        for cmd in grant.commands:
+            agent.apply(cmd)
+        agent.hear(link.admit(grant.frames_sent))
+        agent.advance(grant.tick_end, link.pub_medium.put)
+        if agent.pending_telemetry() >= batch:
+            link.flush_telemetry()
+        link.pub_report.put(encode_json(agent.report(grant.window)))
+
+
+def run_realtime(link: AgentLink, stop: StopFlag, rtf: float) -> None:
+    """Pace simulation time to the wall clock; frames are used whenever they have arrived."""
+    agent = link.agent
+    timing = agent.mission.timing
+    dt = timing.control_dt_s
+    try:
+        wall_epoch = link.epoch.get(timeout=GRANT_TIMEOUT_S)
+    except queue.Empty:
+        raise AuvsimError("no start time from the mission service: is it running?") from None
+    # Pace on the monotonic clock; the epoch comes as wall-clock time so that hosts agree on it.
+    epoch = time.monotonic() + (wall_epoch - time.time())
+    misses = 0
+    for k in range(timing.n_ticks):
+        if stop.is_set:
+            break
+        lag = time.monotonic() - (epoch + k * dt / rtf)
+        if lag < 0:
+            time.sleep(-lag)
+        elif lag > dt / rtf:
+            misses += 1
+        while not link.commands.empty():
+            agent.apply(link.commands.get())
+        agent.hear(link.take_arrived())
+        agent.advance(k + 1, link.pub_medium.put)
+        if agent.pending_telemetry() >= timing.telemetry_batch_ticks:
+            link.flush_telemetry()
+            link.pub_report.put(encode_json(agent.report(k)))
+    if misses:
+        log(agent.id, f"{misses} control deadline(s) missed at rtf {rtf:g}")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry point of `auvsim agent`."""
+    from auvform.vehicle import FmuVehicle, fmu_path
+
+    stop = StopFlag()
+    mission, keys = service_mission(args)
+    spec = mission.vehicle(args.vehicle_id)
+    vehicle = FmuVehicle(fmu_path(spec.model), factory.fmu_parameters(spec), instance_name=spec.id)
+    session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
+    link = None
+    try:
+        agent = Agent(mission, spec.id, vehicle)
+        link = AgentLink(session, keys, mission, agent)
+        if mission.timing.mode == "realtime":
+            run_realtime(link, stop, mission.timing.rtf)
+        else:
+            run_lockstep(link, stop)
+        link.flush_telemetry()
+        link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
+        if link.rejected or agent.rejected_frames:
+            log(spec.id, f"dropped {link.rejected + agent.rejected_frames} malformed message(s)")
+    finally:
+        if link is not None:
+            link.close()
+        session.close()
+        vehicle.close()
+    return 0

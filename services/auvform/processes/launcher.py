@@ -1,0 +1,206 @@
+"""`auvsim run`: start a whole run on this machine and wait for it.
+
+With the `zenoh` transport it starts a router (unless `--connect`), the recorder, the mission service
+and one agent process per vehicle, each a separate OS process talking over Zenoh on loopback. The
+mission is validated first: an invalid file starts nothing. Ctrl-C (or SIGTERM) stops every process;
+the recorder still finishes the MCAP file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from auvform.config.loader import load_mission
+from auvform.config.schema import Mission
+from auvform.errors import AuvsimError, ConfigError
+
+# Wall-clock bounds on shutdown: after the mission ends, and after a signal to the children.
+SHUTDOWN_TIMEOUT_S = 30.0
+KILL_TIMEOUT_S = 10.0
+
+
+def free_port() -> int:
+    """A free TCP port on loopback (for the router of this run)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def new_run_id(mission: Mission) -> str:
+    """A run id unique on this Zenoh network: the mission name plus random hex."""
+    safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in mission.name)[:40] or "run"
+    return f"{safe}-{uuid.uuid4().hex[:10]}"
+
+
+@dataclass
+class ProcessGroup:
+    """Child processes of a run, stopped together."""
+
+    procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+
+    def start(self, name: str, argv: list[str], *, stderr=None) -> subprocess.Popen:
+        proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stderr=stderr,
+                                start_new_session=True)  # our own Ctrl-C handling signals them
+        self.procs[name] = proc
+        return proc
+
+    def signal_all(self, sig: int, names: list[str] | None = None) -> None:
+        for name, proc in self.procs.items():
+            if (names is None or name in names) and proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+
+    def wait(self, names: list[str], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        for name in names:
+            proc = self.procs.get(name)
+            if proc is None:
+                continue
+            try:
+                proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                return False
+        return True
+
+    def stop(self) -> None:
+        """SIGTERM everything still running, then SIGKILL what does not exit."""
+        self.signal_all(signal.SIGTERM)
+        if not self.wait(list(self.procs), KILL_TIMEOUT_S):
+            self.signal_all(signal.SIGKILL)
+            self.wait(list(self.procs), KILL_TIMEOUT_S)
+
+
+def _wait_for_port(port: int, proc: subprocess.Popen, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AuvsimError(f"the Zenoh router exited at start-up (code {proc.returncode})")
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise AuvsimError(f"the Zenoh router did not listen on port {port} within {timeout:.0f} s")
+
+
+def _service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_id: str,
+                  connect: str) -> list[str]:
+    argv = [sys.executable, "-m", "auvform.cli", verb, "--mission", str(mission_path), "--run-id", run_id,
+            "--connect", connect]
+    for o in args.overrides:
+        argv += ["--set", o]
+    if args.seed is not None:
+        argv += ["--seed", str(args.seed)]
+    if args.realtime:
+        argv += ["--realtime", "--rtf", str(args.rtf)]
+    return argv
+
+
+def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace) -> None:
+    """Start and supervise every process of a Zenoh run."""
+    from auvform.vehicle import fmu_path
+
+    for model in sorted({v.model for v in mission.vehicles}):
+        fmu_path(model)  # build once here rather than in every agent at once
+    run_id = new_run_id(mission)
+    group = ProcessGroup()
+    interrupted = False
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def on_signal(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        if args.connect:
+            connect = args.connect
+        else:
+            port = free_port()
+            connect = f"tcp/127.0.0.1:{port}"
+            router = group.start("router", [sys.executable, "-m", "auvform.cli", "router", "--listen", connect],
+                                 stderr=subprocess.DEVNULL)
+            _wait_for_port(port, router)
+        rec = _service_argv("recorder", mission_path, args, run_id, connect) + ["--out", str(out / "run.mcap")]
+        if args.live is not None:
+            rec += ["--live", str(args.live)]
+        group.start("recorder", rec)
+        agents = [f"agent:{v.id}" for v in mission.vehicles]
+        for v in mission.vehicles:
+            group.start(f"agent:{v.id}", _service_argv("agent", mission_path, args, run_id, connect) + ["--id", v.id])
+        mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
+        mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
+        while mission_proc.poll() is None:
+            time.sleep(0.1)
+        if mission_proc.returncode != 0:
+            raise AuvsimError(f"the mission service failed (exit code {mission_proc.returncode})")
+        group.wait([*agents, "recorder"], SHUTDOWN_TIMEOUT_S)
+    except KeyboardInterrupt:
+        interrupted = True
+        # Agents and the mission first, then the recorder, so that it finishes the file last.
+        group.signal_all(signal.SIGINT, [n for n in group.procs if n not in ("recorder", "router")])
+        group.wait([n for n in group.procs if n not in ("recorder", "router")], KILL_TIMEOUT_S)
+        group.signal_all(signal.SIGTERM, ["recorder"])
+        group.wait(["recorder"], KILL_TIMEOUT_S)
+    finally:
+        group.stop()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if interrupted:
+        raise KeyboardInterrupt
+    failed = [n for n, p in group.procs.items() if n.startswith("agent:") and p.returncode not in (0, None)]
+    if failed:
+        print(f"auvsim run: warning: {', '.join(failed)} ended abnormally (see the mission events)",
+              file=sys.stderr)
+
+
+def _mission_source(args: argparse.Namespace, out: Path) -> Path:
+    """The mission file to run: the one given, or the one recorded in `--from RUN.mcap`."""
+    if args.from_run is None:
+        if args.mission is None:
+            raise ConfigError("mission", "give a mission file or --from RUN.mcap")
+        return args.mission
+    from auvform.recording.run_recording import read_rerun
+
+    text, overrides, seed = read_rerun(args.from_run)
+    path = out / "mission.yaml"
+    path.write_text(text)
+    args.overrides = [*overrides, *args.overrides]
+    if args.seed is None:
+        args.seed = seed
+    return path
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """`auvsim run`: validate, run (zenoh or inproc), print the summary."""
+    if args.mission is not None and args.from_run is not None:
+        raise ConfigError("--from", "give either a mission file or --from RUN.mcap, not both")
+    if args.mission is not None:
+        mission = load_mission(args.mission, args.overrides, args.seed)  # validate before creating anything
+    out = args.out or Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}"
+    out.mkdir(parents=True, exist_ok=True)
+    mission_path = _mission_source(args, out)
+    mission = load_mission(mission_path, args.overrides, args.seed)
+    if args.realtime and args.transport == "inproc":
+        raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
+    started = time.monotonic()
+    if args.transport == "inproc":
+        from auvform.transport.inproc import run_inproc
+
+        run_inproc(mission, out / "run.mcap", mission_path=mission_path, overrides=tuple(args.overrides))
+    else:
+        run_zenoh(mission, mission_path, out, args)
+    wall = time.monotonic() - started
+    from auvform.analysis.report import print_run_summary
+
+    print_run_summary(out / "run.mcap", wall_s=wall)
+    return 0

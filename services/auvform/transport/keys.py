@@ -1,0 +1,91 @@
+"""The Zenoh key layout of a run: every key of the system is built here.
+
+Everything lives under `<prefix>/<run_id>/`, so concurrent runs on one Zenoh network never see each
+other. The access-control configuration (deploy/zenoh) relies on this layout: an agent writes only
+keys that end in its own id, and only the mission service writes `clock/grant` and `formation/*`.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+_SEGMENT = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+def check_segment(value: str, what: str) -> str:
+    """A key segment must be a plain name (no '/', '*', '$', '#', '?' or spaces)."""
+    if not _SEGMENT.match(value):
+        raise ValueError(f"{what} {value!r} is not a valid key segment (letters, digits, '-', '_')")
+    return value
+
+
+@dataclass(frozen=True)
+class RunKeys:
+    """Key expressions of one run."""
+
+    prefix: str
+    run_id: str
+
+    def __post_init__(self) -> None:
+        for part in self.prefix.split("/"):
+            check_segment(part, "key prefix")
+        check_segment(self.run_id, "run id")
+
+    @property
+    def root(self) -> str:
+        return f"{self.prefix}/{self.run_id}"
+
+    def all(self) -> str:
+        """Everything of the run (the recorder's subscription)."""
+        return f"{self.root}/**"
+
+    # acoustic medium: what a vehicle's modem transmits (only modems listen)
+    def medium(self, vehicle_id: str) -> str:
+        return f"{self.root}/medium/{vehicle_id}"
+
+    def medium_all(self) -> str:
+        return f"{self.root}/medium/*"
+
+    # ground-truth and internal telemetry for the log (no controller listens)
+    def telemetry(self, vehicle_id: str) -> str:
+        return f"{self.root}/telemetry/{vehicle_id}"
+
+    def telemetry_all(self) -> str:
+        return f"{self.root}/telemetry/*"
+
+    # lockstep time
+    def grant(self) -> str:
+        return f"{self.root}/clock/grant"
+
+    def report(self, vehicle_id: str) -> str:
+        return f"{self.root}/clock/report/{vehicle_id}"
+
+    def report_all(self) -> str:
+        return f"{self.root}/clock/report/*"
+
+    # realtime time: the mission service publishes the wall-clock epoch of t = 0
+    def start(self) -> str:
+        return f"{self.root}/clock/start"
+
+    # mission service
+    def formation(self, follower_id: str) -> str:
+        return f"{self.root}/formation/{follower_id}"
+
+    def formation_all(self) -> str:
+        return f"{self.root}/formation/*"
+
+    def events(self) -> str:
+        return f"{self.root}/events"
+
+    # liveliness tokens: alive/<role>/<id>, role in agent | mission | recorder
+    def alive(self, role: str, name: str) -> str:
+        return f"{self.root}/alive/{role}/{name}"
+
+    def alive_all(self, role: str = "*") -> str:
+        return f"{self.root}/alive/{role}/*"
+
+    @staticmethod
+    def last_segment(key: str) -> str:
+        """The id at the end of a concrete key."""
+        return str(key).rsplit("/", 1)[-1]
