@@ -25,7 +25,7 @@ def _cmd_build_fmus(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from auvform.vehicle.demo import run_demo
+    from auvform.experiments.demo import run_demo
 
     run_demo(model=args.model, duration=args.duration)
     return 0

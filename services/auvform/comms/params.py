@@ -89,7 +89,8 @@ class TdmaParams:
         _require_positive("slot_s", self.slot_s)
         _require_non_negative("guard_s", self.guard_s)
         if self.guard_s >= self.slot_s:
-            raise ConfigError("guard_s", f"must be shorter than slot_s = {self.slot_s} s (got {self.guard_s})")
+            raise ConfigError("guard_s", f"must be shorter than slot_s = {self.slot_s} s "
+                              f"(got {self.guard_s})")
         if self.order is not None:
             if not isinstance(self.order, tuple):
                 object.__setattr__(self, "order", tuple(self.order))

@@ -1,0 +1,46 @@
+"""Conservative lookahead of the channel: how many control ticks agents may run without syncing.
+
+In lockstep, an agent runs a window of ticks [tick_start, tick_end) after ingesting every frame sent
+before tick_start; frames sent inside the window reach the other agents only when the next window
+starts. The window is safe when, at every tick `now` inside it, every frame sent before `now` is
+already ingested: that is `Modem.deliver_due`'s precondition, and it covers both consumption (a frame
+sent inside the window cannot be consumed inside it) and collisions (a frame due inside the window
+cannot be overlapped by a frame the receiver has not seen yet).
+
+So a window may hold at most one tick at which anyone transmits, as its last tick. Without TDMA
+every tick may transmit: one-tick windows. With TDMA the window ends just after the next scheduled
+transmission, giving about one window per slot (slot_s >= 1 s in the presets).
+"""
+
+from __future__ import annotations
+
+from auvform.comms.params import ChannelParams
+from auvform.comms.tdma import TdmaSchedule
+from auvform.comms.timebase import tick_at_or_after
+
+
+def first_tx_tick(tick_start: int, dt: float, tdma: TdmaSchedule | None) -> int:
+    """The first control tick at or after `tick_start` at which any vehicle may transmit.
+
+    Mirrors `Modem.tx_due`: a slot scheduled in ((k-1) dt, k dt] is sent at tick k.
+    """
+    if tdma is None:
+        return tick_start
+    return tick_at_or_after(tdma.next_any_tx_time_after((tick_start - 1) * dt), dt)
+
+
+def window_end_tick(tick_start: int, dt: float, params: ChannelParams, tdma: TdmaSchedule | None,
+                    max_ticks: int) -> int:
+    """The end (exclusive) of the lockstep window starting at `tick_start`, at most `max_ticks` long.
+
+    No frame transmitted at a tick in [tick_start, tick_end) can be consumed (or change the outcome
+    of a frame consumed) at a tick < tick_end. The bound does not depend on `params`: a frame sent
+    at range 0 with zero airtime is due at the very next tick, and with a positive airtime a frame
+    still in the air may collide with anything sent after it, so the window closes after its first
+    transmission tick either way. The perfect channel gives tick_start + 1.
+    """
+    if not dt > 0.0:
+        raise ValueError(f"dt must be > 0 (got {dt!r})")
+    if max_ticks < 1:
+        raise ValueError(f"max_ticks must be >= 1 (got {max_ticks!r})")
+    return min(first_tx_tick(tick_start, dt, tdma) + 1, tick_start + max_ticks)

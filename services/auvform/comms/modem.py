@@ -1,0 +1,316 @@
+"""One vehicle's acoustic modem, simulated on the receiving side in simulation time.
+
+Every vehicle broadcasts its pose frames on a shared medium; each receiver's modem decides for itself,
+for every frame it hears, when the frame arrives and whether it decodes. For a frame sent at t_tx
+from a sender at range r (the sender's position in the frame, the receiver's at ingestion):
+
+    arrival  = t_tx + r / sound_speed + jitter      (jitter uniform in [0, jitter_s])
+    delivery = arrival + airtime                     (a frame is decoded once it has been heard fully)
+
+The reception occupies [arrival, delivery). A frame is dropped, first matching reason wins:
+OUT_OF_RANGE (beyond max_range: not heard at all, so it disturbs nothing), HALF_DUPLEX (the reception
+overlaps one of the receiver's own transmissions), COLLISION (it overlaps a heard reception from a
+different sender; both are lost), LOSS / BURST (the link's random loss), LATE (realtime only, see
+`late_bound_s`). Frames lost for the last three reasons still occupied the medium and collide.
+
+Random draws (loss, jitter) happen at ingestion, in ingestion order, from one stream per link and
+purpose (`auvform.comms.loss.link_rng`): a link's draws depend only on that link's frames.
+
+Timing rule (shared with `auvform.comms.lookahead`): `deliver_due(now)` resolves a frame once its
+delivery time is at or before `now` and it was sent strictly before `now`, so a frame sent at a tick
+is never consumed at that same tick. Times are compared within `timebase.TIME_EPS_S`.
+
+Precondition of `deliver_due(now)`: every frame transmitted before `now` (or before `heard_until`, if
+given) has been ingested. Collision outcomes need every frame that could overlap, and an unknown
+frame can only overlap a reception that ends after that frame was sent. The lockstep windows of
+`lookahead.window_end_tick` guarantee this when the agent ingests, at the start of each window, every
+frame sent before it. Frame times are carried in whole milliseconds, so control ticks should be
+multiples of 1 ms for the rule to be exact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from itertools import chain
+from operator import attrgetter, itemgetter
+
+import numpy as np
+
+from auvform.comms.loss import PURPOSE_JITTER, PURPOSE_LOSS, LinkLoss, link_rng
+from auvform.comms.params import ChannelParams
+from auvform.comms.tdma import TdmaSchedule
+from auvform.comms.timebase import TIME_EPS_S
+from auvform.errors import ConfigError
+from auvform.messages import MODEM_EVENT_DTYPE, AcousticFrame, DropReason, MessageError, ModemEventKind
+from auvform.state import Pose
+
+
+@dataclass(frozen=True, slots=True)
+class Delivery:
+    """A frame decoded by the receiver, with the simulation time at which it was fully heard."""
+
+    frame: AcousticFrame
+    t_delivery: float
+
+    @property
+    def latency_s(self) -> float:
+        """Time from transmission to delivery."""
+        return self.t_delivery - self.frame.t_tx
+
+
+@dataclass
+class ModemStats:
+    """Counters of one modem (`dropped` is keyed by DropReason value)."""
+
+    sent: int = 0
+    delivered: int = 0
+    dropped: dict[int, int] = field(
+        default_factory=lambda: {r: 0 for r in DropReason.NAMES if r != DropReason.NONE})
+    rejected_malformed: int = 0
+    late: int = 0      # delivered although ingested after the call that should have resolved them
+    deferred: int = 0  # resolved after their due call, waiting for frames that might collide
+
+    @property
+    def dropped_total(self) -> int:
+        """Frames dropped for any reason."""
+        return sum(self.dropped.values())
+
+
+class _Reception:
+    """A frame heard (or not, if out of range) at this receiver, with its draws already made."""
+
+    __slots__ = ("arrival", "deferred", "delivery", "frame", "heard", "late_drop", "loss")
+
+    def __init__(self, frame: AcousticFrame, arrival: float, delivery: float, heard: bool, loss: int,
+                 late_drop: bool) -> None:
+        self.frame = frame
+        self.arrival = arrival
+        self.delivery = delivery
+        self.heard = heard
+        self.loss = loss
+        self.late_drop = late_drop
+        self.deferred = False
+
+
+class _Link:
+    __slots__ = ("jitter_rng", "loss")
+
+    def __init__(self, loss: LinkLoss, jitter_rng: np.random.Generator) -> None:
+        self.loss = loss
+        self.jitter_rng = jitter_rng
+
+
+_resolution_order = attrgetter("delivery", "frame.sender", "frame.seq")
+
+
+def _overlap(a0: float, a1: float, b0: float, b1: float) -> bool:
+    # Half-open intervals; a zero-length reception (no airtime) overlaps nothing.
+    return max(a0, b0) < min(a1, b1)
+
+
+class Modem:
+    """The modem one agent runs: transmits its own pose frames and resolves the frames it hears.
+
+    `address` is this vehicle's modem address, `addresses` all addresses of the mission (frames from
+    others are rejected), `seed` the mission seed (>= 0). `late_bound_s` is for realtime runs only:
+    a frame ingested after the call that should have resolved it is still delivered, at the next
+    call, unless it is more than `late_bound_s` past its delivery time, in which case it is dropped
+    as LATE (None: never dropped as late).
+    """
+
+    def __init__(self, address: int, addresses: Sequence[int], params: ChannelParams, seed: int,
+                 tdma: TdmaSchedule | None, *, late_bound_s: float | None = None) -> None:
+        if address not in addresses:
+            raise ConfigError("address", f"{address} is not one of the mission's addresses {list(addresses)}")
+        if not (isinstance(seed, int) and seed >= 0):
+            raise ConfigError("seed", f"must be an integer >= 0 (got {seed!r})")
+        if late_bound_s is not None and not late_bound_s >= 0.0:
+            raise ConfigError("late_bound_s", f"must be >= 0 or None (got {late_bound_s!r})")
+        self.address = address
+        self.params = params
+        self.tdma = tdma
+        self.late_bound_s = late_bound_s
+        self.stats = ModemStats()
+        self._airtime = params.airtime_s
+        self._links = {
+            sender: _Link(LinkLoss(params.loss, link_rng(seed, sender, address, PURPOSE_LOSS)),
+                          link_rng(seed, sender, address, PURPOSE_JITTER))
+            for sender in addresses if sender != address
+        }
+        self._seq = 0
+        self._busy_until = -math.inf
+        self._own_tx: list[tuple[float, float]] = []
+        self._pending: list[_Reception] = []
+        self._recent: list[_Reception] = []  # resolved receptions that may still overlap others
+        self._next_due = math.inf
+        self._last_now = -math.inf
+        self._horizon = -math.inf
+        self._events: list[tuple[float, int, int, int, int, int, float, float, float]] = []
+        # Cache of the next TDMA slot: valid for any t_prev in [_slot_from, _next_slot).
+        self._slot_from = math.inf
+        self._next_slot = math.inf
+
+    # -- transmitting ----------------------------------------------------------------------------
+
+    def tx_due(self, t_prev: float, t_now: float) -> bool:
+        """Whether to transmit at the control tick `t_now` (the previous tick was `t_prev`).
+
+        With TDMA, a transmission happens at the first control tick at or after its scheduled time
+        (t_prev < scheduled <= t_now), so it lags the schedule by less than one tick; pass
+        t_prev = -inf (or -dt) at the first tick. Without TDMA, every tick. Either way, never while
+        the previous frame is still being sent.
+        """
+        if t_now < self._busy_until - TIME_EPS_S:
+            return False
+        tdma = self.tdma
+        if tdma is None:
+            return True
+        if not (self._slot_from <= t_prev and t_prev + TIME_EPS_S < self._next_slot):
+            self._next_slot = tdma.next_tx_time_after(self.address, t_prev)
+            self._slot_from = t_prev
+        return self._next_slot <= t_now + TIME_EPS_S
+
+    def transmit(self, pose: Pose, t: float) -> bytes:
+        """Encode `pose` as this modem's next frame sent at time `t`; marks the modem busy for the
+        frame's airtime (half-duplex) and logs a TX event."""
+        seq = self._seq & 0xFFFF
+        data = AcousticFrame(self.address, seq, t, pose.x, pose.y, pose.z, pose.psi).encode()
+        self._seq += 1
+        self._busy_until = t + self._airtime
+        if self._airtime > 0.0:
+            self._own_tx.append((t, self._busy_until))
+            self._prune()
+        self.stats.sent += 1
+        self._events.append((t, ModemEventKind.TX, DropReason.NONE, self.address, -1, seq, t, math.nan,
+                             self._airtime))
+        return data
+
+    # -- receiving -------------------------------------------------------------------------------
+
+    def ingest(self, frame_bytes: bytes, now: float, own_x: float, own_y: float, own_z: float) -> None:
+        """Take a frame heard on the medium at time `now`, the receiver being at (own_x, own_y, own_z).
+
+        Its arrival and delivery times and its link's random draws are fixed now, so the caller must
+        ingest in a deterministic order (sorted by sender, then seq). The receiver's position at
+        ingestion stands in for its position at arrival (it moves millimetres in the meantime).
+        Own echoes are ignored. Raises MessageError for a malformed frame or an unknown sender.
+        """
+        try:
+            frame = AcousticFrame.decode(frame_bytes)
+        except MessageError:
+            self.stats.rejected_malformed += 1
+            raise
+        sender = frame.sender
+        if sender == self.address:
+            return
+        link = self._links.get(sender)
+        if link is None:
+            self.stats.rejected_malformed += 1
+            raise MessageError(f"acoustic frame from unknown modem address {sender}")
+        params = self.params
+        distance = math.hypot(frame.x - own_x, frame.y - own_y, frame.z - own_z)
+        jitter = link.jitter_rng.random() * params.jitter_s if params.jitter_s > 0.0 else 0.0
+        loss = link.loss.draw()
+        arrival = frame.t_tx + params.propagation_delay_s(distance) + jitter
+        delivery = arrival + self._airtime
+        heard = params.max_range is None or distance <= params.max_range
+        # Late: an earlier deliver_due call would already have resolved it (realtime transport lag).
+        late = delivery <= self._last_now + TIME_EPS_S and frame.t_tx < self._last_now - TIME_EPS_S
+        late_drop = late and self.late_bound_s is not None and now - delivery > self.late_bound_s
+        if late and not late_drop:
+            self.stats.late += 1
+        self._pending.append(_Reception(frame, arrival, delivery, heard, loss, late_drop))
+        if delivery < self._next_due:
+            self._next_due = delivery
+
+    def deliver_due(self, now: float, heard_until: float | None = None) -> list[Delivery]:
+        """Resolve every ingested frame due at `now`: delivery time <= now and sent before now.
+
+        Returns the deliveries ordered by (delivery time, sender, seq) and logs DELIVERY and DROP
+        events. Precondition (see the module docstring): every frame sent before `heard_until`
+        (default `now`) has been ingested. A due frame that a still-unknown frame could overlap
+        (its reception ends after `heard_until`) waits for a later call; `stats.deferred` counts them.
+        """
+        self._last_now = now
+        horizon = self._horizon = now if heard_until is None else heard_until
+        if now + TIME_EPS_S < self._next_due:
+            return []
+        ready: list[_Reception] = []
+        waiting: list[_Reception] = []
+        for rec in self._pending:
+            if rec.delivery <= now + TIME_EPS_S and rec.frame.t_tx < now - TIME_EPS_S:
+                if not rec.heard or self._airtime == 0.0 or rec.delivery <= horizon + TIME_EPS_S:
+                    ready.append(rec)
+                    continue
+                if not rec.deferred:
+                    rec.deferred = True
+                    self.stats.deferred += 1
+            waiting.append(rec)
+        self._pending = waiting
+        self._next_due = min((rec.delivery for rec in waiting), default=math.inf)
+        if not ready:
+            return []
+        ready.sort(key=_resolution_order)
+        deliveries = []
+        for rec in ready:
+            reason = self._outcome(rec, ready)
+            frame = rec.frame
+            if reason == DropReason.NONE:
+                deliveries.append(Delivery(frame, rec.delivery))
+                self.stats.delivered += 1
+                self._events.append((rec.delivery, ModemEventKind.DELIVERY, reason, frame.sender,
+                                     self.address, frame.seq, frame.t_tx, rec.delivery - frame.t_tx,
+                                     self._airtime))
+            else:
+                self.stats.dropped[reason] += 1
+                self._events.append((rec.delivery, ModemEventKind.DROP, reason, frame.sender, self.address,
+                                     frame.seq, frame.t_tx, math.nan, self._airtime))
+        if self._airtime > 0.0:
+            self._recent.extend(rec for rec in ready if rec.heard)
+            self._prune()
+        return deliveries
+
+    def _outcome(self, rec: _Reception, ready: list[_Reception]) -> int:
+        """The DropReason of a resolved reception (NONE: delivered)."""
+        if not rec.heard:
+            return DropReason.OUT_OF_RANGE
+        if self._airtime > 0.0:
+            a, d = rec.arrival, rec.delivery
+            for start, end in self._own_tx:
+                if _overlap(a, d, start, end):
+                    return DropReason.HALF_DUPLEX
+            sender = rec.frame.sender
+            for other in chain(self._recent, ready, self._pending):
+                if (other.heard and other.frame.sender != sender
+                        and _overlap(a, d, other.arrival, other.delivery)):
+                    return DropReason.COLLISION
+        if rec.loss != DropReason.NONE:
+            return rec.loss
+        if rec.late_drop:
+            return DropReason.LATE
+        return DropReason.NONE
+
+    def _prune(self) -> None:
+        # Keep what may still overlap a pending reception or one not yet ingested (those were sent at
+        # or after the horizon; late realtime frames up to late_bound_s before it).
+        cutoff = min(self._horizon, min((rec.arrival for rec in self._pending), default=math.inf))
+        cutoff -= self.late_bound_s or 0.0
+        self._own_tx = [iv for iv in self._own_tx if iv[1] > cutoff]
+        self._recent = [rec for rec in self._recent if rec.delivery > cutoff]
+
+    # -- telemetry -------------------------------------------------------------------------------
+
+    @property
+    def in_flight(self) -> int:
+        """Frames ingested but not resolved yet."""
+        return len(self._pending)
+
+    def drain_events(self) -> np.ndarray:
+        """MODEM_EVENT_DTYPE rows logged since the last call, ordered by event time."""
+        if not self._events:
+            return np.empty(0, dtype=MODEM_EVENT_DTYPE)
+        events = sorted(self._events, key=itemgetter(0))
+        self._events = []
+        return np.array(events, dtype=MODEM_EVENT_DTYPE)

@@ -1,0 +1,102 @@
+"""One run's recording: the bridge from a mission and its telemetry to the MCAP writer.
+
+Used by the recorder process and the in-process runner alike, so both write the same content: the
+run's metadata (mission text, resolved configuration, seed, version, git commit), every telemetry
+row, formation command and mission event, and at the end the run summary.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from auvform import __version__
+from auvform.config.loader import resolved_config
+from auvform.config.schema import Mission
+from auvform.messages import BatchKind, FormationCommand, MissionEvent
+from auvform.recording.run_log import RunLogWriter, VehicleInfo, read_run_info
+
+
+def git_commit() -> str:
+    """The commit of the source checkout this package runs from, or "unknown"."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+                             text=True, timeout=5)
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
+def vehicle_infos(mission: Mission) -> list[VehicleInfo]:
+    """The vehicles as the log describes them."""
+    return [VehicleInfo(id=v.id, address=mission.address(v.id), role=v.role, model=v.model)
+            for v in mission.vehicles]
+
+
+class RunRecording:
+    """Writes one run's MCAP log and keeps what the end-of-run summary needs."""
+
+    def __init__(self, writer: RunLogWriter, mission: Mission) -> None:
+        self.writer = writer
+        self.mission = mission
+        self.rejected = 0
+        self._closed = False
+
+    @classmethod
+    def open(cls, path: Path, mission: Mission, *, mission_path: Path | None = None,
+             overrides: tuple[str, ...] | list[str] = (), live_port: int | None = None) -> RunRecording:
+        """Create the log file and write the run's metadata."""
+        text = Path(mission_path).read_text() if mission_path is not None else ""
+        metadata = {
+            "mission_name": mission.name,
+            "seed": str(mission.seed),
+            "overrides": json.dumps(list(overrides)),
+            "version": __version__,
+            "git_commit": git_commit(),
+            "resolved_config": json.dumps(resolved_config(mission), default=str),
+            "mission_file": str(mission_path or ""),
+        }
+        live = None
+        if live_port is not None:
+            from auvform.recording.live import LiveSink
+
+            live = LiveSink(live_port)
+        writer = RunLogWriter(Path(path), vehicle_infos(mission), metadata=metadata,
+                              attachments={"mission.yaml": text.encode()},
+                              display_rate_hz=mission.recording.display_rate_hz, live=live)
+        return cls(writer, mission)
+
+    def add_batch(self, kind: int, vehicle_id: str, rows: np.ndarray) -> None:
+        """Telemetry rows of one vehicle."""
+        if kind == BatchKind.TRUTH:
+            self.writer.write_truth(vehicle_id, rows)
+        elif kind == BatchKind.CONTROLLER:
+            self.writer.write_controller(vehicle_id, rows)
+        elif kind == BatchKind.MODEM:
+            self.writer.write_modem(vehicle_id, rows)
+
+    def add_formation(self, cmd: FormationCommand) -> None:
+        self.writer.write_formation_command(cmd)
+
+    def add_event(self, ev: MissionEvent) -> None:
+        self.writer.write_mission_event(ev)
+
+    def close(self, *, interrupted: bool = False) -> None:
+        """Write the summary and finish the file (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.writer.write_summary({"interrupted": interrupted, "rejected_messages": self.rejected,
+                                       "mission": self.mission.name, "seed": self.mission.seed})
+        finally:
+            self.writer.close()
+
+
+def read_rerun(path: Path) -> tuple[str, list[str], int]:
+    """What `auvsim run --from RUN.mcap` needs: the mission text, the overrides and the seed."""
+    info = read_run_info(Path(path))
+    return info.mission_text, list(info.overrides), int(info.seed)

@@ -1,0 +1,105 @@
+"""The mission loader: typed objects, defaults, overrides, and errors that name the field."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from auvform.config.loader import apply_overrides, load_mission, mission_from_data, parse_angle
+from auvform.errors import ConfigError
+
+MISSIONS = sorted((Path(__file__).parents[2] / "mission").rglob("*.yaml"))
+
+
+def _raw() -> dict:
+    return yaml.safe_load((Path(__file__).parents[2] / "mission" / "formation_change.yaml").read_text())
+
+
+@pytest.mark.parametrize("path", MISSIONS, ids=lambda p: p.stem)
+def test_every_shipped_mission_loads(path: Path) -> None:
+    mission = load_mission(path)
+    assert mission.leader.role == "leader"
+    assert all(f.formation is not None for f in mission.followers)
+
+
+def test_angles_accept_radians_pi_expressions_and_degrees() -> None:
+    assert parse_angle(0.5, "a") == 0.5
+    assert parse_angle("pi/2", "a") == pytest.approx(math.pi / 2)
+    assert parse_angle("-3*pi/4", "a") == pytest.approx(-3 * math.pi / 4)
+    assert parse_angle("90deg", "a") == pytest.approx(math.pi / 2)
+    with pytest.raises(ConfigError, match="expected an angle"):
+        parse_angle("north", "a")
+
+
+def test_defaults_are_filled_in() -> None:
+    m = mission_from_data(_raw())
+    f1 = m.vehicle("f1")
+    assert f1.controller.kind == "lalpha" and f1.controller.kv == 1.0 and f1.controller.kw == 10.0
+    assert f1.estimator.kind == "paper"
+    assert m.timing.mode == "lockstep"
+    assert f1.formation.alpha_d == pytest.approx(math.pi / 2)
+
+
+def test_overrides_by_path_and_by_vehicle_id() -> None:
+    m = mission_from_data(_raw(), ["vehicles.f1.formation.l_d=3", "timing.duration_s=10",
+                                   "channel.loss.model=bernoulli", "channel.loss.p=0.1"])
+    assert m.vehicle("f1").formation.l_d == 3.0
+    assert m.timing.duration_s == 10.0
+    assert m.channel.loss.p == pytest.approx(0.1)
+
+
+def test_override_does_not_touch_the_input() -> None:
+    raw = _raw()
+    apply_overrides(raw, ["timing.duration_s=10"])
+    assert raw["timing"]["duration_s"] == 300
+
+
+def test_seed_argument_overrides_the_file() -> None:
+    assert mission_from_data(_raw(), seed=99).seed == 99
+
+
+@pytest.mark.parametrize(
+    ("override", "field", "message"),
+    [
+        ("vehicles.f1.formation.l_d=-2", "vehicles[f1].formation.l_d", "must be > 0"),
+        ("vehicles.f1.controller.kw=.nan", "vehicles[f1].controller.kw", "finite"),
+        ("vehicles.f1.leader=nobody", "vehicles[f1].leader", "no vehicle 'nobody'"),
+        ("vehicles.f2.model=Submarine", "vehicles[f2].model", "must be one of"),
+        ("timing.duration_s=abc", "timing.duration_s", "expected a number"),
+        ("channel.loss.p=1.5", "channel.loss.p", "p"),
+        ("vehicles.f1.colour=red", "vehicles[f1].colour", "unknown field"),
+        ("timing.duration_s=10.05", "timing.duration_s", "whole number of control steps"),
+    ],
+)
+def test_bad_values_name_the_field(override: str, field: str, message: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        mission_from_data(_raw(), [override], source="m.yaml")
+    assert info.value.field == field
+    assert message in str(info.value)
+    assert str(info.value).startswith("m.yaml: ")
+
+
+def test_cycle_in_leader_chain_is_rejected() -> None:
+    with pytest.raises(ConfigError, match="cycle"):
+        mission_from_data(_raw(), ["vehicles.f1.leader=f2", "vehicles.f2.leader=f1"])
+
+
+def test_yaml_syntax_error_names_the_line(tmp_path: Path) -> None:
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: x\nvehicles: [\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml: line \d+"):
+        load_mission(p)
+
+
+def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="cannot read mission file"):
+        load_mission(tmp_path / "nope.yaml")
+
+
+def test_exactly_one_leader() -> None:
+    with pytest.raises(ConfigError, match="exactly one vehicle must have role leader"):
+        mission_from_data(_raw(), ["vehicles.leader.role=follower", "vehicles.leader.leader=f1",
+                                   "vehicles.leader.formation.l_d=2", "vehicles.leader.formation.alpha_d=0"])

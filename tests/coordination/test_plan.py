@@ -1,0 +1,92 @@
+"""Inflection points become formation commands at the right tick; losses trigger fallbacks."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from auvform.config.loader import load_mission, mission_from_data
+from auvform.coordination.lockstep import LockstepCoordinator
+from auvform.coordination.plan import MissionPlan
+from auvform.messages import WindowReport
+
+ROOT = Path(__file__).parents[2]
+
+
+def _mission(*overrides: str):
+    return load_mission(ROOT / "mission" / "formation_change.yaml", overrides)
+
+
+def test_initial_commands_hold_the_mission_formation() -> None:
+    cmds = MissionPlan(_mission()).initial_commands()
+    assert [c.follower for c in cmds] == ["f1", "f2", "f3"]
+    assert cmds[0].l_d == 4 and cmds[0].alpha_d == pytest.approx(math.pi / 2) and cmds[0].t == 0
+
+
+def test_time_trigger_fires_once_at_its_tick() -> None:
+    plan = MissionPlan(_mission())
+    assert plan.next_time_trigger_tick(0) == 1000
+    assert plan.due(999, None) == []
+    cmds = plan.due(1000, None)
+    assert {c.follower for c in cmds} == {"f1", "f2", "f3"}
+    assert all(c.alpha_d == pytest.approx(math.pi) and c.leader == "leader" for c in cmds)
+    assert sorted(c.l_d for c in cmds) == [4, 8, 12]
+    assert plan.due(1001, None) == []
+
+
+def test_place_trigger_fires_when_the_leader_is_near() -> None:
+    m = mission_from_data(
+        __import__("yaml").safe_load((ROOT / "mission" / "formation_change.yaml").read_text()),
+        ["inflection_points.0.at={x: 50, y: 0, radius: 2}"],
+    )
+    plan = MissionPlan(m)
+    assert plan.due(10, (40.0, 0.0)) == []
+    assert len(plan.due(11, (48.5, 0.5))) == 3
+
+
+def test_fallback_leader_on_loss() -> None:
+    m = _mission("vehicles.f3.fallback_leader=f1")
+    plan = MissionPlan(m)
+    assert plan.on_vehicle_lost("f2", 5.0) == []
+    cmds = plan.on_vehicle_lost("leader", 5.0)
+    assert [(c.follower, c.leader) for c in cmds] == [("f3", "f1")]
+
+
+def _report(vid: str, window: int, tick: int, sent: int) -> WindowReport:
+    return WindowReport(window=window, vehicle=vid, tick=tick, frames_sent=sent, x=0, y=0, z=0, psi=0)
+
+
+def test_perfect_channel_windows_are_one_tick_and_cut_at_triggers() -> None:
+    coord = LockstepCoordinator(_mission())
+    g = coord.first_grant()
+    assert (g.tick_start, g.tick_end) == (0, 1) and len(g.commands) == 3
+    for _ in range(999):
+        g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
+    assert g.tick_start == 999 and g.commands == []
+    g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
+    assert g.tick_start == 1000 and len(g.commands) == 3
+
+
+def test_acoustic_windows_are_long_and_never_cross_a_trigger() -> None:
+    coord = LockstepCoordinator(load_mission(ROOT / "mission" / "formation_change_acoustic.yaml"))
+    g = coord.first_grant()
+    lengths = []
+    while not g.stop:
+        assert not (g.tick_start < 1500 < g.tick_end)
+        lengths.append(g.tick_end - g.tick_start)
+        g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
+    assert sum(lengths) == 4500
+    assert sum(lengths) / len(lengths) >= 5  # about half a second or more on average
+    assert g.tick_start == 4500
+
+
+def test_dropped_agent_leaves_the_barrier_and_is_announced() -> None:
+    coord = LockstepCoordinator(_mission("vehicles.f3.fallback_leader=f1"))
+    g = coord.first_grant()
+    cmds = coord.drop("leader")
+    assert [c.follower for c in cmds] == ["f3"]
+    g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 1) for v in coord.active})
+    assert "leader" not in coord.active and g.dropped == ["leader"]
+    assert any(c.follower == "f3" and c.leader == "f1" for c in g.commands)
