@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import queue
 import threading
 import time
@@ -230,6 +232,9 @@ def main(args: argparse.Namespace) -> int:
             run_lockstep(link, stop)
         link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
+        if os.environ.get("AUVSIM_REPORT_RSS"):
+            peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+            log(spec.id, f"peak RSS {peak_mb:.1f} MB")
         if link.rejected or agent.rejected_frames:
             log(spec.id, f"dropped {link.rejected + agent.rejected_frames} malformed message(s)")
     finally:

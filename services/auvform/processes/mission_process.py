@@ -237,12 +237,15 @@ def main(args: argparse.Namespace) -> int:
         link.wait_for_everyone(stop)
         for vid in mission.ids:
             link.event(0.0, "joined", vid)
+        started = time.monotonic()
         if mission.timing.mode == "realtime":
             run_realtime(link, stop, progress)
         else:
             run_lockstep(link, stop, progress)
+        stepping = time.monotonic() - started
         progress.done()
-        link.event(mission.timing.duration_s, "mission_end", "", "interrupted" if stop.is_set else "completed")
+        outcome = "interrupted" if stop.is_set else "completed"
+        link.event(mission.timing.duration_s, "mission_end", "", f"{outcome}; stepping {stepping:.3f} s wall")
         if link.rejected:
             log("mission", f"dropped {link.rejected} malformed message(s)")
     finally:

@@ -1,0 +1,244 @@
+"""Leader state estimators: what a follower believes about its leader from timestamped pose samples.
+
+Samples arrive late, irregularly and sometimes not at all (acoustic link). Every estimator here keeps
+only samples newer than the newest one it has: an older or equal timestamp (a duplicate or an
+out-of-order delivery) is ignored, as is a sample with a non-finite value.
+
+* `paper`  - eq. 5 generalised to timestamps: constant velocity (and constant yaw rate, since eq. 5
+             acts on the whole pose vector eta) from the two newest samples, extrapolated over the real
+             time to the requested instant. Exact for constant-velocity motion.
+* `hold`   - the newest sample as it is (the naive baseline).
+* `kalman` - an extended Kalman filter with a constant turn rate and velocity (CTRV) model over
+             (x, y, psi, v, r); depth is the newest sample's depth.
+
+`estimate(t)` is a pure query (it does not change the estimator) and costs a few microseconds.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from auvform.control.angles import wrap_angle
+from auvform.errors import ConfigError
+from auvform.state import Pose
+
+
+@dataclass(frozen=True, slots=True)
+class LeaderEstimate:
+    """The leader's estimated state at a requested time (NED; `r` is the yaw rate in rad/s).
+
+    `age` is the requested time minus the time of the newest sample used; `n_samples` counts the
+    samples accepted since the last reset.
+    """
+
+    x: float
+    y: float
+    z: float
+    psi: float
+    vx: float
+    vy: float
+    r: float
+    age: float
+    n_samples: int
+
+
+class LeaderEstimator(Protocol):
+    """Turns leader pose samples into an estimate at any time."""
+
+    def observe(self, sample: Pose) -> None: ...
+
+    def estimate(self, t: float) -> LeaderEstimate | None: ...
+
+    def reset(self) -> None: ...
+
+
+def _usable(sample: Pose, newest: Pose | None) -> bool:
+    if newest is not None and sample.t <= newest.t:
+        return False
+    return all(math.isfinite(v) for v in (sample.t, sample.x, sample.y, sample.z, sample.psi))
+
+
+class HoldEstimator:
+    """The newest sample, unchanged, with zero velocity."""
+
+    def __init__(self) -> None:
+        self._last: Pose | None = None
+        self._n = 0
+
+    def observe(self, sample: Pose) -> None:
+        """Keep the sample if it is newer than the newest one."""
+        if _usable(sample, self._last):
+            self._last = sample
+            self._n += 1
+
+    def estimate(self, t: float) -> LeaderEstimate | None:
+        """The newest sample (None before the first)."""
+        s = self._last
+        if s is None:
+            return None
+        return LeaderEstimate(s.x, s.y, s.z, s.psi, 0.0, 0.0, 0.0, t - s.t, self._n)
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._last = None
+        self._n = 0
+
+
+class PaperEstimator:
+    """Eq. 5 with real timestamps: eta(t) = eta_1 + (eta_1 - eta_0) (t - t_1) / (t_1 - t_0).
+
+    With one sample only, that sample is held (no velocity yet).
+    """
+
+    def __init__(self) -> None:
+        self._prev: Pose | None = None
+        self._last: Pose | None = None
+        self._n = 0
+
+    def observe(self, sample: Pose) -> None:
+        """Keep the sample if it is newer than the newest one; the newest becomes the previous."""
+        if _usable(sample, self._last):
+            self._prev, self._last = self._last, sample
+            self._n += 1
+
+    def estimate(self, t: float) -> LeaderEstimate | None:
+        """The constant-velocity extrapolation of the two newest samples to time t."""
+        s1, s0 = self._last, self._prev
+        if s1 is None:
+            return None
+        age = t - s1.t
+        if s0 is None:
+            return LeaderEstimate(s1.x, s1.y, s1.z, s1.psi, 0.0, 0.0, 0.0, age, self._n)
+        h = s1.t - s0.t
+        vx = (s1.x - s0.x) / h
+        vy = (s1.y - s0.y) / h
+        vz = (s1.z - s0.z) / h
+        r = wrap_angle(s1.psi - s0.psi) / h
+        return LeaderEstimate(s1.x + vx * age, s1.y + vy * age, s1.z + vz * age,
+                              wrap_angle(s1.psi + r * age), vx, vy, r, age, self._n)
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._prev = self._last = None
+        self._n = 0
+
+
+def ctrv_predict(x: float, y: float, psi: float, v: float, r: float,
+                 tau: float) -> tuple[float, float, float]:
+    """Position and heading after `tau` seconds at constant speed v and yaw rate r (NED)."""
+    psi1 = psi + r * tau
+    if abs(r) > 1e-6:
+        k = v / r
+        return x + k * (math.sin(psi1) - math.sin(psi)), y + k * (math.cos(psi) - math.cos(psi1)), psi1
+    return x + v * tau * math.cos(psi), y + v * tau * math.sin(psi), psi1
+
+
+def _ctrv_jacobian(psi: float, v: float, r: float, tau: float) -> np.ndarray:
+    f = np.eye(5)
+    psi1 = psi + r * tau
+    s0, c0, s1, c1 = math.sin(psi), math.cos(psi), math.sin(psi1), math.cos(psi1)
+    if abs(r) > 1e-6:
+        f[0, 2] = v / r * (c1 - c0)
+        f[0, 3] = (s1 - s0) / r
+        f[0, 4] = v / r**2 * (s0 - s1) + v * tau / r * c1
+        f[1, 2] = v / r * (s1 - s0)
+        f[1, 3] = (c0 - c1) / r
+        f[1, 4] = v / r**2 * (c1 - c0) + v * tau / r * s1
+    else:
+        f[0, 2] = -v * tau * s0
+        f[0, 3] = tau * c0
+        f[0, 4] = -0.5 * v * tau**2 * s0
+        f[1, 2] = v * tau * c0
+        f[1, 3] = tau * s0
+        f[1, 4] = 0.5 * v * tau**2 * c0
+    f[2, 4] = tau
+    return f
+
+
+class CtrvKalmanEstimator:
+    """EKF over (x, y, psi, v, r) with a constant turn rate and velocity motion model.
+
+    Measurements are (x, y, psi) with standard deviations `sigma_pos` (m) and `sigma_psi` (rad). The
+    process noise is white surge acceleration `sigma_accel` (m/s^2) and white yaw acceleration
+    `sigma_yaw_accel` (rad/s^2). The first sample initialises the filter at rest with wide speed and
+    yaw-rate uncertainty (`sigma_v0`, `sigma_r0`), so the second sample fixes the velocity.
+    Heading is assumed to be the direction of motion (no sideslip).
+    """
+
+    def __init__(self, sigma_pos: float = 0.05, sigma_psi: float = 0.02, sigma_accel: float = 0.05,
+                 sigma_yaw_accel: float = 0.01, sigma_v0: float = 2.0, sigma_r0: float = 0.3):
+        for name, value in (("sigma_pos", sigma_pos), ("sigma_psi", sigma_psi),
+                            ("sigma_accel", sigma_accel), ("sigma_yaw_accel", sigma_yaw_accel),
+                            ("sigma_v0", sigma_v0), ("sigma_r0", sigma_r0)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigError(name, f"must be a positive finite number (got {value})")
+        self._r_meas = np.diag([sigma_pos**2, sigma_pos**2, sigma_psi**2])
+        self._q_accel = sigma_accel**2
+        self._q_yaw = sigma_yaw_accel**2
+        self._p0 = np.diag([sigma_pos**2, sigma_pos**2, sigma_psi**2, sigma_v0**2, sigma_r0**2])
+        self._h = np.zeros((3, 5))
+        self._h[0, 0] = self._h[1, 1] = self._h[2, 2] = 1.0
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._state: tuple[float, float, float, float, float] | None = None
+        self._p = self._p0.copy()
+        self._last: Pose | None = None
+        self._n = 0
+
+    def observe(self, sample: Pose) -> None:
+        """Predict to the sample's time and fuse it (ignored unless newer than the newest)."""
+        if not _usable(sample, self._last):
+            return
+        self._n += 1
+        if self._state is None:
+            self._state = (sample.x, sample.y, sample.psi, 0.0, 0.0)
+            self._last = sample
+            return
+        x, y, psi, v, r = self._state
+        tau = sample.t - self._last.t  # type: ignore[union-attr]  # set together with _state
+        f = _ctrv_jacobian(psi, v, r, tau)
+        px, py, ppsi = ctrv_predict(x, y, psi, v, r, tau)
+        c, s, h2 = math.cos(psi), math.sin(psi), 0.5 * tau * tau
+        g = np.array([[h2 * c, 0.0], [h2 * s, 0.0], [0.0, h2], [tau, 0.0], [0.0, tau]])
+        p = f @ self._p @ f.T + g @ np.diag([self._q_accel, self._q_yaw]) @ g.T
+        innovation = np.array([sample.x - px, sample.y - py, wrap_angle(sample.psi - ppsi)])
+        s_mat = self._h @ p @ self._h.T + self._r_meas
+        k = np.linalg.solve(s_mat, self._h @ p).T
+        dx = k @ innovation
+        ikh = np.eye(5) - k @ self._h
+        self._p = ikh @ p @ ikh.T + k @ self._r_meas @ k.T  # Joseph form: stays symmetric positive
+        self._state = (px + float(dx[0]), py + float(dx[1]), wrap_angle(ppsi + float(dx[2])),
+                       v + float(dx[3]), r + float(dx[4]))
+        self._last = sample
+
+    def estimate(self, t: float) -> LeaderEstimate | None:
+        """The filter's mean propagated from the newest sample to time t (CTRV)."""
+        if self._state is None or self._last is None:
+            return None
+        x, y, psi, v, r = self._state
+        age = t - self._last.t
+        px, py, ppsi = ctrv_predict(x, y, psi, v, r, age)
+        return LeaderEstimate(px, py, self._last.z, wrap_angle(ppsi), v * math.cos(ppsi),
+                              v * math.sin(ppsi), r, age, self._n)
+
+
+_ESTIMATORS = {"hold": HoldEstimator, "kalman": CtrvKalmanEstimator, "paper": PaperEstimator}
+
+
+def make_estimator(name: str, **params: float) -> LeaderEstimator:
+    """A new estimator by name ("paper", "hold" or "kalman"), with that estimator's parameters."""
+    cls = _ESTIMATORS.get(name)
+    if cls is None:
+        raise ConfigError("estimator", f"unknown estimator {name!r} (valid: {', '.join(sorted(_ESTIMATORS))})")
+    valid = sorted(inspect.signature(cls).parameters)
+    unknown = sorted(set(params) - set(valid))
+    if unknown:
+        raise ConfigError(unknown[0], f"not a parameter of the {name!r} estimator (valid: {valid or 'none'})")
+    return cls(**params)

@@ -1,0 +1,127 @@
+"""`auvsim bench`: co-simulation throughput, `inproc` against `zenoh` lockstep, and agent memory.
+
+For 1 leader + 2 followers and 1 leader + 15 followers (REMUS 100, 10 Hz control, line abreast), with
+a perfect channel and with a realistic one (TDMA cycle 4 s, 5 kbit/s PSK modems), it runs the mission
+both ways and prints wall time, the real-time factor of the stepping phase (start-up reported
+apart), and the peak RSS of each agent process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from auvform.config.loader import mission_from_data
+from auvform.transport.inproc import run_inproc
+
+
+def bench_mission(n_followers: int, channel: str, duration_s: float) -> dict:
+    """Raw mission data for a benchmark case."""
+    vehicles = [{"id": "leader", "role": "leader", "model": "Remus100", "guidance": "los",
+                 "initial": {"x": 0, "y": 0, "z": 10, "psi": 0, "u": 1.5}}]
+    for i in range(n_followers):
+        side = 1 if i % 2 == 0 else -1
+        rank = i // 2 + 1
+        vehicles.append({
+            "id": f"f{i + 1}", "role": "follower", "model": "Remus100", "leader": "leader",
+            "initial": {"x": -2.0, "y": side * rank * 10.0 + 1.0, "z": 10, "psi": 0, "u": 1.5},
+            "formation": {"l_d": rank * 10.0, "alpha_d": side * 1.5707963267948966},
+        })
+    n = len(vehicles)
+    chan: dict | str
+    if channel == "perfect":
+        chan = "perfect"
+    else:
+        chan = {"preset": "micromodem_psk", "tdma": {"slot_s": 4.0 / n, "guard_s": min(0.05, 1.0 / n)}}
+    return {
+        "name": f"bench-{n}-{channel}",
+        "seed": 1,
+        "timing": {"duration_s": duration_s, "control_dt_s": 0.1, "telemetry_batch_ticks": 200},
+        "vehicles": vehicles,
+        "leader_trajectory": {"type": "line", "start": [0, 0], "heading": 0, "speed": 1.5, "depth": 10},
+        "channel": chan,
+    }
+
+
+def _stepping_seconds(mcap: Path) -> float | None:
+    from auvform.analysis.load import load_run
+
+    for ev in load_run(mcap).mission_events:
+        m = re.search(r"stepping ([0-9.]+) s", ev["detail"])
+        if ev["kind"] == "mission_end" and m:
+            return float(m.group(1))
+    return None
+
+
+def _run_case(raw: dict, transport: str, workdir: Path) -> dict:
+    mission_path = workdir / f"{raw['name']}.yaml"
+    mission_path.write_text(yaml.safe_dump(raw))
+    out = workdir / f"{raw['name']}-{transport}"
+    duration = raw["timing"]["duration_s"]
+    started = time.monotonic()
+    if transport == "inproc":
+        mission = mission_from_data(raw)
+        stepping: list[float] = []
+
+        def progress(t: float) -> None:
+            if not stepping:
+                stepping.append(time.monotonic())
+
+        run_inproc(mission, out / "run.mcap", mission_path=mission_path, progress=progress)
+        wall = time.monotonic() - started
+        step_s = time.monotonic() - stepping[0] if stepping else wall
+        return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s, "rss_mb": []}
+    env = {**os.environ, "AUVSIM_REPORT_RSS": "1"}
+    res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission_path), "--out", str(out),
+                          "--quiet"], capture_output=True, text=True, env=env, timeout=1800)
+    wall = time.monotonic() - started
+    if res.returncode != 0:
+        raise RuntimeError(f"benchmark run failed: {res.stderr[-2000:]}")
+    rss = [float(m) for m in re.findall(r"peak RSS ([0-9.]+) MB", res.stderr)]
+    step_s = _stepping_seconds(out / "run.mcap") or wall
+    return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s, "rss_mb": rss}
+
+
+def bench_command(args: argparse.Namespace) -> int:
+    """Run every benchmark case and print a table."""
+    from auvform.vehicle import fmu_path
+
+    fmu_path("Remus100")
+    duration = 60.0 if args.quick else args.duration
+    print(f"machine: {os.cpu_count()} cores, {_cpu_name()}; Python {sys.version.split()[0]}; "
+          f"{duration:g} s missions, REMUS 100, 10 Hz control")
+    header = (f"{'vehicles':>8} {'channel':>9} | {'inproc wall':>11} {'inproc RTF':>10} | {'zenoh wall':>10} "
+              f"{'zenoh step':>10} {'zenoh RTF':>9} {'zenoh/inproc':>12} | {'agent RSS max':>13}")
+    print(header)
+    print("-" * len(header))
+    with tempfile.TemporaryDirectory(prefix="auvsim-bench-") as tmp:
+        for n_followers in (2, 15):
+            for channel in ("perfect", "tdma4s"):
+                raw = bench_mission(n_followers, channel, duration)
+                a = _run_case(raw, "inproc", Path(tmp))
+                b = _run_case(raw, "zenoh", Path(tmp))
+                rss = f"{max(b['rss_mb']):.0f} MB" if b["rss_mb"] else "n/a"
+                print(f"{n_followers + 1:>8} {channel:>9} | {a['wall_s']:>10.2f}s {a['rtf']:>9.0f}x | "
+                      f"{b['wall_s']:>9.2f}s {b['stepping_s']:>9.2f}s {b['rtf']:>8.0f}x "
+                      f"{b['rtf'] / a['rtf']:>12.2f} | {rss:>13}", flush=True)
+    print("zenoh wall includes start-up (router, recorder, mission, agents: Python imports and FMU loading) "
+          "and shutdown; RTF is simulated time / stepping wall time.")
+    return 0
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown CPU"

@@ -1,0 +1,62 @@
+"""Topic and schema names of a run log, defined once for the writer, the reader and the live view.
+
+Our own topics carry NED data as JSON (schema encoding `jsonschema`, message encoding `json`); the
+Foxglove display topics carry Foxglove's well-known types, converted to ENU.
+"""
+
+from __future__ import annotations
+
+# Schema encoding and message encoding of every channel in the log.
+SCHEMA_ENCODING = "jsonschema"
+MESSAGE_ENCODING = "json"
+
+# Our schemas.
+TRUTH_SCHEMA = "auvsim.Truth"
+CONTROLLER_SCHEMA = "auvsim.Controller"
+MODEM_SCHEMA = "auvsim.ModemEvent"
+FORMATION_SCHEMA = "auvsim.FormationCommand"
+MISSION_EVENT_SCHEMA = "auvsim.MissionEvent"
+SUMMARY_SCHEMA = "auvsim.RunSummary"
+
+# Foxglove's well-known schemas (Foxglove recognises them by name).
+POSE_SCHEMA = "foxglove.PoseInFrame"
+TRANSFORM_SCHEMA = "foxglove.FrameTransform"
+SCENE_SCHEMA = "foxglove.SceneUpdate"
+LOG_SCHEMA = "foxglove.Log"
+
+# Shared topics.
+MISSION_EVENTS_TOPIC = "/mission/events"
+FORMATION_TOPIC = "/mission/formation"
+SUMMARY_TOPIC = "/run/summary"
+TF_TOPIC = "/tf"
+SCENE_TOPIC = "/scene"
+LOG_TOPIC = "/log"
+
+# The fixed frame of the display (ENU) and the channel metadata key naming a per-vehicle channel's vehicle.
+WORLD_FRAME = "world"
+VEHICLE_KEY = "vehicle"
+
+# MCAP metadata record names and the attachment holding the mission file.
+RUN_METADATA_NAME = "auvsim"
+VEHICLES_METADATA_NAME = "auvsim.vehicles"
+MISSION_ATTACHMENT = "mission.yaml"
+
+
+def truth_topic(vehicle_id: str) -> str:
+    """NED ground truth of one vehicle, one message per control tick."""
+    return f"/{vehicle_id}/truth"
+
+
+def controller_topic(vehicle_id: str) -> str:
+    """A follower controller's internals, one message per control tick."""
+    return f"/{vehicle_id}/controller"
+
+
+def modem_topic(vehicle_id: str) -> str:
+    """Modem events (transmissions, deliveries, drops) recorded by one vehicle's modem."""
+    return f"/{vehicle_id}/modem"
+
+
+def pose_topic(vehicle_id: str) -> str:
+    """Decimated ENU pose of one vehicle for Foxglove."""
+    return f"/{vehicle_id}/pose"

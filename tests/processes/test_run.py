@@ -1,0 +1,119 @@
+"""`auvsim run` end to end: separate OS processes over Zenoh, a valid MCAP, determinism, faults."""
+
+from __future__ import annotations
+
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import auvsim, processes_with
+from mcap.reader import make_reader
+
+from auvform.analysis.load import load_run
+
+
+def _copy_mission(missions_dir: Path, tmp_path: Path, name: str = "formation_change.yaml") -> Path:
+    dst = tmp_path / f"mission-{tmp_path.name}.yaml"
+    shutil.copy(missions_dir / name, dst)
+    return dst
+
+
+def _payloads(path: Path) -> dict[str, list[bytes]]:
+    """Message payloads per topic in log-time order, leaving out wall-clock mission events."""
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    with path.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            if channel.topic in ("/mission/events", "/log", "/run/summary"):
+                continue
+            out.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return {k: [d for _, d in sorted(v)] for k, v in out.items()}
+
+
+SHORT = ["--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=10",
+         "--set", "inflection_points.1.at.t=20"]
+
+
+def test_run_over_zenoh_writes_a_valid_mcap_and_a_summary(missions_dir: Path, tmp_path: Path) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    out = tmp_path / "zenoh"
+    res = auvsim("run", str(mission), "--out", str(out), *SHORT)
+    assert res.returncode == 0, res.stderr
+    assert "f1" in res.stdout and "f3" in res.stdout
+    run = load_run(out / "run.mcap")
+    assert not run.truncated
+    assert set(run.truth) == {"leader", "f1", "f2", "f3"}
+    assert len(run.truth["f1"]) == 300
+    assert processes_with(str(mission)) == []
+
+
+def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(missions_dir: Path, tmp_path: Path) -> None:
+    mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
+    args = ["--set", "timing.duration_s=40", "--set", "inflection_points.0.at.t=15",
+            "--set", "inflection_points.1.at.t=30"]
+    a = auvsim("run", str(mission), "--out", str(tmp_path / "a"), *args)
+    b = auvsim("run", str(mission), "--out", str(tmp_path / "b"), *args)
+    c = auvsim("run", str(mission), "--out", str(tmp_path / "c"), "--transport", "inproc", *args)
+    for res in (a, b, c):
+        assert res.returncode == 0, res.stderr
+    pa, pb, pc = (_payloads(tmp_path / d / "run.mcap") for d in "abc")
+    assert pa.keys() == pc.keys()
+    assert pa == pb
+    assert pa == pc
+    # The acoustic run really used the modem: some frames delivered and some dropped or delayed.
+    modem = load_run(tmp_path / "a" / "run.mcap").modem
+    assert len(modem) > 0
+
+
+def test_a_different_seed_changes_the_acoustic_run(missions_dir: Path, tmp_path: Path) -> None:
+    mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
+    args = ["--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=15",
+            "--set", "inflection_points.1.at.t=25", "--transport", "inproc", "--set", "channel.loss.p=0.3"]
+    a = auvsim("run", str(mission), "--out", str(tmp_path / "a"), "--seed", "1", *args)
+    b = auvsim("run", str(mission), "--out", str(tmp_path / "b"), "--seed", "2", *args)
+    assert a.returncode == 0 and b.returncode == 0
+    assert _payloads(tmp_path / "a" / "run.mcap") != _payloads(tmp_path / "b" / "run.mcap")
+
+
+def test_invalid_mission_exits_2_naming_the_field_and_starts_nothing(missions_dir: Path, tmp_path: Path) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    out = tmp_path / "bad"
+    res = auvsim("run", str(mission), "--out", str(out), "--set", "vehicles.f2.formation.l_d=-1")
+    assert res.returncode == 2
+    assert "vehicles[f2].formation.l_d" in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists()
+    assert processes_with(str(mission)) == []
+
+
+def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(missions_dir: Path, tmp_path: Path) -> None:
+    mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
+    out = tmp_path / "fault"
+    proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
+                             "--quiet", "--set", "timing.duration_s=450", "--realtime", "--rtf", "30",
+                             "--set", "timing.liveliness_timeout_s=3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    victim = None
+    deadline = time.monotonic() + 60
+    while victim is None and time.monotonic() < deadline:
+        pids = [p for p in processes_with(str(mission)) if "--id f2" in Path(f"/proc/{p}/cmdline")
+                .read_bytes().replace(b"\0", b" ").decode()]
+        victim = pids[0] if pids else None
+        time.sleep(0.2)
+    assert victim is not None
+    time.sleep(4.0)
+    import os
+
+    os.kill(victim, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    run = load_run(out / "run.mcap")
+    lost = [e for e in run.mission_events if e["kind"] == "vehicle_lost"]
+    assert [e["vehicle"] for e in lost] == ["f2"]
+    # The others went on to the end of the mission.
+    for vid in ("leader", "f1", "f3"):
+        assert run.truth[vid]["t"][-1] == pytest.approx(449.9, abs=0.5)
+    assert run.truth["f2"]["t"][-1] < 440
+    assert processes_with(str(mission)) == []
