@@ -21,7 +21,7 @@ typedef enum {
     /* solver */
     VR_H_INTERNAL,
     /* autopilot */
-    VR_SPEED_KP, VR_SPEED_KI,
+    VR_SPEED_KP, VR_SPEED_KI, VR_SPEED_TAU,
     VR_YAW_KP, VR_YAW_KI,
     VR_DEPTH_KP, VR_DEPTH_KI,
     VR_PITCH_KP, VR_PITCH_KI, VR_PITCH_KD,
@@ -42,13 +42,14 @@ typedef enum { IX_CONTROL_MODE, N_INTEGERS } IntegerIndex;
 #define CONTROL_MODE_ACTUATORS 0
 #define CONTROL_MODE_AUTOPILOT 1
 
-/* Continuous state: body velocity, NED position, attitude quaternion, actuators, autopilot integrators. */
+/* Continuous state: body velocity, NED position, attitude quaternion, actuators, and the autopilot's
+ * speed reference model and integrators. */
 typedef enum {
     S_U, S_V, S_W, S_P, S_Q, S_R,
     S_N, S_E, S_D,
     S_QW, S_QX, S_QY, S_QZ,
     S_RUDDER, S_STERN, S_RPM,
-    S_I_SPEED, S_I_YAW, S_I_DEPTH, S_I_PITCH,
+    S_U_MODEL, S_I_SPEED, S_I_YAW, S_I_DEPTH, S_I_PITCH,
     N_STATES
 } StateIndex;
 

@@ -65,7 +65,8 @@ static const char *const LOG_CATEGORIES[] = {"logStatusError", "logStatusWarning
 static void vlog_message(const Instance *inst, fmi2Status status, const char *category, const char *fmt,
                          va_list ap)
 {
-    char buf[MESSAGE_LENGTH];
+    char text[MESSAGE_LENGTH], escaped[2 * MESSAGE_LENGTH];
+    size_t i, j;
     if (!inst->cb.logger) {
         return;
     }
@@ -73,9 +74,18 @@ static void vlog_message(const Instance *inst, fmi2Status status, const char *ca
     if (status < fmi2Error && !inst->logging_on) {
         return;
     }
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    /* Pass the text as an argument, never as the format: it may contain user-supplied names. */
-    inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, category, "%s", buf);
+    vsnprintf(text, sizeof text, fmt, ap);
+    /* The logger treats its message as a printf format.  Hand over the finished text with every '%'
+     * doubled and no arguments: correct for loggers that format, and readable for ctypes-based ones
+     * (such as fmpy's) that cannot reach variadic arguments. */
+    for (i = 0, j = 0; text[i] != '\0'; i++) {
+        if (text[i] == '%') {
+            escaped[j++] = '%';
+        }
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+    inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, category, escaped);
 }
 
 static fmi2Status fail(Instance *inst, const char *fmt, ...)

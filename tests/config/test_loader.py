@@ -44,10 +44,10 @@ def test_defaults_are_filled_in() -> None:
 
 
 def test_overrides_by_path_and_by_vehicle_id() -> None:
-    m = mission_from_data(_raw(), ["vehicles.f1.formation.l_d=3", "timing.duration_s=10",
+    m = mission_from_data(_raw(), ["vehicles.f1.formation.l_d=3", "timing.duration_s=250",
                                    "channel.loss.model=bernoulli", "channel.loss.p=0.1"])
     assert m.vehicle("f1").formation.l_d == 3.0
-    assert m.timing.duration_s == 10.0
+    assert m.timing.duration_s == 250.0
     assert m.channel.loss.p == pytest.approx(0.1)
 
 
@@ -71,7 +71,9 @@ def test_seed_argument_overrides_the_file() -> None:
         ("timing.duration_s=abc", "timing.duration_s", "expected a number"),
         ("channel.loss.p=1.5", "channel.loss.p", "p"),
         ("vehicles.f1.colour=red", "vehicles[f1].colour", "unknown field"),
-        ("timing.duration_s=10.05", "timing.duration_s", "whole number of control steps"),
+        ("timing.duration_s=250.05", "timing.duration_s", "whole number of control steps"),
+        ("timing.duration_s=150", "inflection_points[1].at.t", "after the end of the mission"),
+        ("timing.control_dt_s=0.0005", "timing.control_dt_s", "whole number of milliseconds"),
     ],
 )
 def test_bad_values_name_the_field(override: str, field: str, message: str) -> None:
@@ -103,3 +105,14 @@ def test_exactly_one_leader() -> None:
     with pytest.raises(ConfigError, match="exactly one vehicle must have role leader"):
         mission_from_data(_raw(), ["vehicles.leader.role=follower", "vehicles.leader.leader=f1",
                                    "vehicles.leader.formation.l_d=2", "vehicles.leader.formation.alpha_d=0"])
+
+
+def test_star_override_reaches_every_follower() -> None:
+    m = mission_from_data(_raw(), ["vehicles.*.estimator.kind=hold"])
+    assert {f.estimator.kind for f in m.followers} == {"hold"}
+
+
+def test_tdma_cycle_sets_the_slot_length() -> None:
+    m = mission_from_data(_raw(), ["channel.preset=micromodem_psk", "channel.tdma.cycle_s=8"])
+    assert m.channel.tdma is not None
+    assert m.channel.tdma.slot_s == pytest.approx(2.0)

@@ -33,6 +33,13 @@ def processes_with(marker: str) -> list[int]:
     return pids
 
 
-@pytest.fixture
-def run_dir(tmp_path: Path) -> Path:
-    return tmp_path / "run"
+@pytest.fixture(name="auvsim")
+def auvsim_fixture():
+    """The `auvsim` runner (see `auvsim` above)."""
+    return auvsim
+
+
+@pytest.fixture(name="processes_with")
+def processes_with_fixture():
+    """The orphan finder (see `processes_with` above)."""
+    return processes_with

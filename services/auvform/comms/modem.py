@@ -158,9 +158,9 @@ class Modem:
         """Whether to transmit at the control tick `t_now` (the previous tick was `t_prev`).
 
         With TDMA, a transmission happens at the first control tick at or after its scheduled time
-        (t_prev < scheduled <= t_now), so it lags the schedule by less than one tick; pass
-        t_prev = -inf (or -dt) at the first tick. Without TDMA, every tick. Either way, never while
-        the previous frame is still being sent.
+        (t_prev < scheduled <= t_now), so it lags the schedule by less than one tick. Pass
+        t_prev = t_now - dt at every tick, the first one included: `lookahead.first_tx_tick` assumes
+        it. Without TDMA, every tick. Either way, never while the previous frame is still being sent.
         """
         if t_now < self._busy_until - TIME_EPS_S:
             return False
@@ -211,9 +211,12 @@ class Modem:
             raise MessageError(f"acoustic frame from unknown modem address {sender}")
         params = self.params
         distance = math.hypot(frame.x - own_x, frame.y - own_y, frame.z - own_z)
-        jitter = link.jitter_rng.random() * params.jitter_s if params.jitter_s > 0.0 else 0.0
+        arrival = frame.t_tx
+        if params.sound_speed is not None:
+            arrival += distance / params.sound_speed
+        if params.jitter_s > 0.0:
+            arrival += link.jitter_rng.random() * params.jitter_s
         loss = link.loss.draw()
-        arrival = frame.t_tx + params.propagation_delay_s(distance) + jitter
         delivery = arrival + self._airtime
         heard = params.max_range is None or distance <= params.max_range
         # Late: an earlier deliver_due call would already have resolved it (realtime transport lag).
@@ -239,9 +242,11 @@ class Modem:
             return []
         ready: list[_Reception] = []
         waiting: list[_Reception] = []
+        due_by, sent_before = now + TIME_EPS_S, now - TIME_EPS_S
+        safe_until = horizon + TIME_EPS_S if self._airtime > 0.0 else math.inf
         for rec in self._pending:
-            if rec.delivery <= now + TIME_EPS_S and rec.frame.t_tx < now - TIME_EPS_S:
-                if not rec.heard or self._airtime == 0.0 or rec.delivery <= horizon + TIME_EPS_S:
+            if rec.delivery <= due_by and rec.frame.t_tx < sent_before:
+                if rec.delivery <= safe_until or not rec.heard:
                     ready.append(rec)
                     continue
                 if not rec.deferred:
@@ -249,7 +254,7 @@ class Modem:
                     self.stats.deferred += 1
             waiting.append(rec)
         self._pending = waiting
-        self._next_due = min((rec.delivery for rec in waiting), default=math.inf)
+        self._next_due = min(rec.delivery for rec in waiting) if waiting else math.inf
         if not ready:
             return []
         ready.sort(key=_resolution_order)

@@ -145,7 +145,7 @@ def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]
     return out
 
 
-def _channel(raw: Any) -> ChannelParams:
+def _channel(raw: Any, n_vehicles: int) -> ChannelParams:
     if raw is None:
         return ChannelParams.perfect()
     if isinstance(raw, str):
@@ -160,13 +160,23 @@ def _channel(raw: Any) -> ChannelParams:
         if as_dict.get("tdma") is not None and isinstance(raw.get("tdma"), Mapping):
             raw["tdma"] = _deep_merge(as_dict["tdma"], raw["tdma"])
         raw = _deep_merge({k: v for k, v in as_dict.items()}, raw)
+    tdma = raw.get("tdma")
+    if isinstance(tdma, Mapping) and "cycle_s" in tdma:
+        # A TDMA cycle may be given instead of a slot length: the cycle is shared by every sender.
+        tdma = dict(tdma)
+        cycle = tdma.pop("cycle_s")
+        if isinstance(cycle, bool) or not isinstance(cycle, int | float) or not cycle > 0:
+            raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {cycle!r})")
+        senders = len(tdma["order"]) if isinstance(tdma.get("order"), list) else n_vehicles
+        tdma["slot_s"] = float(cycle) / max(senders, 1)
+        raw["tdma"] = tdma
     return _build_dataclass(ChannelParams, raw, "channel")
 
 
 def _build_mission(raw: Mapping[str, Any]) -> schema.Mission:
     raw = dict(raw)
-    channel = _channel(raw.pop("channel", None))
     vehicles_raw = raw.get("vehicles")
+    channel = _channel(raw.pop("channel", None), len(vehicles_raw) if isinstance(vehicles_raw, list) else 0)
     if not isinstance(vehicles_raw, list) or not vehicles_raw:
         raise ConfigError("vehicles", "a mission needs a non-empty list of vehicles")
     vehicles = []
@@ -249,34 +259,43 @@ def _parse_override(text: str) -> tuple[list[str], Any]:
 def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
     """Apply `path=value` overrides to raw mission data (a copy is returned).
 
-    Path parts are mapping keys; list items are selected by index or, for lists of mappings with an
-    `id`, by id: `vehicles.f1.formation.l_d=3`. Intermediate mappings are created as needed.
+    Path parts are mapping keys; list items are selected by index, by id (for lists of mappings
+    with an `id`: `vehicles.f1.formation.l_d=3`) or all at once with `*`
+    (`vehicles.*.estimator.kind=hold`, which reaches every follower). Intermediate mappings are
+    created as needed.
     """
     out = copy.deepcopy(raw)
     for text in overrides:
         parts, value = _parse_override(text)
-        node: Any = out
-        for depth, key in enumerate(parts):
-            last = depth == len(parts) - 1
-            where = ".".join(parts[: depth + 1])
-            if isinstance(node, list):
-                idx = _list_index(node, key, where)
-                if last:
-                    node[idx] = value
-                else:
-                    node = node[idx]
-            elif isinstance(node, dict):
-                if last:
-                    node[key] = value
-                else:
-                    if key == "channel" and isinstance(node.get(key), str):
-                        node[key] = {"preset": node[key]}
-                    if not isinstance(node.get(key), dict | list):
-                        node[key] = {}
-                    node = node[key]
-            else:
-                raise ConfigError(f"--set {where}", f"cannot descend into {node!r}")
+        _set_path(out, parts, value, parts)
     return out
+
+
+def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
+    key, rest = parts[0], parts[1:]
+    where = ".".join(full[: len(full) - len(rest)])
+    if isinstance(node, list):
+        if key == "*":
+            targets = [i for i, item in enumerate(node)
+                       if not (isinstance(item, Mapping) and item.get("role") == "leader")] or list(range(len(node)))
+        else:
+            targets = [_list_index(node, key, where)]
+        for idx in targets:
+            if rest:
+                _set_path(node[idx], rest, value, full)
+            else:
+                node[idx] = copy.deepcopy(value)
+        return
+    if not isinstance(node, dict):
+        raise ConfigError(f"--set {where}", f"cannot descend into {node!r}")
+    if not rest:
+        node[key] = value
+        return
+    if key == "channel" and isinstance(node.get(key), str):
+        node[key] = {"preset": node[key]}
+    if not isinstance(node.get(key), dict | list):
+        node[key] = {}
+    _set_path(node[key], rest, value, full)
 
 
 def _list_index(items: list[Any], key: str, where: str) -> int:

@@ -246,6 +246,10 @@ class TimingSpec:
             _finite(name, value)
             _require(value > 0.0, name, f"must be > 0 (got {value})")
         _require(self.control_dt_s <= 1.0, "control_dt_s", f"must be <= 1 s (got {self.control_dt_s})")
+        # Acoustic frames carry time in milliseconds: ticks must fall on whole milliseconds.
+        ms = self.control_dt_s * 1000.0
+        _require(ms >= 1.0 and abs(ms - round(ms)) < 1e-9, "control_dt_s",
+                 f"must be a whole number of milliseconds (got {self.control_dt_s})")
         _require(self.telemetry_batch_ticks >= 1, "telemetry_batch_ticks", "must be >= 1")
 
     @property

@@ -236,7 +236,8 @@ def make_estimator(name: str, **params: float) -> LeaderEstimator:
     """A new estimator by name ("paper", "hold" or "kalman"), with that estimator's parameters."""
     cls = _ESTIMATORS.get(name)
     if cls is None:
-        raise ConfigError("estimator", f"unknown estimator {name!r} (valid: {', '.join(sorted(_ESTIMATORS))})")
+        valid_names = ", ".join(sorted(_ESTIMATORS))
+        raise ConfigError("estimator", f"unknown estimator {name!r} (valid: {valid_names})")
     valid = sorted(inspect.signature(cls).parameters)
     unknown = sorted(set(params) - set(valid))
     if unknown:

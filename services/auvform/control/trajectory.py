@@ -176,7 +176,7 @@ class _PiecewiseQuintic:
             f = self._first
             return TrajectorySample(t, f.x, f.y, f.z, f.vx, f.vy, f.vz, f.psi, f.speed, f.yaw_rate,
                                     f.ax, f.ay)
-        if t >= self._last.t:
+        if t > self._last.t:
             e = self._last
             h = t - e.t
             return TrajectorySample(t, e.x + e.vx * h, e.y + e.vy * h, e.z + e.vz * h, e.vx, e.vy, e.vz,
@@ -354,10 +354,11 @@ class BlendedPath(_PiecewiseQuintic):
 class WaypointPath(_PiecewiseQuintic):
     """A smooth path through (x, y) waypoints at a nominal speed and constant depth.
 
-    One quintic piece per leg, through the leg's start, the midpoint of its chord and its end. The
-    velocity at a waypoint is tangent to the bisector of the incoming and outgoing legs (the first and
-    last waypoints use their leg's direction), at the midpoint it is along the chord; all at the nominal
-    speed. Each leg takes chord length / speed.
+    Each leg takes chord length / speed and is one quintic piece through the leg's start, the midpoint
+    of its chord (velocity along the chord at the nominal speed) and its end. The velocity at an inner
+    waypoint comes from its neighbours, (p[i+1] - p[i-1]) / (t[i+1] - t[i-1]) (Catmull-Rom), so the
+    path slows down in sharp corners and stops at a full reversal; the first and last waypoints move
+    along their leg at the nominal speed.
     """
 
     def __init__(self, waypoints: Sequence[tuple[float, float]], speed: float, depth: float = 0.0,
@@ -369,31 +370,31 @@ class WaypointPath(_PiecewiseQuintic):
                 raise ConfigError(f"waypoints[{i}]", f"must be finite (got {(wx, wy)})")
         if not (math.isfinite(speed) and speed > 0.0):
             raise ConfigError("speed", f"must be a positive finite speed in m/s (got {speed})")
-        if not (math.isfinite(depth) and math.isfinite(t_start)):
-            raise ConfigError("depth", f"depth and t_start must be finite (got {depth}, {t_start})")
-        legs = []
+        for name, value in (("depth", depth), ("t_start", t_start)):
+            if not math.isfinite(value):
+                raise ConfigError(name, f"must be a finite number (got {value})")
+        times = [t_start]
         for i in range(1, len(waypoints)):
-            dx = waypoints[i][0] - waypoints[i - 1][0]
-            dy = waypoints[i][1] - waypoints[i - 1][1]
-            length = math.hypot(dx, dy)
+            length = math.dist(waypoints[i - 1], waypoints[i])
             if length <= 1e-9:
                 raise ConfigError(f"waypoints[{i}]", f"repeats the previous waypoint (got {waypoints[i]})")
-            legs.append((dx / length, dy / length, length))
-        tangents = [math.atan2(legs[0][1], legs[0][0])]
-        for (ix, iy, _), (ox, oy, _) in zip(legs, legs[1:], strict=False):
-            bx, by = ix + ox, iy + oy
-            # A full reversal has no bisector: keep the outgoing direction.
-            tangents.append(math.atan2(by, bx) if math.hypot(bx, by) > 1e-9 else math.atan2(oy, ox))
-        tangents.append(math.atan2(legs[-1][1], legs[-1][0]))
+            times.append(times[-1] + length / speed)
+        n = len(waypoints)
+        vel = []
+        for i in range(n):
+            a, b = max(i - 1, 0), min(i + 1, n - 1)
+            h = times[b] - times[a]
+            vel.append(((waypoints[b][0] - waypoints[a][0]) / h, (waypoints[b][1] - waypoints[a][1]) / h))
         pieces = []
-        t = t_start
-        for i, (ux, uy, length) in enumerate(legs):
+        for i in range(n - 1):
             (x0, y0), (x1, y1) = waypoints[i], waypoints[i + 1]
-            d = length / speed
-            pieces.append(_piece_through(
-                [t, t + d / 2, t + d], [x0, 0.5 * (x0 + x1), x1], [y0, 0.5 * (y0 + y1), y1],
-                [tangents[i], math.atan2(uy, ux), tangents[i + 1]], speed, depth))
-            t += d
+            t0, t1 = times[i], times[i + 1]
+            ts = [t0, 0.5 * (t0 + t1), t1]
+            chord_vx, chord_vy = (x1 - x0) / (t1 - t0), (y1 - y0) / (t1 - t0)
+            pieces.append(_Piece(
+                QuinticAxis(ts, [x0, 0.5 * (x0 + x1), x1], [vel[i][0], chord_vx, vel[i + 1][0]]),
+                QuinticAxis(ts, [y0, 0.5 * (y0 + y1), y1], [vel[i][1], chord_vy, vel[i + 1][1]]),
+                depth, t1))
         super().__init__(pieces)
 
 

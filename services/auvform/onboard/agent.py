@@ -35,6 +35,9 @@ from auvform.onboard import factory
 from auvform.state import Actuators, BodyVelocity, Pose
 
 
+REALTIME_LATE_BOUND_S = 2.0
+
+
 class Vehicle(Protocol):
     """What the agent needs of a vehicle model (auvform.vehicle.FmuVehicle provides it)."""
 
@@ -64,8 +67,11 @@ class Agent:
         self.address = mission.address(vehicle_id)
         self.vehicle = vehicle
         self.dt = mission.timing.control_dt_s
+        # In realtime, frames can reach the process after they were due: deliver them late, or drop
+        # them as LATE when they are too stale to be worth using.
+        late_bound = REALTIME_LATE_BOUND_S if mission.timing.mode == "realtime" else None
         self.modem = Modem(self.address, list(range(len(mission.vehicles))), mission.channel,
-                           seed=mission.seed, tdma=make_tdma(mission))
+                           seed=mission.seed, tdma=make_tdma(mission), late_bound_s=late_bound)
         self.tick = 0
         self.frames_sent = 0
         self.rejected_frames = 0

@@ -20,7 +20,7 @@ Quaternion = tuple[float, float, float, float]
 
 def ned_to_enu(x: float, y: float, z: float) -> tuple[float, float, float]:
     """A NED position (north, east, down) as ENU (east, north, up)."""
-    return y, x, -z
+    return y, x, 0.0 - z  # 0.0 - z, not -z: no -0.0 in the output
 
 
 def quaternion_multiply(a: Quaternion, b: Quaternion) -> Quaternion:

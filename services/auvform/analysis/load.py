@@ -1,0 +1,246 @@
+"""Load a run log into numpy arrays (for `auvsim analyze` and for notebooks).
+
+    run = load_run("runs/x/run.mcap")
+    run.truth["f1"]["x"]        # TRUTH_DTYPE rows of follower f1, sorted by t
+
+Only our own JSON topics are decoded; the Foxglove display topics are skipped. A finished file is
+read through its summary section and indexes; a file without one (the writer was killed, or the file
+was cut) is scanned for every complete chunk, and the Run says so (`truncated`, `warnings`).
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvform.analysis.formation import FormationSchedule
+from auvform.errors import AuvsimError
+from auvform.messages import (
+    CONTROLLER_DTYPE,
+    MODEM_EVENT_DTYPE,
+    TRUTH_DTYPE,
+    ControllerMode,
+    DropReason,
+    FormationCommand,
+    MissionEvent,
+    ModemEventKind,
+)
+from auvform.recording import topics
+from auvform.recording.log_reader import read_log
+from auvform.recording.run_log import RunInfo, VehicleInfo, run_info_from
+
+_ROW_DTYPES = {topics.TRUTH_SCHEMA: TRUTH_DTYPE, topics.CONTROLLER_SCHEMA: CONTROLLER_DTYPE,
+               topics.MODEM_SCHEMA: MODEM_EVENT_DTYPE}
+# String fields of our row messages and the integer codes they stand for.
+_CODES: dict[str, dict[str, dict[str, int]]] = {
+    topics.TRUTH_SCHEMA: {},
+    topics.CONTROLLER_SCHEMA: {"mode": {v: k for k, v in ControllerMode.NAMES.items()}},
+    topics.MODEM_SCHEMA: {"kind": {v: k for k, v in ModemEventKind.NAMES.items()},
+                          "reason": {v: k for k, v in DropReason.NAMES.items()}},
+}
+_OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
+
+
+@dataclass(frozen=True)
+class Run:
+    """A run log's contents as arrays. Vehicle-keyed dicts use vehicle ids; rows are sorted by time."""
+
+    path: Path
+    vehicles: tuple[VehicleInfo, ...]
+    truth: dict[str, np.ndarray]
+    """TRUTH_DTYPE rows per vehicle."""
+    controller: dict[str, np.ndarray]
+    """CONTROLLER_DTYPE rows per vehicle (followers)."""
+    modem: dict[str, np.ndarray]
+    """MODEM_EVENT_DTYPE rows per recording vehicle."""
+    formation_commands: tuple[FormationCommand, ...]
+    mission_events: tuple[MissionEvent, ...]
+    metadata: dict[str, dict[str, str]]
+    info: RunInfo | None
+    summary: dict[str, Any] | None
+    truncated: bool
+    warnings: tuple[str, ...] = field(default=())
+
+    @property
+    def ids(self) -> list[str]:
+        """Vehicle ids in mission order."""
+        return [v.id for v in self.vehicles]
+
+    @property
+    def leader_id(self) -> str | None:
+        """The first vehicle whose role is leader."""
+        return next((v.id for v in self.vehicles if v.role == "leader"), None)
+
+    @property
+    def follower_ids(self) -> list[str]:
+        """Vehicles whose role is follower, in mission order."""
+        return [v.id for v in self.vehicles if v.role == "follower"]
+
+    def address(self, vehicle_id: str) -> int:
+        """Modem address of a vehicle."""
+        return next(v.address for v in self.vehicles if v.id == vehicle_id)
+
+    def modem_events(self) -> np.ndarray:
+        """Every recorded modem event, all vehicles together, sorted by time."""
+        parts = list(self.modem.values())
+        if not parts:
+            return np.zeros(0, dtype=MODEM_EVENT_DTYPE)
+        events = np.concatenate(parts)
+        return events[np.argsort(events["t"], kind="stable")]
+
+    def schedule(self) -> FormationSchedule:
+        """The formations in force over time."""
+        return FormationSchedule(self.leader_id, self.formation_commands)
+
+    @property
+    def t_start(self) -> float:
+        """Earliest truth time (s), 0 without truth."""
+        starts = [float(r["t"][0]) for r in self.truth.values() if len(r)]
+        return min(starts) if starts else 0.0
+
+    @property
+    def t_end(self) -> float:
+        """Latest truth time (s), 0 without truth."""
+        ends = [float(r["t"][-1]) for r in self.truth.values() if len(r)]
+        return max(ends) if ends else 0.0
+
+
+def _decode_objects(payloads: list[bytes], warnings: list[str], topic: str) -> list[Any]:
+    # One json.loads over the joined payloads: much cheaper than one call per message.
+    try:
+        return json.loads(b"[" + b",".join(payloads) + b"]")
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        pass
+    objs, bad = [], 0
+    for p in payloads:
+        try:
+            objs.append(json.loads(p))
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            bad += 1
+    warnings.append(f"{topic}: {bad} message(s) are not valid JSON; skipped")
+    return objs
+
+
+def _code(name: str, table: Mapping[str, int], dtype: np.dtype) -> int:
+    # The writer spells codes it has no name for as "unknown_<code>"; anything else maps to the maximum.
+    if name in table:
+        return table[name]
+    if name.startswith("unknown_") and name[8:].isdigit():
+        return int(name[8:])
+    return int(np.iinfo(dtype).max)
+
+
+def decode_rows(payloads: list[bytes], schema_name: str, warnings: list[str], topic: str = "") -> np.ndarray:
+    """Rows of one of our row topics (truth, controller, modem) as a structured array in time order."""
+    dtype = _ROW_DTYPES[schema_name]
+    codes = _CODES[schema_name]
+    objs = _decode_objects(payloads, warnings, topic)
+    names = dtype.names or ()
+    getter = operator.itemgetter(*names)
+    # Strings stay strings in a temporary array and become their codes column by column.
+    tmp_dtype = np.dtype([(n, "U32" if n in codes else dtype[n]) for n in names])
+    try:
+        rows = np.array([getter(o) for o in objs], dtype=tmp_dtype)
+    except (KeyError, TypeError, ValueError):
+        good = []
+        for o in objs:
+            try:
+                good.append(np.array([getter(o)], dtype=tmp_dtype))
+            except (KeyError, TypeError, ValueError):
+                pass
+        warnings.append(f"{topic}: {len(objs) - len(good)} message(s) do not match {schema_name}; skipped")
+        rows = np.concatenate(good) if good else np.zeros(0, dtype=tmp_dtype)
+    out = np.empty(len(rows), dtype=dtype)
+    for n in names:
+        if n in codes:
+            values, inverse = np.unique(rows[n], return_inverse=True)
+            out[n] = np.array([_code(str(v), codes[n], dtype[n]) for v in values], dtype=dtype[n])[inverse]
+        else:
+            out[n] = rows[n]
+    return out[np.argsort(out["t"], kind="stable")]
+
+
+def _vehicles(metadata: Mapping[str, Mapping[str, str]], per_vehicle: list[str],
+              warnings: list[str]) -> tuple[VehicleInfo, ...]:
+    record = metadata.get(topics.VEHICLES_METADATA_NAME)
+    if record is not None:
+        try:
+            return tuple(VehicleInfo(**v) for v in json.loads(record["vehicles"]))
+        except (KeyError, TypeError, ValueError, AuvsimError):
+            warnings.append("the vehicle list in the metadata is malformed")
+    # No vehicle list: rebuild one from the per-vehicle channels (roles unknown: the first one leads).
+    warnings.append("no vehicle list in the log: vehicles inferred from its topics")
+    return tuple(VehicleInfo(vid, i, "leader" if i == 0 else "follower", "unknown")
+                 for i, vid in enumerate(dict.fromkeys(per_vehicle)))
+
+
+def load_run(path: Path | str) -> Run:
+    """Load a run log. Raises AuvsimError if the file is missing, empty or not MCAP."""
+    path = Path(path)
+    contents = read_log(path, lambda channel, schema: schema is not None and schema.name in _OUR_SCHEMAS)
+    warnings: list[str] = []
+    truncated = not contents.footer
+    if truncated:
+        end = contents.last_log_time_ns / 1e9
+        warnings.append(f"{path}: the log was not finished (writer killed or file cut): recovered "
+                        f"{contents.chunks} complete chunk(s), data up to t={end:g} s")
+    warnings.extend(f"{path}: {p}" for p in contents.problems)
+
+    truth: dict[str, np.ndarray] = {}
+    controller: dict[str, np.ndarray] = {}
+    modem: dict[str, np.ndarray] = {}
+    commands: list[FormationCommand] = []
+    events: list[MissionEvent] = []
+    summary: dict[str, Any] | None = None
+    per_vehicle: list[str] = []
+    for cid, payloads in contents.messages.items():
+        channel = contents.channels[cid]
+        schema_name = contents.schemas[channel.schema_id].name
+        vid = channel.metadata.get(topics.VEHICLE_KEY, channel.topic.strip("/").split("/")[0])
+        if schema_name in _ROW_DTYPES:
+            per_vehicle.append(vid)
+            rows = decode_rows(payloads, schema_name, warnings, channel.topic)
+            target = {topics.TRUTH_SCHEMA: truth, topics.CONTROLLER_SCHEMA: controller,
+                      topics.MODEM_SCHEMA: modem}[schema_name]
+            if vid in target:  # the same vehicle on two channels: merge, keep time order
+                rows = np.concatenate([target[vid], rows])
+                rows = rows[np.argsort(rows["t"], kind="stable")]
+            target[vid] = rows
+        elif schema_name == topics.FORMATION_SCHEMA:
+            commands.extend(_dataclasses(FormationCommand, payloads, warnings, channel.topic))
+        elif schema_name == topics.MISSION_EVENT_SCHEMA:
+            events.extend(_dataclasses(MissionEvent, payloads, warnings, channel.topic))
+        elif schema_name == topics.SUMMARY_SCHEMA and payloads:
+            objs = _decode_objects(payloads, warnings, channel.topic)
+            summary = objs[-1] if objs and isinstance(objs[-1], dict) else None
+
+    try:
+        info = run_info_from(contents.metadata, contents.attachments)
+    except AuvsimError as exc:
+        warnings.append(f"{path}: {exc}")
+        info = None
+    return Run(
+        path=path,
+        vehicles=_vehicles(contents.metadata, per_vehicle, warnings),
+        truth=truth, controller=controller, modem=modem,
+        formation_commands=tuple(sorted(commands, key=lambda c: c.t)),
+        mission_events=tuple(sorted(events, key=lambda e: e.t)),
+        metadata=contents.metadata, info=info, summary=summary, truncated=truncated,
+        warnings=tuple(warnings),
+    )
+
+
+def _dataclasses(cls: type, payloads: list[bytes], warnings: list[str], topic: str) -> list[Any]:
+    out = []
+    for obj in _decode_objects(payloads, warnings, topic):
+        try:
+            out.append(cls(**obj))
+        except TypeError:
+            warnings.append(f"{topic}: a message does not match {cls.__name__}; skipped")
+    return out

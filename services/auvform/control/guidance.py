@@ -1,0 +1,116 @@
+"""Leader guidance: turning the leader's trajectory into autopilot commands.
+
+* IdealTrajectoryFollower - the paper's ideal leader: the trajectory's own speed, yaw rate and depth at
+  t (pure feed-forward), plus a weak correction towards the scheduled pose (gains default small, zero
+  turns it off) so that the vehicle's speed and yaw lags do not leave a permanent offset.
+* LineOfSightGuidance - for a vehicle that cannot follow the schedule exactly (Remus100): lookahead
+  line-of-sight path following on the closest point of the path, with curvature feed-forward and a small
+  along-track speed correction to stay on schedule.
+"""
+
+from __future__ import annotations
+
+import math
+
+from auvform.control.angles import wrap_angle
+from auvform.control.base import VehicleLimits, clamp
+from auvform.control.trajectory import Trajectory, TrajectorySample
+from auvform.errors import ConfigError
+from auvform.state import AutopilotCommand, Pose
+
+
+def _path_errors(own: Pose, s: TrajectorySample) -> tuple[float, float]:
+    """Along-track (positive when the point is ahead) and cross-track (positive to starboard of the
+    path) components of the vector from the vehicle to the trajectory point."""
+    c, sn = math.cos(s.psi), math.sin(s.psi)
+    dx, dy = s.x - own.x, s.y - own.y
+    return dx * c + dy * sn, -(-dx * sn + dy * c)
+
+
+def _check_gain(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ConfigError(name, f"must be a finite number >= 0 (got {value})")
+
+
+class IdealTrajectoryFollower:
+    """Feed-forward of the trajectory's speed and yaw rate at t, with a weak pull onto the schedule.
+
+    u_ref = speed + k_along * (along-track error)
+    r_ref = yaw_rate + k_heading * (heading error) - k_cross * (cross-track error)
+    with errors measured from the vehicle to the scheduled point. Limits are not applied: the paper's
+    ideal leader flies whatever its trajectory asks.
+    """
+
+    def __init__(self, trajectory: Trajectory, *, k_along: float = 0.2, k_heading: float = 0.5,
+                 k_cross: float = 0.1):
+        for name, value in (("k_along", k_along), ("k_heading", k_heading), ("k_cross", k_cross)):
+            _check_gain(name, value)
+        self.trajectory = trajectory
+        self.k_along = k_along
+        self.k_heading = k_heading
+        self.k_cross = k_cross
+
+    def command(self, own: Pose, t: float) -> AutopilotCommand:
+        """The command at time t for a vehicle at `own`."""
+        s = self.trajectory.sample(t)
+        along, cross = _path_errors(own, s)
+        u = s.speed + self.k_along * along
+        r = s.yaw_rate + self.k_heading * wrap_angle(s.psi - own.psi) - self.k_cross * cross
+        return AutopilotCommand(u, r, s.z)
+
+
+class LineOfSightGuidance:
+    """Lookahead-based line-of-sight path following along a trajectory.
+
+    Each call finds the path point closest to the vehicle (a few Newton steps from the previous one,
+    so a path that crosses itself is followed in order). From there:
+    * desired heading = path heading - atan(cross-track error / lookahead);
+    * r_ref = path yaw rate (curvature feed-forward) + k_psi * (desired heading - heading);
+    * u_ref = path speed + k_along * (distance behind schedule), the schedule being the trajectory at t;
+    * z_ref = the trajectory's depth at t.
+    u_ref and r_ref are saturated to the limits.
+    """
+
+    def __init__(self, trajectory: Trajectory, lookahead: float, k_psi: float, limits: VehicleLimits, *,
+                 k_along: float = 0.1):
+        if not (math.isfinite(lookahead) and lookahead > 0.0):
+            raise ConfigError("lookahead", f"must be a positive distance in metres (got {lookahead})")
+        _check_gain("k_psi", k_psi)
+        _check_gain("k_along", k_along)
+        self.trajectory = trajectory
+        self.lookahead = lookahead
+        self.k_psi = k_psi
+        self.k_along = k_along
+        self.limits = limits
+        self._t_path: float | None = None
+
+    def _closest_time(self, own: Pose, t: float) -> float:
+        tau = t if self._t_path is None else self._t_path
+        for _ in range(3):
+            s = self.trajectory.sample(tau)
+            ex, ey = s.x - own.x, s.y - own.y
+            g = ex * s.vx + ey * s.vy
+            curvature_term = ex * s.ax + ey * s.ay
+            slope = s.speed * s.speed + curvature_term
+            if slope <= 1e-9:
+                slope = max(s.speed * s.speed, 1e-9)
+            # Bounded steps: far from the path the Newton step is unreliable.
+            tau -= clamp(g / slope, -2.0, 2.0)
+        tau = max(tau, self.trajectory.t_start)
+        self._t_path = tau
+        return tau
+
+    def command(self, own: Pose, t: float) -> AutopilotCommand:
+        """The command at time t for a vehicle at `own`."""
+        tau = self._closest_time(own, t)
+        s = self.trajectory.sample(tau)
+        _, cross = _path_errors(own, s)
+        psi_d = s.psi - math.atan2(cross, self.lookahead)
+        lim = self.limits
+        r = clamp(s.yaw_rate + self.k_psi * wrap_angle(psi_d - own.psi), -lim.r_max, lim.r_max)
+        u = clamp(s.speed + self.k_along * (t - tau) * s.speed, lim.u_min, lim.u_max)
+        return AutopilotCommand(u, r, self.trajectory.sample(t).z)
+
+    def reset(self) -> None:
+        """Forget the tracked path point (e.g. after the vehicle was moved)."""
+        self._t_path = None

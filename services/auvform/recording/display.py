@@ -1,0 +1,203 @@
+"""Foxglove display messages (ENU) built from NED truth, decimated to a display rate of simulation time.
+
+Poses and transforms of a vehicle come from its own truth alone. The scene draws every vehicle and
+every follower's slot at one display tick, so it needs all vehicles' samples for that tick; truth
+batches of different vehicles arrive in any order, so samples wait in a small buffer until every
+vehicle has reported the tick (or the tick is `SCENE_LAG_S` of simulation time behind the newest one,
+so that a vehicle that stopped reporting does not freeze the scene).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from auvform.analysis.formation import FormationSchedule, slot_position
+from auvform.recording import topics
+from auvform.recording.encode import dumps
+from auvform.recording.frames import ned_euler_to_enu_quaternion, ned_to_enu
+from auvform.recording.schemas import LOG_LEVELS
+
+# A REMUS 100: 1.6 m long, 0.19 m in diameter.
+BODY_LENGTH_M = 1.6
+BODY_DIAMETER_M = 0.19
+SLOT_DIAMETER_M = 0.5
+SCENE_LAG_S = 30.0
+# Tolerance on tick boundaries: 0.1 s ticks do not add up to exact multiples of 0.5 s in binary.
+_TICK_EPS = 1e-6
+
+Json = dict[str, Any]
+Sample = tuple[float, float, float, float, float, float, float]
+"""(t, x, y, z, phi, theta, psi) of one vehicle, NED."""
+
+
+@dataclass(frozen=True, slots=True)
+class DisplayMessage:
+    """One encoded message for a Foxglove display topic."""
+
+    topic: str
+    schema: str
+    log_time_ns: int
+    data: bytes
+
+
+def to_ns(t: float) -> int:
+    """Simulation seconds as integer nanoseconds (MCAP log time)."""
+    return round(t * 1e9)
+
+
+def stamp(t: float) -> Json:
+    """Foxglove time {sec, nsec} of simulation time `t` (s)."""
+    sec, nsec = divmod(to_ns(t), 1_000_000_000)
+    return {"sec": sec, "nsec": nsec}
+
+
+def enu_pose(x: float, y: float, z: float, phi: float, theta: float, psi: float) -> Json:
+    """A foxglove.Pose (ENU position, ENU/FLU orientation) of a NED pose."""
+    e, n, u = ned_to_enu(x, y, z)
+    qx, qy, qz, qw = ned_euler_to_enu_quaternion(phi, theta, psi)
+    return {"position": {"x": e, "y": n, "z": u}, "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}
+
+
+def pose_in_frame(t: float, pose: Json) -> Json:
+    """A foxglove.PoseInFrame in the world frame."""
+    return {"timestamp": stamp(t), "frame_id": topics.WORLD_FRAME, "pose": pose}
+
+
+def frame_transform(t: float, vehicle_id: str, pose: Json) -> Json:
+    """A foxglove.FrameTransform placing the vehicle's frame in the world frame."""
+    return {"timestamp": stamp(t), "parent_frame_id": topics.WORLD_FRAME, "child_frame_id": vehicle_id,
+            "translation": pose["position"], "rotation": pose["orientation"]}
+
+
+def log_entry(t: float, level: str, message: str, name: str) -> Json:
+    """A foxglove.Log; `level` is a foxglove.LogLevel name ("INFO", "WARNING", ...)."""
+    return {"timestamp": stamp(t), "level": LOG_LEVELS[level], "message": message, "name": name,
+            "file": "", "line": 0}
+
+
+def _color(rgb: tuple[float, float, float], alpha: float = 1.0) -> Json:
+    return {"r": rgb[0], "g": rgb[1], "b": rgb[2], "a": alpha}
+
+
+def _entity(entity_id: str, t: float, **primitives: list[Json]) -> Json:
+    entity: Json = {"timestamp": stamp(t), "frame_id": topics.WORLD_FRAME, "id": entity_id,
+                    "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False, "metadata": []}
+    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
+        entity[kind] = primitives.get(kind, [])
+    return entity
+
+
+def vehicle_entity(vehicle_id: str, t: float, pose: Json, rgb: tuple[float, float, float]) -> Json:
+    """A vehicle drawn as a REMUS-sized box with its id as a label."""
+    p = pose["position"]
+    label_pose = {"position": {"x": p["x"], "y": p["y"], "z": p["z"] + 1.0},
+                  "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+    return _entity(
+        vehicle_id, t,
+        cubes=[{"pose": pose, "size": {"x": BODY_LENGTH_M, "y": BODY_DIAMETER_M, "z": BODY_DIAMETER_M},
+                "color": _color(rgb)}],
+        texts=[{"pose": label_pose, "billboard": True, "font_size": 14.0, "scale_invariant": True,
+                "color": _color(rgb), "text": vehicle_id}],
+    )
+
+
+def slot_entity(follower_id: str, t: float, follower: Sample, slot: tuple[float, float, float],
+                rgb: tuple[float, float, float]) -> Json:
+    """A follower's slot as a translucent ball, with a line from the follower to it."""
+    se, sn, su = ned_to_enu(*slot)
+    fe, fn, fu = ned_to_enu(follower[1], follower[2], follower[3])
+    identity = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+    return _entity(
+        f"{follower_id}/slot", t,
+        spheres=[{"pose": {"position": {"x": se, "y": sn, "z": su}, "orientation": identity},
+                  "size": {"x": SLOT_DIAMETER_M, "y": SLOT_DIAMETER_M, "z": SLOT_DIAMETER_M},
+                  "color": _color(rgb, 0.4)}],
+        lines=[{"type": 0, "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": identity},
+                "thickness": 2.0, "scale_invariant": True,
+                "points": [{"x": fe, "y": fn, "z": fu}, {"x": se, "y": sn, "z": su}],
+                "color": _color(rgb, 0.8), "colors": [], "indices": []}],
+    )
+
+
+class DisplayDecimator:
+    """Turns truth batches into decimated pose, transform and scene messages."""
+
+    def __init__(self, vehicle_ids: Sequence[str], rate_hz: float, schedule: FormationSchedule,
+                 colors: Mapping[str, tuple[float, float, float]]) -> None:
+        self.vehicle_ids = list(vehicle_ids)
+        self.rate_hz = rate_hz
+        self.schedule = schedule
+        self.colors = dict(colors)
+        self._next_tick = {vid: 0 for vid in self.vehicle_ids}
+        self._pending: dict[int, dict[str, Sample]] = {}
+        self._newest_tick = -1
+        self._last: dict[str, Sample] = {}
+        self._lag_ticks = max(1, math.ceil(SCENE_LAG_S * rate_hz))
+
+    def add_truth(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
+        """Display messages due for these truth rows of one vehicle (TRUTH_DTYPE, in time order)."""
+        if len(rows) == 0:
+            return []
+        ticks = np.floor(rows["t"] * self.rate_hz + _TICK_EPS).astype(np.int64)
+        nxt = self._next_tick.setdefault(vehicle_id, 0)
+        out: list[DisplayMessage] = []
+        # The first row of each display tick not shown yet.
+        for i in np.flatnonzero(np.diff(ticks, prepend=nxt - 1) > 0).tolist():
+            k = int(ticks[i])
+            if k < nxt:
+                continue
+            nxt = k + 1
+            r = rows[i]
+            sample: Sample = (float(r["t"]), float(r["x"]), float(r["y"]), float(r["z"]),
+                              float(r["phi"]), float(r["theta"]), float(r["psi"]))
+            pose = enu_pose(*sample[1:])
+            t_ns = to_ns(sample[0])
+            out.append(DisplayMessage(topics.pose_topic(vehicle_id), topics.POSE_SCHEMA, t_ns,
+                                      dumps(pose_in_frame(sample[0], pose))))
+            out.append(DisplayMessage(topics.TF_TOPIC, topics.TRANSFORM_SCHEMA, t_ns,
+                                      dumps(frame_transform(sample[0], vehicle_id, pose))))
+            self._pending.setdefault(k, {})[vehicle_id] = sample
+            self._newest_tick = max(self._newest_tick, k)
+        self._next_tick[vehicle_id] = nxt
+        out.extend(self._due_scenes())
+        return out
+
+    def finish(self) -> list[DisplayMessage]:
+        """Scenes of every tick still waiting (at the end of the run)."""
+        return [self._scene(k) for k in sorted(self._pending)]
+
+    def _due_scenes(self) -> list[DisplayMessage]:
+        n = len(self.vehicle_ids)
+        ready = [k for k, samples in self._pending.items()
+                 if len(samples) >= n or k <= self._newest_tick - self._lag_ticks]
+        if not ready:
+            return []
+        # Once a tick is complete, no vehicle reports an earlier one: everything up to it can go.
+        last = max(ready)
+        return [self._scene(k) for k in sorted(self._pending) if k <= last]
+
+    def _scene(self, k: int) -> DisplayMessage:
+        self._last.update(self._pending.pop(k))
+        t = k / self.rate_hz
+        entities = []
+        for vid in self.vehicle_ids:
+            if vid in self._last:
+                entities.append(vehicle_entity(vid, t, enu_pose(*self._last[vid][1:]), self._rgb(vid)))
+        for fid in self.schedule.followers():
+            formation = self.schedule.at(fid, t)
+            if formation is None or fid not in self._last or formation.leader not in self._last:
+                continue
+            _, x, y, z, _, _, psi = self._last[formation.leader]
+            slot = slot_position(x, y, z, psi, formation.l_d, formation.alpha_d, formation.depth_offset)
+            entities.append(slot_entity(fid, t, self._last[fid], (float(slot[0]), float(slot[1]),
+                                                                   float(slot[2])), self._rgb(fid)))
+        return DisplayMessage(topics.SCENE_TOPIC, topics.SCENE_SCHEMA, to_ns(t),
+                              dumps({"deletions": [], "entities": entities}))
+
+    def _rgb(self, vehicle_id: str) -> tuple[float, float, float]:
+        return self.colors.get(vehicle_id, (0.5, 0.5, 0.5))

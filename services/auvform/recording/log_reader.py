@@ -1,0 +1,219 @@
+"""Low-level reading of a run log: the records we need, fast, from complete or damaged files.
+
+With a summary section (a finished file) the chunk indexes of the mcap library's indexed reader say
+where the chunks are. Without one (the writer was killed, or the file was cut) the file is scanned
+record by record and every complete chunk is recovered; the scan stops at the first incomplete record.
+
+Messages are not turned into `mcap` Message objects: the payloads of the wanted channels are sliced
+straight out of each decompressed chunk, which is several times faster for millions of small messages.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TypeVar
+
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Attachment, Channel, Metadata, Schema
+
+from auvform.errors import AuvsimError
+
+MAGIC = b"\x89MCAP0\r\n"
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_CHUNK_HEAD = struct.Struct("<QQQII")  # start time, end time, uncompressed size, crc, compression length
+
+_R = TypeVar("_R")
+
+WantChannel = Callable[[Channel, Schema | None], bool]
+"""Decides from a channel and its schema whether its messages are collected."""
+
+
+@dataclass
+class LogContents:
+    """What was read from a log file."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    messages: dict[int, list[bytes]] = field(default_factory=dict)
+    """Payloads of the wanted channels, by channel id, in file order."""
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    attachments: dict[str, bytes] = field(default_factory=dict)
+    indexed: bool = False
+    """True if read through the summary section (a finished file)."""
+    footer: bool = False
+    """True if the file ends with its footer (the writer finished it)."""
+    chunks: int = 0
+    last_log_time_ns: int = 0
+    problems: list[str] = field(default_factory=list)
+
+
+def _file_bytes(path: Path) -> bytes:
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError:
+        raise AuvsimError(f"{path}: is a directory, not an MCAP run log") from None
+    except FileNotFoundError:
+        raise AuvsimError(f"{path}: no such file") from None
+    except OSError as exc:
+        raise AuvsimError(f"{path}: cannot read: {exc.strerror}") from None
+    if not data:
+        raise AuvsimError(f"{path}: the file is empty, not an MCAP run log")
+    if data[: len(MAGIC)] != MAGIC:
+        raise AuvsimError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
+    return data
+
+
+def _parse(reader: Callable[[ReadDataStream], _R], body: bytes) -> _R:
+    return reader(ReadDataStream(io.BytesIO(body)))
+
+
+class _Collector:
+    """Accumulates records into a LogContents, deciding per channel whether to keep its messages."""
+
+    def __init__(self, want: WantChannel, decode_chunks: bool) -> None:
+        self.out = LogContents()
+        self.want = want
+        self.decode_chunks = decode_chunks
+        self.wanted: set[int] = set()
+
+    def schema(self, s: Schema) -> None:
+        self.out.schemas[s.id] = s
+
+    def channel(self, c: Channel) -> None:
+        self.out.channels[c.id] = c
+        if self.want(c, self.out.schemas.get(c.schema_id)):
+            self.wanted.add(c.id)
+            self.out.messages.setdefault(c.id, [])
+
+    def chunk(self, body: bytes) -> None:
+        """Decompress one Chunk record's body and take in the records inside."""
+        _, end_time, size, crc, clen = _CHUNK_HEAD.unpack_from(body)
+        pos = _CHUNK_HEAD.size
+        compression = bytes(body[pos:pos + clen]).decode()
+        pos += clen
+        (rlen,) = struct.unpack_from("<Q", body, pos)
+        pos += 8
+        raw = body[pos:pos + rlen]
+        if len(raw) != rlen:
+            raise ValueError("chunk shorter than its declared length")
+        if compression == "zstd":
+            data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
+        elif compression == "":
+            data = bytes(raw)
+        else:
+            raise ValueError(f"unsupported chunk compression {compression!r}")
+        if len(data) != size or (crc != 0 and zlib.crc32(data) != crc):
+            raise ValueError("chunk fails its size or CRC check")
+        self._records_in_chunk(data)
+        self.out.chunks += 1
+        self.out.last_log_time_ns = max(self.out.last_log_time_ns, end_time)
+
+    def _records_in_chunk(self, data: bytes) -> None:
+        pos, n = 0, len(data)
+        wanted, messages = self.wanted, self.out.messages
+        head, payload_offset = _RECORD_HEAD, _MESSAGE_HEAD.size
+        message_op = Opcode.MESSAGE
+        while pos < n:
+            op, length = head.unpack_from(data, pos)
+            body = pos + 9
+            pos = body + length
+            if op == message_op:
+                (cid,) = struct.unpack_from("<H", data, body)
+                if cid in wanted:
+                    messages[cid].append(data[body + payload_offset:pos])
+            elif op == Opcode.SCHEMA:
+                self.schema(_parse(Schema.read, data[body:pos]))
+            elif op == Opcode.CHANNEL:
+                self.channel(_parse(Channel.read, data[body:pos]))
+
+
+def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True) -> LogContents:
+    """Read a run log: schemas, channels, metadata, attachments and the wanted channels' payloads.
+
+    Raises AuvsimError for a file that is missing, empty or not MCAP. Damage after the start is not
+    an error: what could be read is returned and `problems` says what was lost.
+    """
+    path = Path(path)
+    data = _file_bytes(path)
+    collector = _Collector(want, decode_chunks)
+    if not _read_indexed(data, collector):
+        collector = _Collector(want, decode_chunks)
+        _read_stream(data, collector)
+    return collector.out
+
+
+def _read_indexed(data: bytes, c: _Collector) -> bool:
+    """Read through the summary section; False if the file has none (or it is unreadable)."""
+    try:
+        reader = SeekingReader(io.BytesIO(data))
+        summary = reader.get_summary()
+        if summary is None:
+            return False
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = {a.name: a.data for a in reader.iter_attachments()}
+    except (McapError, struct.error, ValueError, UnicodeDecodeError):
+        return False
+    c.out.indexed = c.out.footer = True
+    c.out.metadata, c.out.attachments = metadata, attachments
+    for s in summary.schemas.values():
+        c.schema(s)
+    for ch in summary.channels.values():
+        c.channel(ch)
+    if not c.decode_chunks:
+        return True
+    for ci in sorted(summary.chunk_indexes, key=lambda ci: ci.chunk_start_offset):
+        # Chunks whose message index lists none of the wanted channels need not be opened.
+        if ci.message_index_offsets and not c.wanted.intersection(ci.message_index_offsets):
+            continue
+        start = ci.chunk_start_offset + _RECORD_HEAD.size
+        try:
+            c.chunk(data[start:ci.chunk_start_offset + ci.chunk_length])
+        except (ValueError, struct.error, zstandard.ZstdError) as exc:
+            c.out.problems.append(f"chunk at byte {ci.chunk_start_offset} is damaged ({exc}); skipped")
+    return True
+
+
+def _read_stream(data: bytes, c: _Collector) -> None:
+    """Scan records from the start; stop at the footer or at the first incomplete record."""
+    size = len(data)
+    pos = len(MAGIC)
+    while True:
+        if pos + _RECORD_HEAD.size > size:
+            c.out.problems.append(f"the file ends at byte {size} without a footer")
+            return
+        op, length = _RECORD_HEAD.unpack_from(data, pos)
+        body, end = pos + _RECORD_HEAD.size, pos + _RECORD_HEAD.size + length
+        if end > size:
+            c.out.problems.append(f"the file ends inside a record at byte {pos} (of {size}); the rest is lost")
+            return
+        record = data[body:end]
+        try:
+            if op == Opcode.FOOTER:
+                c.out.footer = True
+                return
+            if op == Opcode.CHUNK:
+                if c.decode_chunks:
+                    c.chunk(record)
+            elif op == Opcode.SCHEMA:
+                c.schema(_parse(Schema.read, record))
+            elif op == Opcode.CHANNEL:
+                c.channel(_parse(Channel.read, record))
+            elif op == Opcode.METADATA:
+                m = _parse(Metadata.read, record)
+                c.out.metadata[m.name] = dict(m.metadata)
+            elif op == Opcode.ATTACHMENT:
+                a = _parse(Attachment.read, record)
+                c.out.attachments[a.name] = a.data
+        except (ValueError, struct.error, zstandard.ZstdError, McapError, UnicodeDecodeError) as exc:
+            c.out.problems.append(f"record at byte {pos} is damaged ({exc}); skipped")
+        pos = end

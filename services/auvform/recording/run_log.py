@@ -1,0 +1,377 @@
+"""The MCAP run log: writer, and the run information needed to repeat a run.
+
+One file per run, zstd-compressed chunks, summary section and indexes. Every message's log time and
+publish time are its simulation time in nanoseconds, so the file plays back in simulation time; each
+channel numbers its messages from 0. The file is written in place (no temporary file, no user-space
+buffer), so after a `kill -9` it holds every chunk completed so far: at most one chunk (`chunk_size`
+bytes of messages, or `flush_interval_s` of wall time) is lost.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from auvform import __version__
+from auvform.analysis.formation import FormationSchedule
+from auvform.analysis.style import rgb, vehicle_colors
+from auvform.errors import AuvsimError, ConfigError
+from auvform.messages import (
+    CONTROLLER_DTYPE,
+    MODEM_EVENT_DTYPE,
+    TRUTH_DTYPE,
+    FormationCommand,
+    MessageError,
+    MissionEvent,
+)
+from auvform.recording import topics
+from auvform.recording.display import DisplayDecimator, DisplayMessage, log_entry, to_ns
+from auvform.recording.encode import CONTROLLER_ENCODER, MODEM_ENCODER, TRUTH_ENCODER, RowEncoder, dumps
+from auvform.recording.log_reader import read_log
+from auvform.recording.schemas import SCHEMAS, schema_bytes
+
+if TYPE_CHECKING:
+    from auvform.recording.live import LiveSink
+
+# Large enough for good zstd ratios, small enough that a killed run loses little (about 2 s of a
+# 16-vehicle run at 1000x real time, or 10 s of simulation time of 16 vehicles at 10 Hz).
+DEFAULT_CHUNK_SIZE = 512 * 1024
+DEFAULT_FLUSH_INTERVAL_S = 5.0
+
+_ID_PATTERN = re.compile(r"[A-Za-z0-9_.-]+")
+_WARNING_WORDS = ("lost", "loss", "fault", "fallback", "fail", "timeout", "error", "abort", "interrupt")
+
+
+class MetadataKeys:
+    """Keys of the "auvsim" metadata record (all values are strings)."""
+
+    MISSION_NAME = "mission_name"
+    SEED = "seed"
+    OVERRIDES = "overrides"  # JSON list of "path=value" strings
+    VERSION = "version"
+    COMMIT = "git_commit"
+    CONFIG = "resolved_config"  # JSON of the resolved mission
+    MISSION_FILE = "mission_file"
+    MISSION_TEXT = "mission_text"  # optional: the mission text also travels as the mission.yaml attachment
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleInfo:
+    """A vehicle of the run as the log describes it: id, modem address, role and dynamics model."""
+
+    id: str
+    address: int
+    role: str
+    model: str
+
+    def __post_init__(self) -> None:
+        if not _ID_PATTERN.fullmatch(self.id):
+            raise ConfigError("id", f"must be letters, digits, '_', '.' or '-' (got {self.id!r})")
+        if not 0 <= self.address <= 255:
+            raise ConfigError("address", f"must be in 0..255 (got {self.address})")
+        if self.role not in ("leader", "follower"):
+            raise ConfigError("role", f"must be 'leader' or 'follower' (got {self.role!r})")
+
+
+@dataclass(frozen=True, slots=True)
+class RunInfo:
+    """What a run log records about how the run was made: enough to repeat it."""
+
+    mission_text: str
+    config_json: str
+    seed: int
+    overrides: tuple[str, ...]
+    version: str
+    commit: str
+    mission_name: str = ""
+
+
+class _DirectFile:
+    """A write-only file with no user-space buffer: each write reaches the OS at once.
+
+    The mcap writer hands over whole chunks, so this costs nothing; what it buys is that a killed
+    process leaves every finished chunk in the file instead of losing a Python-side buffer.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self._f = open(path, "wb", buffering=0)  # noqa: SIM115 (closed by RunLogWriter.close)
+
+    def write(self, data: bytes) -> int:
+        view = memoryview(data)
+        done = 0
+        while done < len(view):
+            done += self._f.write(view[done:]) or 0
+        return done
+
+    def tell(self) -> int:
+        return self._f.tell()
+
+    def flush(self) -> None:
+        """Nothing is buffered here."""
+
+    def close(self) -> None:
+        self._f.close()
+
+
+class RunLogWriter:
+    """Writes one run's MCAP log: NED telemetry, mission topics and the Foxglove display topics.
+
+    `metadata` (string to string, see MetadataKeys) becomes the "auvsim" metadata record; each of
+    `attachments` becomes an MCAP attachment (e.g. "mission.yaml"). Display topics (poses, /tf, the
+    scene) are decimated to `display_rate_hz` of simulation time and also go to `live` if given; the
+    writer owns `live` and closes it. Invalid telemetry (unknown vehicle, wrong dtype, bad times)
+    raises MessageError, as for any malformed message. Not thread-safe: call from one thread.
+    """
+
+    def __init__(self, path: Path, vehicles: Sequence[VehicleInfo], *, metadata: Mapping[str, str],
+                 attachments: Mapping[str, bytes] | None = None, display_rate_hz: float = 2.0,
+                 live: LiveSink | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                 flush_interval_s: float | None = DEFAULT_FLUSH_INTERVAL_S) -> None:
+        if not (math.isfinite(display_rate_hz) and display_rate_hz > 0):
+            raise ConfigError("display_rate_hz", f"must be a positive number (got {display_rate_hz})")
+        ids = [v.id for v in vehicles]
+        if len(set(ids)) != len(ids) or len({v.address for v in vehicles}) != len(ids):
+            raise ConfigError("vehicles", f"ids and addresses must be unique (got {ids})")
+        self.path = Path(path)
+        self.vehicles = tuple(vehicles)
+        self._live = live
+        self._flush_interval_s = flush_interval_s
+        self._last_flush = time.monotonic()
+        self._closed = False
+        try:
+            self._file = _DirectFile(self.path)
+        except OSError as exc:
+            raise AuvsimError(f"cannot create the run log {self.path}: {exc.strerror}") from None
+        self._mcap = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._mcap.start(profile="", library=f"auvsim {__version__}")
+        # Metadata and attachments go first, outside the chunks: a truncated file still has them.
+        self._mcap.add_metadata(topics.RUN_METADATA_NAME, {str(k): str(v) for k, v in metadata.items()})
+        self._mcap.add_metadata(topics.VEHICLES_METADATA_NAME,
+                                {"vehicles": json.dumps([asdict(v) for v in self.vehicles])})
+        for name, data in (attachments or {}).items():
+            self._mcap.add_attachment(create_time=time.time_ns(), log_time=0, name=name,
+                                      media_type=_media_type(name), data=bytes(data))
+        self._schema_ids = {name: self._mcap.register_schema(name, topics.SCHEMA_ENCODING, schema_bytes(name))
+                            for name in SCHEMAS}
+        self._channel_ids: dict[str, int] = {}
+        self._sequence: dict[int, int] = {}
+        self._counters: dict[str, int] = {}
+        for v in self.vehicles:
+            for topic, schema in ((topics.truth_topic(v.id), topics.TRUTH_SCHEMA),
+                                  (topics.controller_topic(v.id), topics.CONTROLLER_SCHEMA),
+                                  (topics.modem_topic(v.id), topics.MODEM_SCHEMA),
+                                  (topics.pose_topic(v.id), topics.POSE_SCHEMA)):
+                self._register(topic, schema, {topics.VEHICLE_KEY: v.id})
+        for topic, schema in ((topics.FORMATION_TOPIC, topics.FORMATION_SCHEMA),
+                              (topics.MISSION_EVENTS_TOPIC, topics.MISSION_EVENT_SCHEMA),
+                              (topics.SUMMARY_TOPIC, topics.SUMMARY_SCHEMA),
+                              (topics.TF_TOPIC, topics.TRANSFORM_SCHEMA),
+                              (topics.SCENE_TOPIC, topics.SCENE_SCHEMA),
+                              (topics.LOG_TOPIC, topics.LOG_SCHEMA)):
+            self._register(topic, schema, {})
+        leaders = [v.id for v in self.vehicles if v.role == "leader"]
+        self._schedule = FormationSchedule(leaders[0] if leaders else None)
+        colors = {vid: rgb(c) for vid, c in vehicle_colors(ids).items()}
+        self._display = DisplayDecimator(ids, display_rate_hz, self._schedule, colors)
+        self._last_time_ns = 0
+
+    # --- public API ------------------------------------------------------------------------------
+
+    @property
+    def counters(self) -> dict[str, int]:
+        """Messages written so far, per topic."""
+        return dict(self._counters)
+
+    def write_truth(self, vehicle_id: str, rows: np.ndarray) -> None:
+        """Ground-truth rows (TRUTH_DTYPE) of one vehicle; also feeds the display topics."""
+        rows = self._rows(vehicle_id, rows, TRUTH_DTYPE)
+        self._write_rows(topics.truth_topic(vehicle_id), rows, TRUTH_ENCODER)
+        for msg in self._display.add_truth(vehicle_id, rows):
+            self._write_display(msg)
+        self._maybe_flush()
+
+    def write_controller(self, vehicle_id: str, rows: np.ndarray) -> None:
+        """Controller rows (CONTROLLER_DTYPE) of one vehicle."""
+        rows = self._rows(vehicle_id, rows, CONTROLLER_DTYPE)
+        self._write_rows(topics.controller_topic(vehicle_id), rows, CONTROLLER_ENCODER)
+        self._maybe_flush()
+
+    def write_modem(self, vehicle_id: str, rows: np.ndarray) -> None:
+        """Modem events (MODEM_EVENT_DTYPE) recorded by one vehicle's modem."""
+        rows = self._rows(vehicle_id, rows, MODEM_EVENT_DTYPE)
+        self._write_rows(topics.modem_topic(vehicle_id), rows, MODEM_ENCODER)
+        self._maybe_flush()
+
+    def write_formation_command(self, cmd: FormationCommand) -> None:
+        """A formation command (the initial formation at t=0 included); also logged to /log."""
+        t_ns = self._time_ns(cmd.t)
+        self._write(topics.FORMATION_TOPIC, t_ns, dumps(asdict(cmd)))
+        self._schedule.add(cmd)
+        leader = f", following {cmd.leader}" if cmd.leader else ""
+        label = f" '{cmd.label}'" if cmd.label else ""
+        text = (f"{cmd.follower}: formation{label} l_d={cmd.l_d:g} m alpha_d={math.degrees(cmd.alpha_d):g} deg "
+                f"depth_offset={cmd.depth_offset:g} m{leader}")
+        self._write_display(DisplayMessage(topics.LOG_TOPIC, topics.LOG_SCHEMA, t_ns,
+                                           dumps(log_entry(cmd.t, "INFO", text, "mission"))))
+
+    def write_mission_event(self, ev: MissionEvent) -> None:
+        """A mission event; also logged to /log (as a warning for losses, faults and fallbacks)."""
+        t_ns = self._time_ns(ev.t)
+        self._write(topics.MISSION_EVENTS_TOPIC, t_ns, dumps(asdict(ev)))
+        level = "WARNING" if any(w in ev.kind.lower() for w in _WARNING_WORDS) else "INFO"
+        text = " ".join(part for part in (ev.kind, ev.vehicle, ev.detail) if part)
+        self._write_display(DisplayMessage(topics.LOG_TOPIC, topics.LOG_SCHEMA, t_ns,
+                                           dumps(log_entry(ev.t, level, text, "mission"))))
+
+    def write_summary(self, summary: Mapping[str, Any]) -> None:
+        """The run summary (a JSON object), stamped with the latest simulation time written."""
+        if not isinstance(summary, Mapping):
+            raise TypeError(f"the run summary must be a mapping (got {type(summary).__name__})")
+        self._write(topics.SUMMARY_TOPIC, self._last_time_ns, dumps(dict(summary)))
+
+    def flush(self) -> None:
+        """Close the chunk in progress and hand it to the OS (bounds what a crash can lose)."""
+        self._check_open()
+        self._mcap.flush()
+        self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Write the pending scenes, the summary section and indexes, and close the file (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            for msg in self._display.finish():
+                self._write_display(msg)
+            self._mcap.finish()
+        finally:
+            self._file.close()
+            if self._live is not None:
+                self._live.close()
+
+    def __enter__(self) -> RunLogWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    # --- internals -------------------------------------------------------------------------------
+
+    def _register(self, topic: str, schema: str, metadata: dict[str, str]) -> None:
+        cid = self._mcap.register_channel(topic, topics.MESSAGE_ENCODING, self._schema_ids[schema], metadata)
+        self._channel_ids[topic] = cid
+        self._sequence[cid] = 0
+        self._counters[topic] = 0
+        if self._live is not None and schema.startswith("foxglove."):
+            self._live.advertise(topic, schema, SCHEMAS[schema])
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"the run log {self.path} is closed")
+
+    def _rows(self, vehicle_id: str, rows: np.ndarray, dtype: np.dtype) -> np.ndarray:
+        self._check_open()
+        if topics.truth_topic(vehicle_id) not in self._channel_ids:
+            raise MessageError(f"telemetry of unknown vehicle {vehicle_id!r}")
+        if not isinstance(rows, np.ndarray) or rows.dtype != dtype:
+            raise MessageError(f"telemetry rows of {vehicle_id} have the wrong dtype")
+        t = rows["t"]
+        if not (np.isfinite(t).all() and (t >= 0).all()):
+            raise MessageError(f"telemetry rows of {vehicle_id} have times that are not finite and >= 0")
+        if len(t) > 1 and (np.diff(t) < 0).any():
+            rows = rows[np.argsort(t, kind="stable")]
+        return rows
+
+    def _time_ns(self, t: float) -> int:
+        self._check_open()
+        if not (math.isfinite(t) and t >= 0):
+            raise MessageError(f"simulation time {t} is not finite and >= 0")
+        return to_ns(t)
+
+    def _write_rows(self, topic: str, rows: np.ndarray, encoder: RowEncoder) -> None:
+        times = np.rint(rows["t"] * 1e9).astype(np.int64).tolist()
+        cid = self._channel_ids[topic]
+        seq = self._sequence[cid]
+        add = self._mcap.add_message
+        for t_ns, data in zip(times, encoder.encode(rows), strict=True):
+            add(cid, t_ns, data, t_ns, seq)
+            seq += 1
+        self._sequence[cid] = seq
+        self._counters[topic] += len(times)
+        if times:
+            self._last_time_ns = max(self._last_time_ns, max(times))
+
+    def _write(self, topic: str, t_ns: int, data: bytes) -> None:
+        cid = self._channel_ids[topic]
+        self._mcap.add_message(cid, t_ns, data, t_ns, self._sequence[cid])
+        self._sequence[cid] += 1
+        self._counters[topic] += 1
+        self._last_time_ns = max(self._last_time_ns, t_ns)
+
+    def _write_display(self, msg: DisplayMessage) -> None:
+        self._write(msg.topic, msg.log_time_ns, msg.data)
+        if self._live is not None:
+            self._live.publish(msg.topic, msg.data, msg.log_time_ns)
+            if msg.topic == topics.SCENE_TOPIC:
+                self._live.broadcast_time(msg.log_time_ns)
+
+    def _maybe_flush(self) -> None:
+        if self._flush_interval_s is not None and time.monotonic() - self._last_flush > self._flush_interval_s:
+            self.flush()
+
+
+def _media_type(name: str) -> str:
+    suffix = Path(name).suffix.lower()
+    return {".yaml": "application/yaml", ".yml": "application/yaml", ".json": "application/json",
+            ".txt": "text/plain"}.get(suffix, "application/octet-stream")
+
+
+def read_run_info(path: Path) -> RunInfo:
+    """The run information recorded in a run log (works on truncated logs too).
+
+    Raises AuvsimError if the file is not an MCAP run log written by auvsim.
+    """
+    contents = read_log(Path(path), lambda channel, schema: False, decode_chunks=False)
+    try:
+        info = run_info_from(contents.metadata, contents.attachments)
+    except AuvsimError as exc:
+        raise AuvsimError(f"{path}: {exc}") from None
+    if info is None:
+        raise AuvsimError(f"{path}: no '{topics.RUN_METADATA_NAME}' metadata: not a run log written by auvsim")
+    return info
+
+
+def run_info_from(metadata: Mapping[str, Mapping[str, str]], attachments: Mapping[str, bytes]) -> RunInfo | None:
+    """RunInfo from a log's metadata records and attachments; None without an "auvsim" record.
+
+    Raises AuvsimError if the record is there but its seed or overrides are malformed.
+    """
+    meta = metadata.get(topics.RUN_METADATA_NAME)
+    if meta is None:
+        return None
+    attachment = attachments.get(topics.MISSION_ATTACHMENT)
+    text = attachment.decode("utf-8", errors="replace") if attachment else meta.get(MetadataKeys.MISSION_TEXT, "")
+    try:
+        seed = int(meta.get(MetadataKeys.SEED, ""))
+    except ValueError:
+        raise AuvsimError(f"the recorded seed {meta.get(MetadataKeys.SEED)!r} is not an integer") from None
+    try:
+        overrides = json.loads(meta.get(MetadataKeys.OVERRIDES, "[]"))
+    except json.JSONDecodeError:
+        overrides = None
+    if not (isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)):
+        raise AuvsimError("the recorded overrides are not a JSON list of strings")
+    return RunInfo(mission_text=text, config_json=meta.get(MetadataKeys.CONFIG, ""), seed=seed,
+                   overrides=tuple(overrides), version=meta.get(MetadataKeys.VERSION, ""),
+                   commit=meta.get(MetadataKeys.COMMIT, ""), mission_name=meta.get(MetadataKeys.MISSION_NAME, ""))

@@ -1,0 +1,279 @@
+"""The JSON Schemas registered in a run log: ours (NED data) and Foxglove's display types.
+
+Ours follow JSON Schema draft 2020-12. Non-finite floats are written as null, so every float field
+admits null. The Foxglove schemas mirror the JSON Schemas Foxglove publishes for its well-known types
+(foxglove-sdk `schemas/jsonschema/*.json`), without the optional `message_id` and `lineage` fields,
+which we never write.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from auvform.messages import CONTROLLER_DTYPE, TRUTH_DTYPE, ControllerMode, DropReason, ModemEventKind
+from auvform.recording import topics
+
+Schema = dict[str, Any]
+
+_DRAFT = "https://json-schema.org/draft/2020-12/schema"
+
+_UNITS = {
+    "t": "simulation time (s)",
+    "x": "north (m, NED)", "y": "east (m, NED)", "z": "depth (m, NED, down positive)",
+    "phi": "roll (rad)", "theta": "pitch (rad)", "psi": "yaw from north, clockwise (rad)",
+    "u": "surge (m/s)", "v": "sway (m/s)", "w": "heave (m/s)",
+    "p": "roll rate (rad/s)", "q": "pitch rate (rad/s)", "r": "yaw rate (rad/s)",
+    "rudder": "rudder angle (rad)", "stern": "stern plane angle (rad)", "rpm": "propeller speed (rpm)",
+    "u_ref": "commanded surge (m/s)", "r_ref": "commanded yaw rate (rad/s)", "z_ref": "commanded depth (m)",
+    "est_x": "estimated leader north (m)", "est_y": "estimated leader east (m)",
+    "est_z": "estimated leader depth (m)", "est_psi": "estimated leader yaw (rad)",
+    "est_age": "age of the newest leader sample (s)",
+    "des_x": "desired point north (m)", "des_y": "desired point east (m)", "des_z": "desired depth (m)",
+    "drv_x": "driven point north (m)", "drv_y": "driven point east (m)",
+    "d_driven": "distance to the driven point (m)", "d_desired": "distance to the desired point (m)",
+    "psi_driven": "bearing of the driven point (rad)", "psi_desired": "bearing of the desired point (rad)",
+    "l_d": "formation distance (m)", "alpha_d": "formation angle (rad)",
+}
+
+
+def _float(name: str) -> Schema:
+    return {"type": ["number", "null"], "description": _UNITS.get(name, name)}
+
+
+def _object(title: str, description: str, properties: dict[str, Schema]) -> Schema:
+    return {
+        "$schema": _DRAFT,
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": properties,
+        "required": list(properties),
+        "additionalProperties": False,
+    }
+
+
+def _truth() -> Schema:
+    return _object(topics.TRUTH_SCHEMA, "Ground truth of one vehicle at one control tick (NED, SI units).",
+                   {name: _float(name) for name in TRUTH_DTYPE.names})
+
+
+def _controller() -> Schema:
+    props: dict[str, Schema] = {}
+    for name in CONTROLLER_DTYPE.names:
+        if name == "leader":
+            props[name] = {"type": "integer", "description": "modem address of the leader (-1: none)"}
+        elif name == "mode":
+            props[name] = {"enum": list(ControllerMode.NAMES.values()),
+                           "description": "what the controller could do at this tick"}
+        else:
+            props[name] = _float(name)
+    return _object(topics.CONTROLLER_SCHEMA, "A follower controller's own view at one control tick.", props)
+
+
+def _modem() -> Schema:
+    return _object(topics.MODEM_SCHEMA, "One modem event: a transmission, a delivery or a drop.", {
+        "t": {"type": "number", "description": "event time: start of transmission, delivery or drop (s)"},
+        "kind": {"enum": list(ModemEventKind.NAMES.values())},
+        "reason": {"enum": list(DropReason.NAMES.values()), "description": "why a frame was dropped"},
+        "sender": {"type": "integer", "description": "modem address of the sender"},
+        "receiver": {"type": "integer", "description": "modem address of the receiver (-1: broadcast)"},
+        "seq": {"type": "integer", "minimum": 0, "description": "sender's frame counter"},
+        "t_tx": {"type": "number", "description": "time of transmission (s)"},
+        "latency": {"type": ["number", "null"], "description": "delivery time - t_tx (s); null unless delivered"},
+        "airtime": {"type": ["number", "null"], "description": "frame duration on the channel (s)"},
+    })
+
+
+def _formation() -> Schema:
+    return _object(topics.FORMATION_SCHEMA, "A formation change for one follower, effective from t.", {
+        "t": {"type": "number", "description": "effective simulation time (s)"},
+        "follower": {"type": "string"},
+        "l_d": {"type": "number", "description": "formation distance (m)"},
+        "alpha_d": {"type": "number", "description": "formation angle from the leader's heading (rad)"},
+        "depth_offset": {"type": "number", "description": "depth below the leader (m)"},
+        "leader": {"type": ["string", "null"], "description": "vehicle to follow (null: unchanged)"},
+        "label": {"type": "string"},
+    })
+
+
+def _mission_event() -> Schema:
+    return _object(topics.MISSION_EVENT_SCHEMA, "Something the mission service observed or did.", {
+        "t": {"type": "number", "description": "simulation time (s)"},
+        "kind": {"type": "string"},
+        "vehicle": {"type": "string"},
+        "detail": {"type": "string"},
+        "wall_time": {"type": "number", "description": "wall-clock time (s since the epoch)"},
+    })
+
+
+def _summary() -> Schema:
+    return {"$schema": _DRAFT, "title": topics.SUMMARY_SCHEMA, "description": "The run summary.",
+            "type": "object"}
+
+
+# --- Foxglove building blocks (names and fields as in Foxglove's published schemas) ---------------
+
+def _time(description: str) -> Schema:
+    return {"type": "object", "title": "time", "description": description, "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    }}
+
+
+def _duration(description: str) -> Schema:
+    return {"type": "object", "title": "duration", "description": description, "properties": {
+        "sec": {"type": "integer"},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    }}
+
+
+def _numbers(title: str, description: str, names: str) -> Schema:
+    return {"title": title, "description": description, "type": "object",
+            "properties": {n: {"type": "number"} for n in names}, "required": list(names)}
+
+
+def _vector3(description: str) -> Schema:
+    return _numbers("foxglove.Vector3", description, "xyz")
+
+
+def _quaternion(description: str) -> Schema:
+    return _numbers("foxglove.Quaternion", description, "xyzw")
+
+
+def _color(description: str) -> Schema:
+    return _numbers("foxglove.Color", description, "rgba")
+
+
+def _pose(description: str) -> Schema:
+    return {"title": "foxglove.Pose", "description": description, "type": "object",
+            "properties": {"position": _vector3("Point denoting position in 3D space"),
+                           "orientation": _quaternion("Quaternion denoting orientation in 3D space")},
+            "required": ["position", "orientation"]}
+
+
+def _primitive(title: str, properties: dict[str, Schema]) -> Schema:
+    return {"type": "array",
+            "items": {"title": title, "type": "object", "properties": properties, "required": list(properties)}}
+
+
+def _point3_list() -> Schema:
+    return {"type": "array", "items": _numbers("foxglove.Point3", "A point in 3D space", "xyz")}
+
+
+def _index_list() -> Schema:
+    return {"type": "array", "items": {"type": "integer", "minimum": 0}}
+
+
+def _enum(title: str, values: dict[str, int]) -> Schema:
+    return {"title": title, "oneOf": [{"title": k, "const": v} for k, v in values.items()]}
+
+
+def _pose_in_frame() -> Schema:
+    return {"title": topics.POSE_SCHEMA, "description": "A timestamped pose for an object or reference frame",
+            "type": "object", "properties": {
+                "timestamp": _time("Timestamp of pose"),
+                "frame_id": {"type": "string", "description": "Frame of reference for pose"},
+                "pose": _pose("Pose in 3D space"),
+            }, "required": ["timestamp", "frame_id", "pose"]}
+
+
+def _frame_transform() -> Schema:
+    return {"title": topics.TRANSFORM_SCHEMA, "description": "A transform between two reference frames",
+            "type": "object", "properties": {
+                "timestamp": _time("Timestamp of transform"),
+                "parent_frame_id": {"type": "string"},
+                "child_frame_id": {"type": "string"},
+                "translation": _vector3("Position of the child frame's origin in the parent frame"),
+                "rotation": _quaternion("Orientation of the child frame in the parent frame"),
+            }, "required": ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"]}
+
+
+def _scene_entity() -> Schema:
+    pose = _pose("Pose of the primitive")
+    color = _color("Color")
+    props: dict[str, Schema] = {
+        "timestamp": _time("Timestamp of the entity"),
+        "frame_id": {"type": "string"},
+        "id": {"type": "string"},
+        "lifetime": _duration("Zero: the entity stays until replaced or deleted"),
+        "frame_locked": {"type": "boolean"},
+        "metadata": {"type": "array", "items": {
+            "title": "foxglove.KeyValuePair", "type": "object",
+            "properties": {"key": {"type": "string"}, "value": {"type": "string"}},
+            "required": ["key", "value"]}},
+        "arrows": _primitive("foxglove.ArrowPrimitive", {
+            "pose": pose, "shaft_length": {"type": "number"}, "shaft_diameter": {"type": "number"},
+            "head_length": {"type": "number"}, "head_diameter": {"type": "number"}, "color": color}),
+        "cubes": _primitive("foxglove.CubePrimitive", {
+            "pose": pose, "size": _vector3("Size along each axis"), "color": color}),
+        "spheres": _primitive("foxglove.SpherePrimitive", {
+            "pose": pose, "size": _vector3("Diameter along each axis"), "color": color}),
+        "cylinders": _primitive("foxglove.CylinderPrimitive", {
+            "pose": pose, "size": _vector3("Size of the bounding box"), "bottom_scale": {"type": "number"},
+            "top_scale": {"type": "number"}, "color": color}),
+        "lines": _primitive("foxglove.LinePrimitive", {
+            "type": _enum("foxglove.LineType", {"LINE_STRIP": 0, "LINE_LOOP": 1, "LINE_LIST": 2}),
+            "pose": pose, "thickness": {"type": "number"}, "scale_invariant": {"type": "boolean"},
+            "points": _point3_list(), "color": color, "colors": {"type": "array", "items": color},
+            "indices": _index_list()}),
+        "triangles": _primitive("foxglove.TriangleListPrimitive", {
+            "pose": pose, "points": _point3_list(), "color": color,
+            "colors": {"type": "array", "items": color}, "indices": _index_list()}),
+        "texts": _primitive("foxglove.TextPrimitive", {
+            "pose": pose, "billboard": {"type": "boolean"}, "font_size": {"type": "number"},
+            "scale_invariant": {"type": "boolean"}, "color": color, "text": {"type": "string"}}),
+        "models": _primitive("foxglove.ModelPrimitive", {
+            "pose": pose, "scale": _vector3("Scale factor"), "color": color,
+            "override_color": {"type": "boolean"}, "url": {"type": "string"},
+            "media_type": {"type": "string"}, "data": {"type": "string", "contentEncoding": "base64"}}),
+    }
+    return {"title": "foxglove.SceneEntity", "type": "object", "properties": props, "required": list(props)}
+
+
+def _scene_update() -> Schema:
+    deletion = {"title": "foxglove.SceneEntityDeletion", "type": "object", "properties": {
+        "timestamp": _time("Only matching entities earlier than this are deleted"),
+        "type": _enum("foxglove.SceneEntityDeletionType", {"MATCHING_ID": 0, "ALL": 1}),
+        "id": {"type": "string"},
+    }, "required": ["timestamp", "type", "id"]}
+    return {"title": topics.SCENE_SCHEMA, "description": "An update to the entities displayed in a 3D scene",
+            "type": "object", "properties": {
+                "deletions": {"type": "array", "items": deletion},
+                "entities": {"type": "array", "items": _scene_entity()},
+            }, "required": ["deletions", "entities"]}
+
+
+LOG_LEVELS = {"UNKNOWN": 0, "DEBUG": 1, "INFO": 2, "WARNING": 3, "ERROR": 4, "FATAL": 5}
+"""foxglove.LogLevel values."""
+
+
+def _log() -> Schema:
+    return {"title": topics.LOG_SCHEMA, "description": "A log message", "type": "object", "properties": {
+        "timestamp": _time("Timestamp of log message"),
+        "level": _enum("foxglove.LogLevel", LOG_LEVELS),
+        "message": {"type": "string"},
+        "name": {"type": "string", "description": "Process or node name"},
+        "file": {"type": "string"},
+        "line": {"type": "integer", "minimum": 0},
+    }, "required": ["timestamp", "level", "message", "name", "file", "line"]}
+
+
+SCHEMAS: dict[str, Schema] = {
+    topics.TRUTH_SCHEMA: _truth(),
+    topics.CONTROLLER_SCHEMA: _controller(),
+    topics.MODEM_SCHEMA: _modem(),
+    topics.FORMATION_SCHEMA: _formation(),
+    topics.MISSION_EVENT_SCHEMA: _mission_event(),
+    topics.SUMMARY_SCHEMA: _summary(),
+    topics.POSE_SCHEMA: _pose_in_frame(),
+    topics.TRANSFORM_SCHEMA: _frame_transform(),
+    topics.SCENE_SCHEMA: _scene_update(),
+    topics.LOG_SCHEMA: _log(),
+}
+"""Every schema of a run log, by schema name."""
+
+
+def schema_bytes(name: str) -> bytes:
+    """The schema as the bytes stored in the MCAP Schema record."""
+    return json.dumps(SCHEMAS[name], separators=(",", ":")).encode()

@@ -1,0 +1,381 @@
+"""Run a vehicle FMU in-process with fmpy, with a per-tick path that calls the FMU's C functions directly.
+
+fmpy loads the FMU and walks it through instantiation and initialization; after that, ``set_inputs``,
+``step`` and the output readers call ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal`` through ctypes with
+value-reference and value arrays built once, so a control tick converts no Python lists.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import threading
+import weakref
+import zipfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from auvform.errors import FmuError
+from auvform.state import Actuators, BodyVelocity, Pose
+
+POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
+VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
+ACTUATOR_NAMES: tuple[str, ...] = ("rudder", "stern", "rpm")
+# Layout of the array filled by FmuVehicle.read_outputs.
+OUTPUT_FIELDS: tuple[str, ...] = ("t", *POSE_NAMES, *VELOCITY_NAMES, *ACTUATOR_NAMES)
+
+_FMI2_OK, _FMI2_WARNING, _FMI2_ERROR = 0, 1, 3
+_FMI2_LAST_SUCCESSFUL_TIME = 2
+_STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
+
+# fmpy changes the process-wide working directory while it loads a shared library.
+_LOAD_LOCK = threading.Lock()
+_NO_PARAMETERS: Mapping[str, float] = MappingProxyType({})
+
+_c_uint_p = ctypes.POINTER(ctypes.c_uint)
+_c_double_p = ctypes.POINTER(ctypes.c_double)
+_c_int_p = ctypes.POINTER(ctypes.c_int)
+
+
+def _c_function(dll: ctypes.CDLL, name: str, restype: Any, *argtypes: Any) -> Any:
+    """A fresh ctypes function object, so fmpy's own argtypes on the shared one do not matter."""
+    function = dll._FuncPtr((name, dll))
+    function.restype = restype
+    function.argtypes = argtypes
+    return function
+
+
+def _check_archive(path: Path) -> None:
+    if not path.is_file():
+        raise FmuError(f"FMU not found: {path}")
+    if not zipfile.is_zipfile(path):
+        raise FmuError(f"{path} is not an FMU: it is not a zip archive")
+    with zipfile.ZipFile(path) as archive:
+        if "modelDescription.xml" not in archive.namelist():
+            raise FmuError(f"{path} is not an FMU: the archive has no modelDescription.xml")
+
+
+class FmuVehicle:
+    """One FMI 2.0 co-simulation vehicle FMU (Remus100, Unicycle, ...) stepped from Python.
+
+    ``parameters`` maps variable names to values and is applied at every (re)initialization;
+    ``input_names`` fixes the order of the values passed to ``set_inputs``.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        parameters: Mapping[str, float] = _NO_PARAMETERS,
+        *,
+        instance_name: str = "vehicle",
+        start_time: float = 0.0,
+        input_names: Sequence[str] = ("u_ref", "r_ref", "z_ref"),
+    ) -> None:
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.path = Path(path)
+        self.instance_name = instance_name
+        self.start_time = float(start_time)
+        self._parameters = dict(parameters)
+        self._messages: list[str] = []
+        self._slave: Any = None
+        self._state = ctypes.c_void_p()
+        _check_archive(self.path)
+
+        with _LOAD_LOCK:
+            try:
+                self.model_description = read_model_description(str(self.path))
+            except Exception as exc:
+                raise FmuError(f"{self.path}: cannot read modelDescription.xml: {exc}") from exc
+            if self.model_description.coSimulation is None:
+                raise FmuError(f"{self.path} is not a co-simulation FMU")
+            self.model_identifier: str = self.model_description.coSimulation.modelIdentifier
+            try:
+                unzip_dir = extract(str(self.path))
+            except Exception as exc:
+                raise FmuError(f"{self.path}: cannot extract the FMU: {exc}") from exc
+            self._cleanup = weakref.finalize(self, shutil.rmtree, unzip_dir, True)
+            try:
+                self._slave = FMU2Slave(
+                    guid=self.model_description.guid,
+                    unzipDirectory=unzip_dir,
+                    modelIdentifier=self.model_identifier,
+                    instanceName=instance_name,
+                )
+            except Exception as exc:
+                self._cleanup()
+                raise FmuError(f"{self.path}: cannot load the {self.model_identifier} binary: {exc}") from exc
+
+        try:
+            self._prepare(input_names)
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------------------------------
+    # Setup
+
+    def _prepare(self, input_names: Sequence[str]) -> None:
+        """Index the variables, bind the C functions, instantiate and initialize."""
+        self._variables = {v.name: v for v in self.model_description.modelVariables}
+        self._check_parameters()
+        self._bind_functions()
+        self._input_vrs, self._input_values = self._input_arrays(input_names)
+        self.input_names: tuple[str, ...] = tuple(input_names)
+        self._pose_vrs, self._pose_values = self._output_arrays(POSE_NAMES, required=True)
+        self._velocity_vrs, self._velocity_values = self._output_arrays(VELOCITY_NAMES, required=True)
+        self._has_actuators = all(name in self._variables for name in ACTUATOR_NAMES)
+        if self._has_actuators:
+            self._actuator_vrs, self._actuator_values = self._output_arrays(ACTUATOR_NAMES, required=True)
+        all_names = POSE_NAMES + VELOCITY_NAMES + (ACTUATOR_NAMES if self._has_actuators else ())
+        self._all_vrs, _ = self._output_arrays(all_names, required=True)
+        self._n_all = len(all_names)
+
+        # The callbacks must outlive the instance: keep references on self.
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            self._slave.instantiate(callbacks=self._callbacks)
+        except Exception as exc:
+            raise self._error("fmi2Instantiate", detail=str(exc)) from exc
+        self._component = ctypes.c_void_p(self._slave.component)
+        self._initialize()
+
+    def _log(self, _env: Any, _name: bytes, status: int, _category: bytes, message: bytes) -> None:
+        # The FMUs hand over finished text with '%' doubled (they cannot assume a formatting logger).
+        text = message.decode("utf-8", "replace").replace("%%", "%")
+        self._messages.append(f"[{_STATUS_NAMES[status] if 0 <= status < 6 else status}] {text}")
+
+    def _error(self, function: str, status: int | None = None, detail: str = "") -> FmuError:
+        parts = [f"{self.model_identifier} ({self.instance_name}): {function} failed"]
+        if status is not None:
+            parts[0] += f" with status {_STATUS_NAMES[status] if 0 <= status < 6 else status}"
+        logged = "; ".join(self._messages)
+        self._messages.clear()
+        if logged:
+            parts.append(logged)
+        elif detail:
+            parts.append(detail)
+        return FmuError(": ".join(parts))
+
+    def _check_parameters(self) -> None:
+        valid = sorted(n for n, v in self._variables.items() if v.causality == "parameter")
+        for name, value in self._parameters.items():
+            variable = self._variables.get(name)
+            if variable is None or variable.causality != "parameter":
+                raise FmuError(
+                    f"{self.model_identifier}: unknown parameter {name!r}; valid parameters: {', '.join(valid)}"
+                )
+            if variable.type == "Integer" and float(value) != int(value):
+                raise FmuError(f"{self.model_identifier}: parameter {name!r} is an Integer (got {value!r})")
+
+    def _bind_functions(self) -> None:
+        dll = self._slave.dll
+        c_int, c_void_p, c_double, c_size_t = ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
+        self._set_real = _c_function(dll, "fmi2SetReal", c_int, c_void_p, _c_uint_p, c_size_t, _c_double_p)
+        self._get_real = _c_function(dll, "fmi2GetReal", c_int, c_void_p, _c_uint_p, c_size_t, _c_double_p)
+        self._set_integer = _c_function(dll, "fmi2SetInteger", c_int, c_void_p, _c_uint_p, c_size_t, _c_int_p)
+        self._do_step = _c_function(dll, "fmi2DoStep", c_int, c_void_p, c_double, c_double, c_int)
+        self._reset = _c_function(dll, "fmi2Reset", c_int, c_void_p)
+        self._get_real_status = _c_function(dll, "fmi2GetRealStatus", c_int, c_void_p, c_int, _c_double_p)
+        state_p = ctypes.POINTER(c_void_p)
+        self._get_fmu_state = _c_function(dll, "fmi2GetFMUstate", c_int, c_void_p, state_p)
+        self._set_fmu_state = _c_function(dll, "fmi2SetFMUstate", c_int, c_void_p, c_void_p)
+        self._free_fmu_state = _c_function(dll, "fmi2FreeFMUstate", c_int, c_void_p, state_p)
+        self._state_size = _c_function(
+            dll, "fmi2SerializedFMUstateSize", c_int, c_void_p, c_void_p, ctypes.POINTER(c_size_t)
+        )
+        self._serialize = _c_function(
+            dll, "fmi2SerializeFMUstate", c_int, c_void_p, c_void_p, ctypes.c_char_p, c_size_t
+        )
+        self._deserialize = _c_function(
+            dll, "fmi2DeSerializeFMUstate", c_int, c_void_p, ctypes.c_char_p, c_size_t, state_p
+        )
+
+    def _input_arrays(self, names: Sequence[str]) -> tuple[Any, Any]:
+        inputs = sorted(n for n, v in self._variables.items() if v.causality == "input")
+        for name in names:
+            variable = self._variables.get(name)
+            if variable is None or variable.causality != "input" or variable.type != "Real":
+                raise FmuError(
+                    f"{self.model_identifier}: {name!r} is not a Real input; inputs: {', '.join(inputs)}"
+                )
+        vrs = (ctypes.c_uint * len(names))(*(self._variables[n].valueReference for n in names))
+        return vrs, (ctypes.c_double * len(names))()
+
+    def _output_arrays(self, names: Sequence[str], *, required: bool) -> tuple[Any, Any]:
+        missing = [n for n in names if n not in self._variables]
+        if missing and required:
+            raise FmuError(f"{self.path} is not a vehicle FMU: it lacks the outputs {', '.join(missing)}")
+        vrs = (ctypes.c_uint * len(names))(*(self._variables[n].valueReference for n in names))
+        return vrs, (ctypes.c_double * len(names))()
+
+    def _initialize(self) -> None:
+        """Apply the parameters and run the FMU through initialization (after instantiate or reset)."""
+        slave = self._slave
+        for name, value in self._parameters.items():
+            variable = self._variables[name]
+            vr = (ctypes.c_uint * 1)(variable.valueReference)
+            if variable.type == "Integer":
+                status = self._set_integer(self._component, vr, 1, (ctypes.c_int * 1)(int(value)))
+            else:
+                status = self._set_real(self._component, vr, 1, (ctypes.c_double * 1)(float(value)))
+            if status > _FMI2_WARNING:
+                raise self._error(f"setting {name} = {value!r}", status)
+        for function, call in (
+            ("fmi2SetupExperiment", lambda: slave.setupExperiment(startTime=self.start_time)),
+            ("fmi2EnterInitializationMode", slave.enterInitializationMode),
+            ("fmi2ExitInitializationMode", slave.exitInitializationMode),
+        ):
+            try:
+                call()
+            except Exception as exc:
+                raise self._error(function, detail=str(exc)) from exc
+        self._time = self.start_time
+
+    # ------------------------------------------------------------------------------------------
+    # Per-tick API
+
+    @property
+    def time(self) -> float:
+        """Simulation time of the FMU (s)."""
+        return self._time
+
+    @property
+    def has_actuators(self) -> bool:
+        """Whether the FMU reports rudder, stern-plane and propeller states."""
+        return self._has_actuators
+
+    def set_inputs(self, *values: float) -> None:
+        """Set the inputs, in ``input_names`` order; a NaN or infinite value raises FmuError."""
+        buffer = self._input_values
+        if len(values) != len(buffer):
+            raise FmuError(f"set_inputs expects {len(buffer)} values ({', '.join(self.input_names)})")
+        for i, value in enumerate(values):
+            buffer[i] = value
+        status = self._set_real(self._component, self._input_vrs, len(buffer), buffer)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2SetReal", status)
+
+    def step(self, dt: float) -> None:
+        """Advance the FMU by ``dt`` seconds from its current time."""
+        status = self._do_step(self._component, self._time, dt, 0)
+        if status > _FMI2_WARNING:
+            raise self._error(f"fmi2DoStep(t={self._time}, dt={dt})", status)
+        # The FMU computes its time the same way (t + dt), so both stay bit-identical.
+        self._time += dt
+
+    def _read(self, vrs: Any, values: Any) -> Any:
+        status = self._get_real(self._component, vrs, len(values), values)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2GetReal", status)
+        return values
+
+    def pose(self) -> Pose:
+        """The current NED pose."""
+        x, y, z, phi, theta, psi = self._read(self._pose_vrs, self._pose_values)
+        return Pose(t=self._time, x=x, y=y, z=z, psi=psi, phi=phi, theta=theta)
+
+    def velocity(self) -> BodyVelocity:
+        """The current body-frame velocity."""
+        u, v, w, p, q, r = self._read(self._velocity_vrs, self._velocity_values)
+        return BodyVelocity(u=u, v=v, w=w, p=p, q=q, r=r)
+
+    def actuators(self) -> Actuators:
+        """The actual actuator states (all zero for FMUs without actuators)."""
+        if not self._has_actuators:
+            return Actuators()
+        rudder, stern, rpm = self._read(self._actuator_vrs, self._actuator_values)
+        return Actuators(rudder=rudder, stern=stern, rpm=rpm)
+
+    def read_outputs(self, out: Any) -> None:
+        """Fill ``out`` (a writable buffer of 16 float64, e.g. a numpy array) in OUTPUT_FIELDS order."""
+        view = (ctypes.c_double * len(OUTPUT_FIELDS)).from_buffer(out)
+        view[0] = self._time
+        target = ctypes.cast(ctypes.byref(view, ctypes.sizeof(ctypes.c_double)), _c_double_p)
+        status = self._get_real(self._component, self._all_vrs, self._n_all, target)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2GetReal", status)
+        for i in range(1 + self._n_all, len(OUTPUT_FIELDS)):
+            view[i] = 0.0
+
+    # ------------------------------------------------------------------------------------------
+    # State, reset, life cycle
+
+    def get_state(self) -> bytes:
+        """The complete FMU state, serialized (restore it with ``set_state``)."""
+        component = self._component
+        status = self._get_fmu_state(component, ctypes.byref(self._state))
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2GetFMUstate", status)
+        size = ctypes.c_size_t()
+        status = self._state_size(component, self._state, ctypes.byref(size))
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2SerializedFMUstateSize", status)
+        buffer = ctypes.create_string_buffer(size.value)
+        status = self._serialize(component, self._state, buffer, size.value)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2SerializeFMUstate", status)
+        return buffer.raw
+
+    def set_state(self, data: bytes) -> None:
+        """Restore a state returned by ``get_state`` (time included)."""
+        component = self._component
+        size = ctypes.c_size_t()
+        status = self._state_size(component, self._state, ctypes.byref(size))
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2SerializedFMUstateSize", status)
+        if len(data) != size.value:
+            raise FmuError(
+                f"{self.model_identifier}: a serialized state has {size.value} bytes, got {len(data)}"
+            )
+        status = self._deserialize(component, bytes(data), len(data), ctypes.byref(self._state))
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2DeSerializeFMUstate", status)
+        status = self._set_fmu_state(component, self._state)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2SetFMUstate", status)
+        time = ctypes.c_double()
+        status = self._get_real_status(component, _FMI2_LAST_SUCCESSFUL_TIME, ctypes.byref(time))
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2GetRealStatus", status)
+        self._time = time.value
+
+    def reset(self) -> None:
+        """Return to the initial state: fmi2Reset, then the parameters and initialization again."""
+        status = self._reset(self._component)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2Reset", status)
+        self._messages.clear()
+        self._initialize()
+
+    def close(self) -> None:
+        """Free the FMU instance and delete its extracted files; safe to call twice."""
+        slave, self._slave = self._slave, None
+        if slave is not None and slave.component is not None:
+            if self._state.value is not None:
+                self._free_fmu_state(slave.component, ctypes.byref(self._state))
+            slave.fmi2FreeInstance(slave.component)
+            slave.component = None
+        if slave is not None:
+            slave.freeLibrary()
+        self._cleanup()
+
+    def __enter__(self) -> FmuVehicle:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
