@@ -22,6 +22,7 @@ vehicles:
     initial: {x: -3, y: 12, z: 10, psi: 0, u: 1.5}
     formation: {l_d: 10, alpha_d: pi/2}
     estimator: {kind: paper}
+    controller: {kind: lalpha, kv: 1, kw: 10, horizon_s: 5}
   - id: f2
     role: follower
     model: Remus100
@@ -29,6 +30,7 @@ vehicles:
     initial: {x: 2, y: -8, z: 10, psi: 0, u: 1.5}
     formation: {l_d: 10, alpha_d: -pi/2}
     estimator: {kind: paper}
+    controller: {kind: lalpha, kv: 1, kw: 10, horizon_s: 5}
   - id: f3
     role: follower
     model: Remus100
@@ -37,6 +39,7 @@ vehicles:
     initial: {x: 0, y: 22, z: 10, psi: 0, u: 1.5}
     formation: {l_d: 20, alpha_d: pi/2}
     estimator: {kind: paper}
+    controller: {kind: lalpha, kv: 1, kw: 10, horizon_s: 5}
 leader_trajectory:
   type: line
   start: [0, 0]

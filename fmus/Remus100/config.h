@@ -70,6 +70,8 @@ typedef struct {
     double rudder_gain;     /* 0.5 rho A CL of the rudder */
     double stern_gain;      /* 0.5 rho A CL of the stern planes */
     double x_fin;           /* fin position along the body x axis */
+    double prop_thrust;     /* rho D^4 of the propeller */
+    double prop_torque;     /* rho D^5 of the propeller */
     double crossflow_gain;  /* 0.5 rho D Cd_2D dx per strip */
     double strip_x[N_STRIPS];
 } ModelConstants;

@@ -18,9 +18,9 @@
  *     in a current from astern does not see alpha = pi;
  *   - the propeller advance speed uses the speed through the water, and the propeller does not reverse.
  *
- * The low-level autopilot (control_mode = 1) is part of the same ODE: three loops with back-calculation
- * anti-windup whose integrators are states, so the closed loop is one smooth-enough system that RK4
- * integrates independently of the communication step.
+ * The low-level autopilot (control_mode = 1) is part of the same ODE: its loops' integrators and speed
+ * reference model are states, so the closed loop is one system that RK4 integrates independently of
+ * the communication step (the controller is continuous-time, not sampled at the communication step).
  */
 #include <math.h>
 #include <stdio.h>
@@ -76,8 +76,8 @@ const RealVariable MODEL_REALS[N_REALS] = {
     [VR_SPEED_KI] = TUNABLE("speed_ki", 100.0, 0.0, 1e5),
     [VR_SPEED_TAU] = TUNABLE("speed_tau", 2.0, 0.1, 100.0),
     [VR_YAW_KP] = TUNABLE("yaw_kp", 5.0, 0.0, 1e3),
-    [VR_YAW_KI] = TUNABLE("yaw_ki", 2.0, 0.0, 1e3),
-    [VR_DEPTH_KP] = TUNABLE("depth_kp", 0.1, 0.0, 10.0),
+    [VR_YAW_KI] = TUNABLE("yaw_ki", 3.0, 0.0, 1e3),
+    [VR_DEPTH_KP] = TUNABLE("depth_kp", 0.2, 0.0, 10.0),
     [VR_DEPTH_KI] = TUNABLE("depth_ki", 0.001, 0.0, 10.0),
     [VR_PITCH_KP] = TUNABLE("pitch_kp", 5.0, 0.0, 1e3),
     [VR_PITCH_KI] = TUNABLE("pitch_ki", 0.3, 0.0, 1e3),
@@ -176,19 +176,24 @@ static int invert6(double a[6][6], double inv[6][6])
 /* Water current in body axes for an irrotational, horizontal NED current. */
 static void body_current(const double *P, double R[3][3], double vc[3])
 {
-    const double cn = P[VR_CURRENT_SPEED] * cos(P[VR_CURRENT_DIRECTION]);
-    const double ce = P[VR_CURRENT_SPEED] * sin(P[VR_CURRENT_DIRECTION]);
+    double cn, ce;
     int i;
+    if (P[VR_CURRENT_SPEED] == 0.0) { /* the common case; skips two trigonometric calls per evaluation */
+        vc[0] = vc[1] = vc[2] = 0.0;
+        return;
+    }
+    cn = P[VR_CURRENT_SPEED] * cos(P[VR_CURRENT_DIRECTION]);
+    ce = P[VR_CURRENT_SPEED] * sin(P[VR_CURRENT_DIRECTION]);
     for (i = 0; i < 3; i++) vc[i] = R[0][i] * cn + R[1][i] * ce; /* R^T v_NED */
 }
 
 /* Propeller thrust X and roll moment K for n >= 0 rpm at advance speed Va (Fossen's linear KT/KQ fit). */
-static void propeller(const double *P, double n_rpm, double va, double *X, double *K)
+static void propeller(const ModelData *m, double n_rpm, double va, double *X, double *K)
 {
-    const double n = n_rpm / 60.0, d = P[VR_PROP_DIAMETER], rho = P[VR_RHO];
-    const double j_term = va / d; /* advance number times n */
-    *X = rho * pow(d, 4) * (KT_0 * n * n + (KT_MAX - KT_0) / J_MAX * j_term * n);
-    *K = rho * pow(d, 5) * (KQ_0 * n * n + (KQ_MAX - KQ_0) / J_MAX * j_term * n);
+    const double n = n_rpm / 60.0;
+    const double j_term = va / m->real[VR_PROP_DIAMETER]; /* advance number times n */
+    *X = m->k.prop_thrust * (KT_0 * n * n + (KT_MAX - KT_0) / J_MAX * j_term * n);
+    *K = m->k.prop_torque * (KQ_0 * n * n + (KQ_MAX - KQ_0) / J_MAX * j_term * n);
 }
 
 /* Propeller rpm that balances hull drag at a steady straight run with speed ur through the water:
@@ -206,19 +211,20 @@ static double trim_rpm(const ModelData *m, double ur)
     d = P[VR_PROP_DIAMETER];
     a = KT_0;
     b = (KT_MAX - KT_0) / J_MAX * WAKE_FACTOR * ur / d;
-    c = thrust / (P[VR_RHO] * pow(d, 4));
+    c = thrust / k->prop_thrust;
     return 60.0 * (-b + sqrt(b * b + 4.0 * a * c)) / (2.0 * a);
 }
 
-/* Integral rate with back-calculation anti-windup: when the output saturates, the integral is pulled
- * towards the value that just reaches the limit with tracking time Tt = Kp/Ki (Astrom and Hagglund),
- * bounded to [0.1, 10] s.  Continuous in the state, unlike conditional integration, which suits RK4. */
-static double integral_rate(double kp, double ki, double error, double saturation_excess)
+/* Integral rate with conditional-integration anti-windup: the integral (kept in output units, added
+ * to the output) holds while the output is saturated and the error would push it further into the
+ * limit.  Back-calculation was tried and rejected: when the proportional term alone saturates (a 5 m
+ * depth step), it drives the integral to cancel that term, and the loop then stops short of the target
+ * and creeps in on the slow integral. */
+static double integral_rate(double ki, double error, double raw, double limited)
 {
-    double tt;
-    if (ki <= 0.0) return 0.0;
-    tt = kp > 0.0 ? clamp(kp / ki, 0.1, 10.0) : 1.0;
-    return ki * error + saturation_excess / tt;
+    const double rate = ki * error;
+    if ((raw > limited && rate > 0.0) || (raw < limited && rate < 0.0)) return 0.0;
+    return rate;
 }
 
 /* Actuator commands from the inputs (control_mode 0) or the low-level autopilot (control_mode 1);
@@ -248,7 +254,7 @@ static void commands(const ModelData *m, const double *x, double theta, double u
     e = x[S_U_MODEL] - x[S_U];
     raw = trim_rpm(m, u_ref - uc) + P[VR_SPEED_KP] * e + x[S_I_SPEED];
     cmd[2] = clamp(raw, 0.0, rpm_max);
-    dx[S_I_SPEED] = integral_rate(P[VR_SPEED_KP], P[VR_SPEED_KI], e, cmd[2] - raw);
+    dx[S_I_SPEED] = integral_rate(P[VR_SPEED_KI], e, raw, cmd[2]);
 
     /* Yaw rate: the reference is capped to what the hull can turn at the current speed through the water
      * (r = U / R_min) and to r_max, so an infeasible request saturates instead of winding up. */
@@ -257,7 +263,7 @@ static void commands(const ModelData *m, const double *x, double theta, double u
     e = r_ref - x[S_R];
     raw = P[VR_YAW_KP] * e + x[S_I_YAW];
     cmd[0] = clamp(raw, -fin_max, fin_max);
-    dx[S_I_YAW] = integral_rate(P[VR_YAW_KP], P[VR_YAW_KI], e, cmd[0] - raw);
+    dx[S_I_YAW] = integral_rate(P[VR_YAW_KI], e, raw, cmd[0]);
 
     /* Depth cascade: depth PI -> pitch reference (nose down, theta < 0, to go deeper) -> pitch PID with
      * the derivative on the measured pitch rate (no kick on reference steps).  A positive stern plane
@@ -265,12 +271,16 @@ static void commands(const ModelData *m, const double *x, double theta, double u
     e = x[S_D] - P[VR_Z_REF];
     theta_raw = P[VR_DEPTH_KP] * e + x[S_I_DEPTH];
     theta_ref = clamp(theta_raw, -P[VR_THETA_MAX], P[VR_THETA_MAX]);
-    dx[S_I_DEPTH] = integral_rate(P[VR_DEPTH_KP], P[VR_DEPTH_KI], e, theta_ref - theta_raw);
+    dx[S_I_DEPTH] = integral_rate(P[VR_DEPTH_KI], e, theta_raw, theta_ref);
 
+    /* Feedforward: the stern-plane angle whose moment balances the restoring moment at theta_ref,
+     * -x_fin Z_s = W z_g sin(theta_ref); the PID then only corrects.  Without it the pitch integral has
+     * to hold that angle and, unwinding slowly, makes the depth overshoot. */
     e = theta - theta_ref;
-    raw = P[VR_PITCH_KP] * e + P[VR_PITCH_KD] * x[S_Q] + x[S_I_PITCH];
+    raw = -m->k.weight * P[VR_Z_G] * sin(theta_ref) / (-m->k.x_fin * m->k.stern_gain * fmax(ur * ur, 0.25)) +
+          P[VR_PITCH_KP] * e + P[VR_PITCH_KD] * x[S_Q] + x[S_I_PITCH];
     cmd[1] = clamp(raw, -fin_max, fin_max);
-    dx[S_I_PITCH] = integral_rate(P[VR_PITCH_KP], P[VR_PITCH_KI], e, cmd[1] - raw);
+    dx[S_I_PITCH] = integral_rate(P[VR_PITCH_KI], e, raw, cmd[1]);
 }
 
 /* ---------------------------------------------------------------------------------------------- */
@@ -357,6 +367,8 @@ int model_initialize(ModelData *m, char *msg, size_t msg_len)
     k->rudder_gain = 0.5 * rho * 2.0 * P[VR_FIN_AREA] * P[VR_CL_RUDDER];
     k->stern_gain = 0.5 * rho * 2.0 * P[VR_FIN_AREA] * P[VR_CL_STERN];
     k->x_fin = -a;
+    k->prop_thrust = rho * pow(P[VR_PROP_DIAMETER], 4);
+    k->prop_torque = rho * pow(P[VR_PROP_DIAMETER], 5);
 
     /* Cross-flow drag by strip theory over the hull length, midpoint rule. */
     dxs = L / N_STRIPS;
@@ -403,7 +415,7 @@ void model_derivatives(const ModelData *m, const double *x, double *dx)
     const double *quat = &x[S_QW];
     double R[3][3], vc[3], ur, vr, wr, U_r, theta, cmd[3], dr, ds, n;
     double tau[6], X_prop, K_prop, U_rh2, U_rv2, Z_s, Y_r;
-    double alpha, sgn, cl, cd, F_lift, F_drag, cu, cw, Y_cf, N_cf;
+    double alpha, cl, cd, F_lift, F_drag, cu, cw, Y_cf, N_cf;
     double fade, f[6], Ar[6];
     double Iw[3];
     int i, j;
@@ -426,7 +438,7 @@ void model_derivatives(const ModelData *m, const double *x, double *dx)
     n = clamp(x[S_RPM], 0.0, P[VR_RPM_MAX]);
 
     /* Control forces: propeller, and fin lift (sway/heave) and drag (surge) at the tail. */
-    propeller(P, n, WAKE_FACTOR * U_r, &X_prop, &K_prop);
+    propeller(m, n, WAKE_FACTOR * U_r, &X_prop, &K_prop);
     U_rh2 = ur * ur + vr * vr;
     U_rv2 = ur * ur + wr * wr;
     Y_r = -k->rudder_gain * U_rh2 * dr;
@@ -441,14 +453,17 @@ void model_derivatives(const ModelData *m, const double *x, double *dx)
 
     /* Hull lift and drag in the vertical plane.  The angle of attack is that of the flow meeting the
      * hull, in (-pi/2, pi/2]; for flow from astern the force directions flip with the flow. */
-    if (ur != 0.0) {
-        alpha = atan(wr / ur);
+    if (U_rv2 > 0.0) {
+        /* (cu, cw) = unit vector of the relative flow in the x-z plane = sgn (cos alpha, sin alpha) */
+        const double inv = 1.0 / sqrt(U_rv2);
+        cu = ur * inv;
+        cw = wr * inv;
+        alpha = ur != 0.0 ? atan(wr / ur) : (wr > 0.0 ? 0.5 * PI : -0.5 * PI);
     } else {
-        alpha = wr > 0.0 ? 0.5 * PI : (wr < 0.0 ? -0.5 * PI : 0.0);
+        cu = 1.0;
+        cw = 0.0;
+        alpha = 0.0;
     }
-    sgn = ur < 0.0 ? -1.0 : 1.0;
-    cu = sgn * cos(alpha);
-    cw = sgn * sin(alpha);
     cl = k->hull_cl_alpha * alpha;
     cd = k->hull_cd0 + cl * cl / (PI * OSWALD * k->hull_aspect);
     F_drag = 0.5 * rho * U_r * U_r * k->hull_area * cd;

@@ -227,12 +227,12 @@
     <!-- 34 -->
     <ScalarVariable name="yaw_ki" valueReference="33" causality="parameter" variability="tunable"
         description="Yaw-rate loop integral gain (rad rudder per rad)">
-      <Real min="0.0" max="1000.0" start="2.0"/>
+      <Real min="0.0" max="1000.0" start="3.0"/>
     </ScalarVariable>
     <!-- 35 -->
     <ScalarVariable name="depth_kp" valueReference="34" causality="parameter" variability="tunable"
         description="Depth loop proportional gain (rad pitch per m)">
-      <Real min="0.0" max="10.0" start="0.1"/>
+      <Real min="0.0" max="10.0" start="0.2"/>
     </ScalarVariable>
     <!-- 36 -->
     <ScalarVariable name="depth_ki" valueReference="35" causality="parameter" variability="tunable"

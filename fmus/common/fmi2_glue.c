@@ -101,11 +101,11 @@ static fmi2Status fail(Instance *inst, const char *fmt, ...)
 static const char *phase_name(int phase)
 {
     switch (phase) {
-    case PHASE_INSTANTIATED: return "instantiated";
+    case PHASE_INSTANTIATED: return "the instantiated state";
     case PHASE_INITIALIZATION: return "initialization mode";
     case PHASE_STEP: return "step mode";
-    case PHASE_TERMINATED: return "terminated";
-    default: return "error";
+    case PHASE_TERMINATED: return "the terminated state";
+    default: return "the error state left by an earlier error (recover with fmi2Reset or fmi2SetFMUstate)";
     }
 }
 

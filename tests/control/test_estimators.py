@@ -134,7 +134,7 @@ def test_kalman_beats_hold_and_paper_on_a_turning_leader_with_old_sparse_samples
     hold, _ = _rms_error("hold")
     paper, _ = _rms_error("paper")
     kalman, kalman_max = _rms_error("kalman")
-    # Measured: hold 11.2 m, paper 4.0 m, kalman 0.05 m RMS.
+    # Measured: hold 11.2 m, paper 4.0 m, kalman 0.04 m RMS.
     assert hold > 5.0
     assert paper < hold
     assert kalman < 0.1 * paper
@@ -183,11 +183,11 @@ def test_unknown_parameter_is_named():
         make_estimator("kalman", sigma_velocity=1.0)
     assert err.value.field == "sigma_velocity"
     with pytest.raises(ConfigError) as err:
-        make_estimator("paper", sigma_pos=1.0)
-    assert err.value.field == "sigma_pos"
+        make_estimator("paper", process_noise=1.0)
+    assert err.value.field == "process_noise"
 
 
 def test_bad_kalman_parameter_is_named():
     with pytest.raises(ConfigError) as err:
-        make_estimator("kalman", sigma_pos=-1.0)
-    assert err.value.field == "sigma_pos"
+        make_estimator("kalman", measurement_noise=-1.0)
+    assert err.value.field == "measurement_noise"

@@ -132,6 +132,20 @@ def test_quintic_trajectory_rejects_non_increasing_times():
     assert err.value.field == "points[2].t"
 
 
+def test_quintic_trajectory_takes_plain_tuples_and_a_constant_depth():
+    traj = QuinticTrajectory([(0.0, 0.0, 0.0, 1.0, 0.0), (10.0, 10.0, 1.0, 1.0, 0.1),
+                              (20.0, 20.0, 3.0, 1.0, 0.2)], depth=8.0)
+    s = traj.sample(10.0)
+    assert (s.x, s.y, s.z, s.vz) == pytest.approx((10.0, 1.0, 8.0, 0.0))
+    with pytest.raises(ConfigError) as err:
+        QuinticTrajectory([(0.0, 0.0, 0.0, 1.0, 0.0), (1.0, 1.0, 0.0), (2.0, 2.0, 0.0, 1.0, 0.0)])
+    assert err.value.field == "points[1]"
+    with pytest.raises(ConfigError) as err:
+        QuinticTrajectory([(0.0, 0.0, 0.0, 1.0, 0.0), (1.0, math.nan, 0.0, 1.0, 0.0),
+                           (2.0, 2.0, 0.0, 1.0, 0.0)])
+    assert err.value.field == "points[1].x"
+
+
 def test_quintic_point_rejects_non_finite_values():
     with pytest.raises(ConfigError) as err:
         QuinticPoint(0.0, math.inf, 0.0, 1.0, 0.0)

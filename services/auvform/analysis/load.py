@@ -10,9 +10,10 @@ was cut) is scanned for every complete chunk, and the Run says so (`truncated`, 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import operator
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -47,17 +48,49 @@ _CODES: dict[str, dict[str, dict[str, int]]] = {
 _OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
 
 
+class LazyRows(Mapping[str, np.ndarray]):
+    """Per-vehicle rows decoded from their JSON messages on first access (then kept).
+
+    Decoding JSON is most of the cost of loading, so a topic family nobody looks at (e.g. the
+    controller rows when only metrics are wanted) costs nothing.
+    """
+
+    def __init__(self, schema_name: str, warnings: list[str]) -> None:
+        self._schema_name = schema_name
+        self._warnings = warnings
+        self._payloads: dict[str, list[tuple[str, list[bytes]]]] = {}
+        self._rows: dict[str, np.ndarray] = {}
+
+    def add(self, vehicle_id: str, topic: str, payloads: list[bytes]) -> None:
+        """Messages of one channel of `vehicle_id`."""
+        self._payloads.setdefault(vehicle_id, []).append((topic, payloads))
+
+    def __getitem__(self, vehicle_id: str) -> np.ndarray:
+        if vehicle_id not in self._rows:
+            parts = [decode_rows(p, self._schema_name, self._warnings, topic)
+                     for topic, p in self._payloads[vehicle_id]]
+            rows = np.concatenate(parts) if len(parts) > 1 else parts[0]
+            self._rows[vehicle_id] = rows[np.argsort(rows["t"], kind="stable")]
+        return self._rows[vehicle_id]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._payloads)
+
+    def __len__(self) -> int:
+        return len(self._payloads)
+
+
 @dataclass(frozen=True)
 class Run:
     """A run log's contents as arrays. Vehicle-keyed dicts use vehicle ids; rows are sorted by time."""
 
     path: Path
     vehicles: tuple[VehicleInfo, ...]
-    truth: dict[str, np.ndarray]
+    truth: Mapping[str, np.ndarray]
     """TRUTH_DTYPE rows per vehicle."""
-    controller: dict[str, np.ndarray]
+    controller: Mapping[str, np.ndarray]
     """CONTROLLER_DTYPE rows per vehicle (followers)."""
-    modem: dict[str, np.ndarray]
+    modem: Mapping[str, np.ndarray]
     """MODEM_EVENT_DTYPE rows per recording vehicle."""
     formation_commands: tuple[FormationCommand, ...]
     mission_events: tuple[MissionEvent, ...]
@@ -65,7 +98,8 @@ class Run:
     info: RunInfo | None
     summary: dict[str, Any] | None
     truncated: bool
-    warnings: tuple[str, ...] = field(default=())
+    warnings: list[str] = field(default_factory=list)
+    """What was lost or malformed (lazy decoding may add to it)."""
 
     @property
     def ids(self) -> list[str]:
@@ -137,7 +171,7 @@ def _code(name: str, table: Mapping[str, int], dtype: np.dtype) -> int:
 
 
 def decode_rows(payloads: list[bytes], schema_name: str, warnings: list[str], topic: str = "") -> np.ndarray:
-    """Rows of one of our row topics (truth, controller, modem) as a structured array in time order."""
+    """Rows of one of our row topics (truth, controller, modem) as a structured array, in message order."""
     dtype = _ROW_DTYPES[schema_name]
     codes = _CODES[schema_name]
     objs = _decode_objects(payloads, warnings, topic)
@@ -150,10 +184,8 @@ def decode_rows(payloads: list[bytes], schema_name: str, warnings: list[str], to
     except (KeyError, TypeError, ValueError):
         good = []
         for o in objs:
-            try:
+            with contextlib.suppress(KeyError, TypeError, ValueError):
                 good.append(np.array([getter(o)], dtype=tmp_dtype))
-            except (KeyError, TypeError, ValueError):
-                pass
         warnings.append(f"{topic}: {len(objs) - len(good)} message(s) do not match {schema_name}; skipped")
         rows = np.concatenate(good) if good else np.zeros(0, dtype=tmp_dtype)
     out = np.empty(len(rows), dtype=dtype)
@@ -163,7 +195,7 @@ def decode_rows(payloads: list[bytes], schema_name: str, warnings: list[str], to
             out[n] = np.array([_code(str(v), codes[n], dtype[n]) for v in values], dtype=dtype[n])[inverse]
         else:
             out[n] = rows[n]
-    return out[np.argsort(out["t"], kind="stable")]
+    return out
 
 
 def _vehicles(metadata: Mapping[str, Mapping[str, str]], per_vehicle: list[str],
@@ -192,9 +224,7 @@ def load_run(path: Path | str) -> Run:
                         f"{contents.chunks} complete chunk(s), data up to t={end:g} s")
     warnings.extend(f"{path}: {p}" for p in contents.problems)
 
-    truth: dict[str, np.ndarray] = {}
-    controller: dict[str, np.ndarray] = {}
-    modem: dict[str, np.ndarray] = {}
+    rows = {name: LazyRows(name, warnings) for name in _ROW_DTYPES}
     commands: list[FormationCommand] = []
     events: list[MissionEvent] = []
     summary: dict[str, Any] | None = None
@@ -205,13 +235,8 @@ def load_run(path: Path | str) -> Run:
         vid = channel.metadata.get(topics.VEHICLE_KEY, channel.topic.strip("/").split("/")[0])
         if schema_name in _ROW_DTYPES:
             per_vehicle.append(vid)
-            rows = decode_rows(payloads, schema_name, warnings, channel.topic)
-            target = {topics.TRUTH_SCHEMA: truth, topics.CONTROLLER_SCHEMA: controller,
-                      topics.MODEM_SCHEMA: modem}[schema_name]
-            if vid in target:  # the same vehicle on two channels: merge, keep time order
-                rows = np.concatenate([target[vid], rows])
-                rows = rows[np.argsort(rows["t"], kind="stable")]
-            target[vid] = rows
+            if payloads:
+                rows[schema_name].add(vid, channel.topic, payloads)
         elif schema_name == topics.FORMATION_SCHEMA:
             commands.extend(_dataclasses(FormationCommand, payloads, warnings, channel.topic))
         elif schema_name == topics.MISSION_EVENT_SCHEMA:
@@ -228,11 +253,12 @@ def load_run(path: Path | str) -> Run:
     return Run(
         path=path,
         vehicles=_vehicles(contents.metadata, per_vehicle, warnings),
-        truth=truth, controller=controller, modem=modem,
+        truth=rows[topics.TRUTH_SCHEMA], controller=rows[topics.CONTROLLER_SCHEMA],
+        modem=rows[topics.MODEM_SCHEMA],
         formation_commands=tuple(sorted(commands, key=lambda c: c.t)),
         mission_events=tuple(sorted(events, key=lambda e: e.t)),
         metadata=contents.metadata, info=info, summary=summary, truncated=truncated,
-        warnings=tuple(warnings),
+        warnings=warnings,
     )
 
 

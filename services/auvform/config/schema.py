@@ -67,22 +67,25 @@ class FormationSpec:
 class ControllerSpec:
     """The follower's trajectory planner: `lalpha` (the paper's improved l-alpha) or `desai`.
 
-    `kv`, `kw` are the paper's gains (eqs. 9 and 12); `desai_d`, `desai_k1`, `desai_k2` parametrise the
-    Desai et al. (1998) separation-bearing baseline.
+    `kv`, `kw` are the paper's gains (eqs. 9 and 12) and `horizon_s` its "time step between two
+    states" (the look-ahead of eqs. 3-6; see auvform.control.lalpha for why it is not the control
+    period). `desai_d`, `desai_k1`, `desai_k2` parametrise the Desai et al. (1998) baseline.
     """
 
     kind: Literal["lalpha", "desai"] = "lalpha"
     kv: float = 1.0
     kw: float = 10.0
+    horizon_s: float = 1.0
     desai_d: float = 0.5
-    desai_k1: float = 0.5
-    desai_k2: float = 0.5
+    desai_k1: float = 1.0
+    desai_k2: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("kv", "kw", "desai_d", "desai_k1", "desai_k2"):
+        for name in ("kv", "kw", "horizon_s", "desai_d", "desai_k1", "desai_k2"):
             value = getattr(self, name)
             _finite(name, value)
             _require(value >= 0.0, name, f"must be >= 0 (got {value})")
+        _require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
 
 
 @dataclass(frozen=True)

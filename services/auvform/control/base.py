@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 from auvform.errors import ConfigError
 from auvform.state import AutopilotCommand, Pose
@@ -81,13 +81,14 @@ class VehicleLimits:
                               f"must lie in [{self.u_min}, {self.u_max}] (got {self.u_cruise})")
 
 
-@dataclass(frozen=True, slots=True)
-class ControllerInternals:
+class ControllerInternals(NamedTuple):
     """A follower controller's view at one tick, in the field order of messages.CONTROLLER_DTYPE.
 
     `est_*` is the leader estimate for the tick time t and `est_age` the age of the newest leader
     sample; `des_*` the desired point and `drv_*` the driven point (both at t + horizon for the l-alpha
     controller); `d_*` and `psi_*` the quantities of eqs. 7-8 and 10-11. NaN where undefined.
+    A NamedTuple rather than a frozen dataclass because one is built every tick, and a frozen
+    dataclass with 21 fields costs about 5 us to construct (a NamedTuple under 1 us).
     """
 
     t: float
@@ -114,16 +115,10 @@ class ControllerInternals:
 
     def as_tuple(self, leader_address: int) -> tuple[float | int, ...]:
         """The values as one CONTROLLER_DTYPE row (the leader's address goes after t; -1 if none)."""
-        return (
-            self.t, leader_address, self.mode, self.est_x, self.est_y, self.est_z, self.est_psi,
-            self.est_age, self.des_x, self.des_y, self.des_z, self.drv_x, self.drv_y, self.d_driven,
-            self.d_desired, self.psi_driven, self.psi_desired, self.l_d, self.alpha_d, self.u_ref,
-            self.r_ref, self.z_ref,
-        )
+        return (self[0], leader_address, *self[1:])
 
 
-@dataclass(frozen=True, slots=True)
-class ControlOutput:
+class ControlOutput(NamedTuple):
     """What a follower controller returns each tick: the command and how it got there."""
 
     command: AutopilotCommand

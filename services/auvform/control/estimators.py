@@ -18,8 +18,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -28,12 +27,11 @@ from auvform.errors import ConfigError
 from auvform.state import Pose
 
 
-@dataclass(frozen=True, slots=True)
-class LeaderEstimate:
+class LeaderEstimate(NamedTuple):
     """The leader's estimated state at a requested time (NED; `r` is the yaw rate in rad/s).
 
     `age` is the requested time minus the time of the newest sample used; `n_samples` counts the
-    samples accepted since the last reset.
+    samples accepted since the last reset. (A NamedTuple: controllers build two per tick.)
     """
 
     x: float
@@ -163,24 +161,27 @@ def _ctrv_jacobian(psi: float, v: float, r: float, tau: float) -> np.ndarray:
 class CtrvKalmanEstimator:
     """EKF over (x, y, psi, v, r) with a constant turn rate and velocity motion model.
 
-    Measurements are (x, y, psi) with standard deviations `sigma_pos` (m) and `sigma_psi` (rad). The
-    process noise is white surge acceleration `sigma_accel` (m/s^2) and white yaw acceleration
-    `sigma_yaw_accel` (rad/s^2). The first sample initialises the filter at rest with wide speed and
-    yaw-rate uncertainty (`sigma_v0`, `sigma_r0`), so the second sample fixes the velocity.
-    Heading is assumed to be the direction of motion (no sideslip).
+    Measurements are (x, y, psi) with standard deviations `measurement_noise` (m) and `heading_noise`
+    (rad). The process noise is white surge acceleration `process_noise` (m/s^2) and white yaw
+    acceleration `yaw_process_noise` (rad/s^2). The first sample initialises the filter at rest with
+    wide speed and yaw-rate uncertainty (`initial_speed_sigma` m/s, `initial_rate_sigma` rad/s), so
+    the second sample fixes the velocity. Heading is taken as the direction of motion (no sideslip).
     """
 
-    def __init__(self, sigma_pos: float = 0.05, sigma_psi: float = 0.02, sigma_accel: float = 0.05,
-                 sigma_yaw_accel: float = 0.01, sigma_v0: float = 2.0, sigma_r0: float = 0.3):
-        for name, value in (("sigma_pos", sigma_pos), ("sigma_psi", sigma_psi),
-                            ("sigma_accel", sigma_accel), ("sigma_yaw_accel", sigma_yaw_accel),
-                            ("sigma_v0", sigma_v0), ("sigma_r0", sigma_r0)):
+    def __init__(self, process_noise: float = 0.05, measurement_noise: float = 0.1,
+                 yaw_process_noise: float = 0.01, heading_noise: float = 0.02,
+                 initial_speed_sigma: float = 2.0, initial_rate_sigma: float = 0.3):
+        for name, value in (("process_noise", process_noise), ("measurement_noise", measurement_noise),
+                            ("yaw_process_noise", yaw_process_noise), ("heading_noise", heading_noise),
+                            ("initial_speed_sigma", initial_speed_sigma),
+                            ("initial_rate_sigma", initial_rate_sigma)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigError(name, f"must be a positive finite number (got {value})")
-        self._r_meas = np.diag([sigma_pos**2, sigma_pos**2, sigma_psi**2])
-        self._q_accel = sigma_accel**2
-        self._q_yaw = sigma_yaw_accel**2
-        self._p0 = np.diag([sigma_pos**2, sigma_pos**2, sigma_psi**2, sigma_v0**2, sigma_r0**2])
+        pos, psi = measurement_noise**2, heading_noise**2
+        self._r_meas = np.diag([pos, pos, psi])
+        self._q_accel = process_noise**2
+        self._q_yaw = yaw_process_noise**2
+        self._p0 = np.diag([pos, pos, psi, initial_speed_sigma**2, initial_rate_sigma**2])
         self._h = np.zeros((3, 5))
         self._h[0, 0] = self._h[1, 1] = self._h[2, 2] = 1.0
         self.reset()

@@ -111,6 +111,11 @@ class LineOfSightGuidance:
         u = clamp(s.speed + self.k_along * (t - tau) * s.speed, lim.u_min, lim.u_max)
         return AutopilotCommand(u, r, self.trajectory.sample(t).z)
 
+    @property
+    def path_time(self) -> float | None:
+        """Trajectory time of the path point closest to the vehicle at the last call (None before)."""
+        return self._t_path
+
     def reset(self) -> None:
         """Forget the tracked path point (e.g. after the vehicle was moved)."""
         self._t_path = None

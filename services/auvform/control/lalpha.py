@@ -12,11 +12,13 @@ tests/control/test_lalpha.py or, where it takes a closed loop, tests/control/tes
 
 1. Horizon. The "t+1" of eqs. 3, 5, 6 and the Delta-t of eqs. 9 and 12 are one prediction horizon H
    (`Gains.horizon`, default 1 s), not the control period dt. Literally (H = dt = 0.1 s) the loop
-   cannot converge with Kw = 10 on any vehicle: the heading change asked per tick is r dt = Kw * (error),
-   ten times the error, and G lies only u dt = 0.1 m ahead, a pursuit lookahead shorter than the
-   distance the vehicle travels during its yaw lag (u tau_r), so the loop limit-cycles at the rate
-   limit. With H = 1 s the paper's gains read naturally: Kv = 1 asks for the speed that reaches G in
-   one horizon, and Kw = 10 at 10 Hz corrects exactly the heading error per tick.
+   cannot settle with Kw = 10: the heading change asked per tick is r dt = Kw * (error), ten times
+   the error (even a lag-free vehicle would overshoot ninefold; only the rate limit bounds it), and
+   G lies only u dt = 0.1 m ahead, a pursuit lookahead no longer than the distance the vehicle
+   travels during its yaw lag (u tau_r), the stability limit of pure pursuit. The loop then
+   limit-cycles at the rate limit (about 0.5 m of slot error on the unicycle). With H = 1 s the
+   paper's gains read naturally: Kv = 1 asks for the speed that reaches G in one horizon, and
+   Kw = 10 at 10 Hz corrects exactly the heading error per tick.
 2. Signs of eqs. 9 and 12. As printed, dv = Kv (d_driven - d_desired) slows the follower down when G
    is farther than D, and dw = Kw (psi_driven - psi_desired) turns it away from G (psi and r are both
    positive clockwise in NED). Used: dv = Kv (d_desired - d_driven) / H and
@@ -29,12 +31,13 @@ tests/control/test_lalpha.py or, where it takes a closed loop, tests/control/tes
 5. The memory v(t-1), w(t-1) of eqs. 13-14 is the motion eq. 6 assumes, the "driven" motion:
    v(t-1) = d_driven / H, the measured speed over the last own interval, and w(t-1) = 0, since
    eq. 6 extrapolates a straight line. With Kv = 1 this makes v(t) = d_desired cos(.) / H. The other
-   readings are kept for comparison, and both fail on a vehicle with lag: `memory="command"` (the
-   previous command, the literal accumulation) makes both channels integrators, and a rate-driven
-   heading behind an integrator oscillates; `memory="measured"` (measured speed and measured yaw
-   rate) feeds the vehicle's own yaw rate back with gain +1, which cancels its yaw damping and makes
-   the rate command chatter. Anti-windup: the remembered value is always a saturated command or a
-   clamped measurement, so accumulation can never go beyond the limits.
+   two readings are kept for comparison and neither comes to rest on a vehicle with lag:
+   `memory="command"` (the previous command: the literal accumulation) puts an integrator in front of
+   a heading that already integrates the rate; `memory="measured"` (measured speed and yaw rate)
+   feeds the vehicle's own yaw rate back with gain +1, cancelling its yaw damping. On the unicycle
+   both end in a limit cycle with r_ref swinging between -r_max and +r_max. Anti-windup: the
+   remembered value is always a saturated command or a clamped measurement, so accumulation can
+   never go beyond the limits.
 6. Saturation: u_ref to [u_min, u_max] and r_ref to [-r_max, r_max]; v(t-1) is clamped as well.
 7. psi_driven (eq. 10) is the chord direction of the last two own positions advanced by half an
    interval of the measured yaw rate (from the own headings): the chord is the course at the middle
@@ -204,7 +207,9 @@ class LAlphaController:
             return ControlOutput(command, internals)
 
         horizon = self.gains.horizon
-        ahead = self.estimator.estimate(t + horizon) or now
+        ahead = self.estimator.estimate(t + horizon)
+        if ahead is None:  # not for the estimators here: one that can estimate now can estimate later
+            ahead = now
         gx, gy = desired_point(ahead.x, ahead.y, ahead.psi, f)
         gz = ahead.z + f.depth_offset
 

@@ -206,29 +206,47 @@ class QuinticPoint:
 class QuinticTrajectory(_PiecewiseQuintic):
     """x, y and z each a quintic through three points (the paper's construction).
 
-    More points are allowed in odd numbers (5, 7, ...): pieces then go through points 0-1-2, 2-3-4, ...
-    and share position and velocity at the shared points.
+    Points are QuinticPoint or plain (t, x, y, vx, vy[, z, vz]) tuples. With `depth` given the
+    trajectory stays at that depth and the points' z and vz are not used. More points are allowed
+    in odd numbers (5, 7, ...): pieces then go through points 0-1-2, 2-3-4, ... and share position
+    and velocity at the shared points.
     """
 
-    def __init__(self, points: Sequence[QuinticPoint]):
-        n = len(points)
+    def __init__(self, points: Sequence[QuinticPoint | Sequence[float]], depth: float | None = None):
+        pts = [_as_point(i, p) for i, p in enumerate(points)]
+        n = len(pts)
         if n < 3 or n % 2 == 0:
             raise ConfigError("points", f"needs 3 points, or an odd number above 3 (got {n})")
         for i in range(1, n):
-            if not points[i].t > points[i - 1].t:
+            if not pts[i].t > pts[i - 1].t:
                 raise ConfigError(f"points[{i}].t",
-                                  f"times must increase (got {points[i].t} after {points[i - 1].t})")
+                                  f"times must increase (got {pts[i].t} after {pts[i - 1].t})")
+        if depth is not None and not math.isfinite(depth):
+            raise ConfigError("depth", f"must be a finite number (got {depth})")
         pieces = []
         for i in range(0, n - 1, 2):
-            p = points[i : i + 3]
+            p = pts[i : i + 3]
             ts = [q.t for q in p]
+            z: QuinticAxis | float = (depth if depth is not None
+                                      else QuinticAxis(ts, [q.z for q in p], [q.vz for q in p]))
             pieces.append(_Piece(
                 QuinticAxis(ts, [q.x for q in p], [q.vx for q in p]),
                 QuinticAxis(ts, [q.y for q in p], [q.vy for q in p]),
-                QuinticAxis(ts, [q.z for q in p], [q.vz for q in p]),
+                z,
                 ts[2],
             ))
         super().__init__(pieces)
+
+
+def _as_point(index: int, p: QuinticPoint | Sequence[float]) -> QuinticPoint:
+    if isinstance(p, QuinticPoint):
+        return p
+    if not 5 <= len(p) <= 7:
+        raise ConfigError(f"points[{index}]", f"needs (t, x, y, vx, vy[, z, vz]) (got {tuple(p)})")
+    try:
+        return QuinticPoint(*(float(v) for v in p))
+    except ConfigError as exc:
+        raise ConfigError(f"points[{index}].{exc.field}", exc.detail) from None
 
 
 # --------------------------------------------------------------------------------------------------

@@ -34,6 +34,7 @@ def bench_mission(n_followers: int, channel: str, duration_s: float) -> dict:
             "id": f"f{i + 1}", "role": "follower", "model": "Remus100", "leader": "leader",
             "initial": {"x": -2.0, "y": side * rank * 10.0 + 1.0, "z": 10, "psi": 0, "u": 1.5},
             "formation": {"l_d": rank * 10.0, "alpha_d": side * 1.5707963267948966},
+            "controller": {"kind": "lalpha", "horizon_s": 5.0},
         })
     n = len(vehicles)
     chan: dict | str

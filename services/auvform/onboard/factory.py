@@ -6,7 +6,7 @@ from __future__ import annotations
 from auvform.config.schema import Mission, TrajectorySpec, VehicleSpec
 from auvform.control.estimators import make_estimator
 from auvform.control.guidance import IdealTrajectoryFollower, LineOfSightGuidance
-from auvform.control.lalpha import FormationParams, Gains, VehicleLimits
+from auvform.control import FormationParams, Gains, VehicleLimits, make_follower_controller
 from auvform.control.trajectory import (
     BlendedPath,
     QuinticTrajectory,
@@ -78,8 +78,6 @@ def formation_params(l_d: float, alpha_d: float, depth_offset: float) -> Formati
 
 def make_follower(mission: Mission, spec: VehicleSpec):
     """The follower's trajectory planner with its estimator, from the vehicle's spec."""
-    from auvform.control import make_follower_controller
-
     assert spec.formation is not None
     est = spec.estimator
     estimator = make_estimator(est.kind, **({"process_noise": est.process_noise,
@@ -90,7 +88,7 @@ def make_follower(mission: Mission, spec: VehicleSpec):
     return make_follower_controller(
         c.kind,
         formation_params(spec.formation.l_d, spec.formation.alpha_d, spec.formation.depth_offset),
-        Gains(kv=c.kv, kw=c.kw),
+        Gains(kv=c.kv, kw=c.kw, horizon=c.horizon_s),
         MODEL_LIMITS[spec.model],
         mission.timing.control_dt_s,
         estimator,

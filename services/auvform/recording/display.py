@@ -18,7 +18,7 @@ import numpy as np
 
 from auvform.analysis.formation import FormationSchedule, slot_position
 from auvform.recording import topics
-from auvform.recording.encode import dumps
+from auvform.recording.encode import dumps_finite
 from auvform.recording.frames import ned_euler_to_enu_quaternion, ned_to_enu
 from auvform.recording.schemas import LOG_LEVELS
 
@@ -155,12 +155,14 @@ class DisplayDecimator:
             r = rows[i]
             sample: Sample = (float(r["t"]), float(r["x"]), float(r["y"]), float(r["z"]),
                               float(r["phi"]), float(r["theta"]), float(r["psi"]))
+            if not all(math.isfinite(v) for v in sample):
+                continue  # nothing sensible to draw; the truth topic keeps the row
             pose = enu_pose(*sample[1:])
             t_ns = to_ns(sample[0])
             out.append(DisplayMessage(topics.pose_topic(vehicle_id), topics.POSE_SCHEMA, t_ns,
-                                      dumps(pose_in_frame(sample[0], pose))))
+                                      dumps_finite(pose_in_frame(sample[0], pose))))
             out.append(DisplayMessage(topics.TF_TOPIC, topics.TRANSFORM_SCHEMA, t_ns,
-                                      dumps(frame_transform(sample[0], vehicle_id, pose))))
+                                      dumps_finite(frame_transform(sample[0], vehicle_id, pose))))
             self._pending.setdefault(k, {})[vehicle_id] = sample
             self._newest_tick = max(self._newest_tick, k)
         self._next_tick[vehicle_id] = nxt
@@ -197,7 +199,7 @@ class DisplayDecimator:
             entities.append(slot_entity(fid, t, self._last[fid], (float(slot[0]), float(slot[1]),
                                                                    float(slot[2])), self._rgb(fid)))
         return DisplayMessage(topics.SCENE_TOPIC, topics.SCENE_SCHEMA, to_ns(t),
-                              dumps({"deletions": [], "entities": entities}))
+                              dumps_finite({"deletions": [], "entities": entities}))
 
     def _rgb(self, vehicle_id: str) -> tuple[float, float, float]:
         return self.colors.get(vehicle_id, (0.5, 0.5, 0.5))

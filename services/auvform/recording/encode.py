@@ -3,7 +3,8 @@
 Each row becomes one JSON object whose keys follow the dtype's field order. The common case (all
 floats finite) fills a precompiled `%`-template, which is about 1.5x faster than `json.dumps` of a
 dict; `%r` of a float is its shortest round-trip repr, so values are recorded losslessly. Rows with a
-non-finite value take the `json.dumps` path with null in place of NaN/inf (JSON has no NaN).
+non-finite value (e.g. the latency of a transmission) take the `json.dumps` path with null in place
+of NaN/inf (JSON has no NaN).
 """
 
 from __future__ import annotations
@@ -52,6 +53,11 @@ def dumps(value: Any) -> bytes:
     return json.dumps(json_compatible(value), separators=(",", ":"), allow_nan=False).encode()
 
 
+def dumps_finite(value: Any) -> bytes:
+    """Compact strict JSON of `value`, which the caller guarantees holds only finite floats (faster)."""
+    return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
+
+
 class RowEncoder:
     """Encodes rows of one telemetry dtype (TRUTH_DTYPE, CONTROLLER_DTYPE or MODEM_EVENT_DTYPE) as JSON."""
 
@@ -89,7 +95,9 @@ class RowEncoder:
             if ok:
                 out.append((template % tuple(values)).encode())
             else:
-                out.append(dumps(dict(zip(self.names, values, strict=True))))
+                clean = [None if isinstance(v, float) and not math.isfinite(v) else v for v in values]
+                obj = dict(zip(self.names, clean, strict=True))
+                out.append(json.dumps(obj, separators=(",", ":")).encode())
         return out
 
 

@@ -29,6 +29,7 @@ from auvform.errors import AuvsimError
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
+_RECORD_HEAD_AND_ID = struct.Struct("<BQH")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start time, end time, uncompressed size, crc, compression length
 
@@ -80,8 +81,9 @@ def _parse(reader: Callable[[ReadDataStream], _R], body: bytes) -> _R:
 class _Collector:
     """Accumulates records into a LogContents, deciding per channel whether to keep its messages."""
 
-    def __init__(self, want: WantChannel, decode_chunks: bool) -> None:
+    def __init__(self, want: WantChannel, decode_chunks: bool, check_crc: bool) -> None:
         self.out = LogContents()
+        self.check_crc = check_crc
         self.want = want
         self.decode_chunks = decode_chunks
         self.wanted: set[int] = set()
@@ -112,29 +114,31 @@ class _Collector:
             data = bytes(raw)
         else:
             raise ValueError(f"unsupported chunk compression {compression!r}")
-        if len(data) != size or (crc != 0 and zlib.crc32(data) != crc):
+        if len(data) != size or (self.check_crc and crc != 0 and zlib.crc32(data) != crc):
             raise ValueError("chunk fails its size or CRC check")
         self._records_in_chunk(data)
         self.out.chunks += 1
         self.out.last_log_time_ns = max(self.out.last_log_time_ns, end_time)
 
     def _records_in_chunk(self, data: bytes) -> None:
+        # The hot loop of loading: one unpack per record. Every record a chunk may hold (message,
+        # schema, channel) starts with a u16 id, so opcode, length and that id unpack together.
         pos, n = 0, len(data)
         wanted, messages = self.wanted, self.out.messages
-        head, payload_offset = _RECORD_HEAD, _MESSAGE_HEAD.size
-        message_op = Opcode.MESSAGE
+        unpack, payload_offset = _RECORD_HEAD_AND_ID.unpack_from, _RECORD_HEAD.size + _MESSAGE_HEAD.size
+        message_op = int(Opcode.MESSAGE)  # a plain int compares faster than the IntEnum
         while pos < n:
-            op, length = head.unpack_from(data, pos)
+            op, length, cid = unpack(data, pos)
             body = pos + 9
-            pos = body + length
+            end = body + length
             if op == message_op:
-                (cid,) = struct.unpack_from("<H", data, body)
                 if cid in wanted:
-                    messages[cid].append(data[body + payload_offset:pos])
+                    messages[cid].append(data[pos + payload_offset:end])
             elif op == Opcode.SCHEMA:
-                self.schema(_parse(Schema.read, data[body:pos]))
+                self.schema(_parse(Schema.read, data[body:end]))
             elif op == Opcode.CHANNEL:
-                self.channel(_parse(Channel.read, data[body:pos]))
+                self.channel(_parse(Channel.read, data[body:end]))
+            pos = end
 
 
 def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True) -> LogContents:
@@ -145,9 +149,11 @@ def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True) -> Lo
     """
     path = Path(path)
     data = _file_bytes(path)
-    collector = _Collector(want, decode_chunks)
+    # A finished file is trusted like the mcap library's indexed reader trusts it (no chunk CRCs);
+    # recovering a damaged one checks every chunk's CRC.
+    collector = _Collector(want, decode_chunks, check_crc=False)
     if not _read_indexed(data, collector):
-        collector = _Collector(want, decode_chunks)
+        collector = _Collector(want, decode_chunks, check_crc=True)
         _read_stream(data, collector)
     return collector.out
 
@@ -194,7 +200,7 @@ def _read_stream(data: bytes, c: _Collector) -> None:
         op, length = _RECORD_HEAD.unpack_from(data, pos)
         body, end = pos + _RECORD_HEAD.size, pos + _RECORD_HEAD.size + length
         if end > size:
-            c.out.problems.append(f"the file ends inside a record at byte {pos} (of {size}); the rest is lost")
+            c.out.problems.append(f"the file ends inside the record at byte {pos} (of {size})")
             return
         record = data[body:end]
         try:

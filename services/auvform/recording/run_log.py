@@ -215,12 +215,14 @@ class RunLogWriter:
     def write_formation_command(self, cmd: FormationCommand) -> None:
         """A formation command (the initial formation at t=0 included); also logged to /log."""
         t_ns = self._time_ns(cmd.t)
+        if not all(math.isfinite(v) for v in (cmd.l_d, cmd.alpha_d, cmd.depth_offset)):
+            raise MessageError(f"formation command for {cmd.follower} has a non-finite value")
         self._write(topics.FORMATION_TOPIC, t_ns, dumps(asdict(cmd)))
         self._schedule.add(cmd)
         leader = f", following {cmd.leader}" if cmd.leader else ""
         label = f" '{cmd.label}'" if cmd.label else ""
-        text = (f"{cmd.follower}: formation{label} l_d={cmd.l_d:g} m alpha_d={math.degrees(cmd.alpha_d):g} deg "
-                f"depth_offset={cmd.depth_offset:g} m{leader}")
+        text = (f"{cmd.follower}: formation{label} l_d={cmd.l_d:g} m "
+                f"alpha_d={math.degrees(cmd.alpha_d):g} deg depth_offset={cmd.depth_offset:g} m{leader}")
         self._write_display(DisplayMessage(topics.LOG_TOPIC, topics.LOG_SCHEMA, t_ns,
                                            dumps(log_entry(cmd.t, "INFO", text, "mission"))))
 
@@ -327,7 +329,8 @@ class RunLogWriter:
                 self._live.broadcast_time(msg.log_time_ns)
 
     def _maybe_flush(self) -> None:
-        if self._flush_interval_s is not None and time.monotonic() - self._last_flush > self._flush_interval_s:
+        interval = self._flush_interval_s
+        if interval is not None and time.monotonic() - self._last_flush > interval:
             self.flush()
 
 
@@ -348,11 +351,12 @@ def read_run_info(path: Path) -> RunInfo:
     except AuvsimError as exc:
         raise AuvsimError(f"{path}: {exc}") from None
     if info is None:
-        raise AuvsimError(f"{path}: no '{topics.RUN_METADATA_NAME}' metadata: not a run log written by auvsim")
+        raise AuvsimError(f"{path}: no '{topics.RUN_METADATA_NAME}' metadata: not a run log of auvsim")
     return info
 
 
-def run_info_from(metadata: Mapping[str, Mapping[str, str]], attachments: Mapping[str, bytes]) -> RunInfo | None:
+def run_info_from(metadata: Mapping[str, Mapping[str, str]],
+                  attachments: Mapping[str, bytes]) -> RunInfo | None:
     """RunInfo from a log's metadata records and attachments; None without an "auvsim" record.
 
     Raises AuvsimError if the record is there but its seed or overrides are malformed.
@@ -361,7 +365,10 @@ def run_info_from(metadata: Mapping[str, Mapping[str, str]], attachments: Mappin
     if meta is None:
         return None
     attachment = attachments.get(topics.MISSION_ATTACHMENT)
-    text = attachment.decode("utf-8", errors="replace") if attachment else meta.get(MetadataKeys.MISSION_TEXT, "")
+    if attachment:
+        text = attachment.decode("utf-8", errors="replace")
+    else:
+        text = meta.get(MetadataKeys.MISSION_TEXT, "")
     try:
         seed = int(meta.get(MetadataKeys.SEED, ""))
     except ValueError:
@@ -374,4 +381,5 @@ def run_info_from(metadata: Mapping[str, Mapping[str, str]], attachments: Mappin
         raise AuvsimError("the recorded overrides are not a JSON list of strings")
     return RunInfo(mission_text=text, config_json=meta.get(MetadataKeys.CONFIG, ""), seed=seed,
                    overrides=tuple(overrides), version=meta.get(MetadataKeys.VERSION, ""),
-                   commit=meta.get(MetadataKeys.COMMIT, ""), mission_name=meta.get(MetadataKeys.MISSION_NAME, ""))
+                   commit=meta.get(MetadataKeys.COMMIT, ""),
+                   mission_name=meta.get(MetadataKeys.MISSION_NAME, ""))

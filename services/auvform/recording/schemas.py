@@ -80,7 +80,8 @@ def _modem() -> Schema:
         "receiver": {"type": "integer", "description": "modem address of the receiver (-1: broadcast)"},
         "seq": {"type": "integer", "minimum": 0, "description": "sender's frame counter"},
         "t_tx": {"type": "number", "description": "time of transmission (s)"},
-        "latency": {"type": ["number", "null"], "description": "delivery time - t_tx (s); null unless delivered"},
+        "latency": {"type": ["number", "null"],
+                    "description": "delivery time - t_tx (s); null unless delivered"},
         "airtime": {"type": ["number", "null"], "description": "frame duration on the channel (s)"},
     })
 
@@ -153,8 +154,8 @@ def _pose(description: str) -> Schema:
 
 
 def _primitive(title: str, properties: dict[str, Schema]) -> Schema:
-    return {"type": "array",
-            "items": {"title": title, "type": "object", "properties": properties, "required": list(properties)}}
+    item = {"title": title, "type": "object", "properties": properties, "required": list(properties)}
+    return {"type": "array", "items": item}
 
 
 def _point3_list() -> Schema:

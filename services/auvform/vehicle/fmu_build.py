@@ -157,10 +157,12 @@ def _compile(model: str, sources: dict[str, Path], work: Path) -> Path:
     for name, path in sources.items():
         (staged / name).write_bytes(path.read_bytes())
     library = work / f"{model}{suffix}"
-    c_files = [str(staged / name) for name in sorted(sources) if name.endswith(".c")]
-    command = [*compiler(), *CFLAGS, f"-I{staged}", *c_files, "-o", str(library), *LDLIBS]
+    # Relative paths from inside the work directory keep its random name out of the binary, so the
+    # same sources give the same bytes.
+    c_files = [f"sources/{name}" for name in sorted(sources) if name.endswith(".c")]
+    command = [*compiler(), *CFLAGS, "-Isources", *c_files, "-o", library.name, *LDLIBS]
     try:
-        result = subprocess.run(command, capture_output=True, text=True, check=False)
+        result = subprocess.run(command, cwd=work, capture_output=True, text=True, check=False)
     except FileNotFoundError as exc:
         raise FmuError(f"C compiler {command[0]!r} not found: install one or set CC ({exc})") from exc
     if result.returncode != 0:

@@ -40,10 +40,15 @@ _c_int_p = ctypes.POINTER(ctypes.c_int)
 
 
 def _c_function(dll: ctypes.CDLL, name: str, restype: Any, *argtypes: Any) -> Any:
-    """A fresh ctypes function object, so fmpy's own argtypes on the shared one do not matter."""
+    """A fresh ctypes function object, so fmpy's own argtypes on the shared one do not matter.
+
+    Without ``argtypes`` the caller must pass ctypes objects; the per-tick functions are bound that way
+    because ctypes' argument conversion costs more than the FMI call itself.
+    """
     function = dll._FuncPtr((name, dll))
     function.restype = restype
-    function.argtypes = argtypes
+    if argtypes:
+        function.argtypes = argtypes
     return function
 
 
@@ -132,7 +137,15 @@ class FmuVehicle:
             self._actuator_vrs, self._actuator_values = self._output_arrays(ACTUATOR_NAMES, required=True)
         all_names = POSE_NAMES + VELOCITY_NAMES + (ACTUATOR_NAMES if self._has_actuators else ())
         self._all_vrs, _ = self._output_arrays(all_names, required=True)
-        self._n_all = len(all_names)
+        # Arguments of the raw per-tick calls, converted once.
+        self._n_inputs = len(self.input_names)
+        self._c_n_inputs = ctypes.c_size_t(self._n_inputs)
+        self._c_n_all = ctypes.c_size_t(len(all_names))
+        self._c_six = ctypes.c_size_t(6)
+        self._c_three = ctypes.c_size_t(3)
+        self._c_time = ctypes.c_double()
+        self._c_dt = ctypes.c_double()
+        self._c_false = ctypes.c_int(0)  # noSetFMUStatePriorToCurrentPoint: set_state may roll back
 
         # The callbacks must outlive the instance: keep references on self.
         from fmpy import calloc, free
@@ -185,10 +198,11 @@ class FmuVehicle:
     def _bind_functions(self) -> None:
         dll = self._slave.dll
         c_int, c_void_p, c_double, c_size_t = ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
-        self._set_real = _c_function(dll, "fmi2SetReal", c_int, c_void_p, _c_uint_p, c_size_t, _c_double_p)
-        self._get_real = _c_function(dll, "fmi2GetReal", c_int, c_void_p, _c_uint_p, c_size_t, _c_double_p)
+        # Hot path, raw: (c_void_p, c_uint array, c_size_t, c_double array) and (c_void_p, c_double, c_double, c_int).
+        self._set_real = _c_function(dll, "fmi2SetReal", c_int)
+        self._get_real = _c_function(dll, "fmi2GetReal", c_int)
+        self._do_step = _c_function(dll, "fmi2DoStep", c_int)
         self._set_integer = _c_function(dll, "fmi2SetInteger", c_int, c_void_p, _c_uint_p, c_size_t, _c_int_p)
-        self._do_step = _c_function(dll, "fmi2DoStep", c_int, c_void_p, c_double, c_double, c_int)
         self._reset = _c_function(dll, "fmi2Reset", c_int, c_void_p)
         self._get_real_status = _c_function(dll, "fmi2GetRealStatus", c_int, c_void_p, c_int, _c_double_p)
         state_p = ctypes.POINTER(c_void_p)
@@ -232,7 +246,8 @@ class FmuVehicle:
             if variable.type == "Integer":
                 status = self._set_integer(self._component, vr, 1, (ctypes.c_int * 1)(int(value)))
             else:
-                status = self._set_real(self._component, vr, 1, (ctypes.c_double * 1)(float(value)))
+                value_array = (ctypes.c_double * 1)(float(value))
+                status = self._set_real(self._component, vr, ctypes.c_size_t(1), value_array)
             if status > _FMI2_WARNING:
                 raise self._error(f"setting {name} = {value!r}", status)
         for function, call in (
@@ -262,54 +277,53 @@ class FmuVehicle:
     def set_inputs(self, *values: float) -> None:
         """Set the inputs, in ``input_names`` order; a NaN or infinite value raises FmuError."""
         buffer = self._input_values
-        if len(values) != len(buffer):
-            raise FmuError(f"set_inputs expects {len(buffer)} values ({', '.join(self.input_names)})")
-        for i, value in enumerate(values):
-            buffer[i] = value
-        status = self._set_real(self._component, self._input_vrs, len(buffer), buffer)
+        if len(values) != self._n_inputs:
+            raise FmuError(f"set_inputs expects {self._n_inputs} values ({', '.join(self.input_names)})")
+        buffer[:] = values
+        status = self._set_real(self._component, self._input_vrs, self._c_n_inputs, buffer)
         if status > _FMI2_WARNING:
             raise self._error("fmi2SetReal", status)
 
     def step(self, dt: float) -> None:
         """Advance the FMU by ``dt`` seconds from its current time."""
-        status = self._do_step(self._component, self._time, dt, 0)
+        self._c_time.value = self._time
+        self._c_dt.value = dt
+        status = self._do_step(self._component, self._c_time, self._c_dt, self._c_false)
         if status > _FMI2_WARNING:
             raise self._error(f"fmi2DoStep(t={self._time}, dt={dt})", status)
         # The FMU computes its time the same way (t + dt), so both stay bit-identical.
         self._time += dt
 
-    def _read(self, vrs: Any, values: Any) -> Any:
-        status = self._get_real(self._component, vrs, len(values), values)
+    def _read(self, vrs: Any, count: Any, values: Any) -> list[float]:
+        status = self._get_real(self._component, vrs, count, values)
         if status > _FMI2_WARNING:
             raise self._error("fmi2GetReal", status)
-        return values
+        return values[:]
 
     def pose(self) -> Pose:
         """The current NED pose."""
-        x, y, z, phi, theta, psi = self._read(self._pose_vrs, self._pose_values)
-        return Pose(t=self._time, x=x, y=y, z=z, psi=psi, phi=phi, theta=theta)
+        x, y, z, phi, theta, psi = self._read(self._pose_vrs, self._c_six, self._pose_values)
+        return Pose(self._time, x, y, z, psi, phi, theta)
 
     def velocity(self) -> BodyVelocity:
         """The current body-frame velocity."""
-        u, v, w, p, q, r = self._read(self._velocity_vrs, self._velocity_values)
-        return BodyVelocity(u=u, v=v, w=w, p=p, q=q, r=r)
+        return BodyVelocity(*self._read(self._velocity_vrs, self._c_six, self._velocity_values))
 
     def actuators(self) -> Actuators:
         """The actual actuator states (all zero for FMUs without actuators)."""
         if not self._has_actuators:
             return Actuators()
-        rudder, stern, rpm = self._read(self._actuator_vrs, self._actuator_values)
-        return Actuators(rudder=rudder, stern=stern, rpm=rpm)
+        return Actuators(*self._read(self._actuator_vrs, self._c_three, self._actuator_values))
 
     def read_outputs(self, out: Any) -> None:
         """Fill ``out`` (a writable buffer of 16 float64, e.g. a numpy array) in OUTPUT_FIELDS order."""
         view = (ctypes.c_double * len(OUTPUT_FIELDS)).from_buffer(out)
         view[0] = self._time
         target = ctypes.cast(ctypes.byref(view, ctypes.sizeof(ctypes.c_double)), _c_double_p)
-        status = self._get_real(self._component, self._all_vrs, self._n_all, target)
+        status = self._get_real(self._component, self._all_vrs, self._c_n_all, target)
         if status > _FMI2_WARNING:
             raise self._error("fmi2GetReal", status)
-        for i in range(1 + self._n_all, len(OUTPUT_FIELDS)):
+        for i in range(1 + self._c_n_all.value, len(OUTPUT_FIELDS)):
             view[i] = 0.0
 
     # ------------------------------------------------------------------------------------------

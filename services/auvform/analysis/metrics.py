@@ -1,0 +1,366 @@
+"""Formation metrics of a run: pure functions on arrays (no I/O).
+
+Definitions (per follower, over the whole run and over each formation phase):
+
+* position error: horizontal distance from the follower's true position to its true slot; the slot
+  comes from the leader's TRUE pose at the same simulation time (interpolated on the follower's time
+  stamps) and the formation in force (leader = the one named by the latest formation command).
+* range error: |F - L| - l_d (horizontal, signed); bearing error:
+  wrap(atan2(yF - yL, xF - xL) - psi_L - alpha_d).
+* settling time: time from the start of the interval until the position error stays inside the
+  settling band (default 5 % of l_d, or a fixed band); None if it is outside at the end.
+* overshoot: the largest excursion of the range error past zero, opposite to its initial sign: how far
+  the follower overshoots its formation distance (0 if it never crosses it).
+* control effort: integral of r_ref^2 + (du_ref/dt)^2 dt over the follower's commands (r_ref in
+  rad/s, du_ref/dt in m/s^2): penalises turning and speed changes; rectangle rule on the ticks.
+* packet delivery ratio: frames of its leader delivered to the follower / frames the leader
+  transmitted (frames attributed to an interval by their time of transmission).
+* mean age of information: time average of t - t_tx of the newest leader frame delivered so far,
+  from the first delivery on.
+RMS values are over samples (the ticks are uniform).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from auvform.analysis.formation import Formation, FormationSchedule, slot_position, wrap_angle
+from auvform.messages import DropReason, ModemEventKind
+
+DEFAULT_BAND_FRACTION = 0.05
+_TIME_TOL = 1e-9
+
+METRIC_KEYS = (
+    "rms_position_error_m", "max_position_error_m", "final_position_error_m", "rms_range_error_m",
+    "rms_bearing_error_rad", "settling_time_s", "overshoot_m", "min_separation_m", "control_effort",
+    "packet_delivery_ratio", "mean_age_of_information_s",
+)
+"""The metrics computed for each follower and each phase."""
+
+
+@dataclass(frozen=True)
+class FormationErrors:
+    """Per-sample formation errors of one follower, aligned with its truth rows.
+
+    `valid` marks samples with a formation in force and leader truth around that time; the other
+    arrays are NaN where it is False.
+    """
+
+    t: np.ndarray
+    valid: np.ndarray
+    l_d: np.ndarray
+    slot_x: np.ndarray
+    slot_y: np.ndarray
+    slot_z: np.ndarray
+    position: np.ndarray
+    range: np.ndarray
+    bearing: np.ndarray
+
+
+def interpolate_track(rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """x, y, z, psi of TRUTH_DTYPE `rows` at times `t`, and a mask of times inside the rows' span.
+
+    Exact at the rows' own time stamps; the heading is unwrapped before interpolating.
+    """
+    if len(rows) == 0:
+        nan = np.full(len(t), np.nan)
+        return nan, nan, nan, nan, np.zeros(len(t), dtype=bool)
+    tr = rows["t"]
+    inside = (t >= tr[0] - _TIME_TOL) & (t <= tr[-1] + _TIME_TOL)
+    return (np.interp(t, tr, rows["x"]), np.interp(t, tr, rows["y"]), np.interp(t, tr, rows["z"]),
+            np.interp(t, tr, np.unwrap(rows["psi"])), inside)
+
+
+def formation_errors(follower: np.ndarray, segments: Sequence[Formation],
+                     truth: Mapping[str, np.ndarray]) -> FormationErrors:
+    """Formation errors of a follower's truth rows given its formations over time and every truth."""
+    t = follower["t"]
+    n = len(t)
+    out = {name: np.full(n, np.nan) for name in ("l_d", "slot_x", "slot_y", "slot_z", "position", "range",
+                                                 "bearing")}
+    valid = np.zeros(n, dtype=bool)
+    starts = np.array([s.t_start for s in segments])
+    seg = np.searchsorted(starts, t + _TIME_TOL, side="right") - 1 if len(segments) else np.full(n, -1)
+    for j, formation in enumerate(segments):
+        m = seg == j
+        if not m.any() or formation.leader not in truth:
+            continue
+        xl, yl, zl, psil, inside = interpolate_track(truth[formation.leader], t[m])
+        idx = np.flatnonzero(m)[inside]
+        xl, yl, zl, psil = xl[inside], yl[inside], zl[inside], psil[inside]
+        xf, yf = follower["x"][idx], follower["y"][idx]
+        sx, sy, sz = slot_position(xl, yl, zl, psil, formation.l_d, formation.alpha_d, formation.depth_offset)
+        out["l_d"][idx] = formation.l_d
+        out["slot_x"][idx], out["slot_y"][idx], out["slot_z"][idx] = sx, sy, sz
+        out["position"][idx] = np.hypot(xf - sx, yf - sy)
+        out["range"][idx] = np.hypot(xf - xl, yf - yl) - formation.l_d
+        out["bearing"][idx] = wrap_angle(np.arctan2(yf - yl, xf - xl) - psil - formation.alpha_d)
+        valid[idx] = True
+    return FormationErrors(t=t, valid=valid, **out)
+
+
+def rms(values: np.ndarray) -> float | None:
+    """Root mean square, None for no values."""
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else None
+
+
+def settling_time(t: np.ndarray, error: np.ndarray, band: np.ndarray | float, t_start: float) -> float | None:
+    """Time from `t_start` after which `error` stays <= `band`; None if it ends outside the band."""
+    if len(t) == 0:
+        return None
+    outside = error > band
+    if outside[-1]:
+        return None
+    after = np.flatnonzero(outside)
+    t_settled = t[0] if len(after) == 0 else t[after[-1] + 1]
+    return float(t_settled - t_start)
+
+
+def overshoot(range_error: np.ndarray) -> float | None:
+    """Largest excursion of the signed range error past zero, opposite to its initial sign (>= 0)."""
+    if len(range_error) == 0:
+        return None
+    sign = np.sign(range_error[0])
+    if sign == 0:
+        return 0.0
+    return float(max(0.0, np.max(-sign * range_error)))
+
+
+def control_effort(t: np.ndarray, u_ref: np.ndarray, r_ref: np.ndarray) -> float | None:
+    """Sum over ticks of (r_ref^2 + (du_ref/dt)^2) dt; None for fewer than two samples."""
+    if len(t) < 2:
+        return None
+    dt = np.diff(t)
+    ok = dt > 0
+    du = np.diff(u_ref)[ok] / dt[ok]
+    return float(np.nansum((np.square(r_ref[:-1][ok]) + np.square(du)) * dt[ok]))
+
+
+def separation(t: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+               others: Sequence[np.ndarray]) -> np.ndarray:
+    """Per sample of a track, the 3D distance to the nearest other vehicle (truth rows) at that time.
+
+    NaN where no other vehicle has truth around that time.
+    """
+    nearest = np.full(len(t), np.inf)
+    for rows in others:
+        if len(rows) == 0:
+            continue
+        tr = rows["t"]
+        inside = (t >= tr[0] - _TIME_TOL) & (t <= tr[-1] + _TIME_TOL)
+        d = np.sqrt((x - np.interp(t, tr, rows["x"])) ** 2 + (y - np.interp(t, tr, rows["y"])) ** 2
+                    + (z - np.interp(t, tr, rows["z"])) ** 2)
+        nearest = np.where(inside, np.minimum(nearest, d), nearest)
+    return np.where(np.isinf(nearest), np.nan, nearest)
+
+
+def _frame_keys(events: np.ndarray) -> set[tuple[int, int, int]]:
+    # A frame is (sender, seq, time of transmission in microseconds): seq alone wraps at 2**16.
+    return set(zip(events["sender"].tolist(), events["seq"].tolist(),
+                   np.rint(events["t_tx"] * 1e6).astype(np.int64).tolist(), strict=True))
+
+
+def delivery_counts(events: np.ndarray, sender: int, receiver: int, t0: float, t1: float) -> tuple[int, int]:
+    """(delivered, transmitted) frames of `sender` transmitted in [t0, t1), delivered to `receiver`."""
+    in_window = (events["sender"] == sender) & (events["t_tx"] >= t0) & (events["t_tx"] < t1)
+    sent = _frame_keys(events[in_window & (events["kind"] == ModemEventKind.TX)])
+    got = _frame_keys(events[in_window & (events["kind"] == ModemEventKind.DELIVERY)
+                             & (events["receiver"] == receiver)])
+    return len(got & sent), len(sent)
+
+
+def age_of_information(t_delivery: np.ndarray, t_tx: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
+    """(integral of the age over [t0, t1), time covered) for deliveries sorted by delivery time.
+
+    The age at t is t - (newest t_tx delivered up to t); before the first delivery it is undefined,
+    so the covered time starts there.
+    """
+    if t1 <= t0 or len(t_delivery) == 0:
+        return 0.0, 0.0
+    newest = np.maximum.accumulate(t_tx)
+    i0 = int(np.searchsorted(t_delivery, t0, side="right"))
+    i1 = int(np.searchsorted(t_delivery, t1, side="left"))
+    if i0 > 0:
+        starts = np.concatenate([[t0], t_delivery[i0:i1]])
+        bases = np.concatenate([[newest[i0 - 1]], newest[i0:i1]])
+    elif i1 > i0:
+        starts, bases = t_delivery[i0:i1], newest[i0:i1]
+    else:
+        return 0.0, 0.0
+    ends = np.concatenate([starts[1:], [t1]])
+    integral = float(np.sum(((ends - bases) ** 2 - (starts - bases) ** 2) / 2.0))
+    return integral, float(t1 - starts[0])
+
+
+@dataclass(frozen=True)
+class LinkEvents:
+    """Modem events split by kind, each sorted by time (built once per run)."""
+
+    all: np.ndarray
+    deliveries: np.ndarray
+
+    @staticmethod
+    def of(events: np.ndarray) -> LinkEvents:
+        """Split a run's modem events (any order)."""
+        events = events[np.argsort(events["t"], kind="stable")]
+        return LinkEvents(all=events, deliveries=events[events["kind"] == ModemEventKind.DELIVERY])
+
+
+def link_stats(links: LinkEvents, segments: Sequence[Formation], address: Mapping[str, int],
+               follower: int, t0: float, t1: float) -> tuple[int, int, float, float]:
+    """(delivered, transmitted, age integral, age coverage) of a follower's leader link(s) in [t0, t1).
+
+    Each formation segment counts the frames of the leader it names.
+    """
+    delivered = sent = 0
+    integral = covered = 0.0
+    dl = links.deliveries
+    for j, f in enumerate(segments):
+        s = max(t0, f.t_start)
+        e = min(t1, segments[j + 1].t_start if j + 1 < len(segments) else np.inf)
+        if e <= s or f.leader not in address:
+            continue
+        d, n = delivery_counts(links.all, address[f.leader], follower, s, e)
+        mine = dl[(dl["sender"] == address[f.leader]) & (dl["receiver"] == follower)]
+        i, c = age_of_information(mine["t"], mine["t_tx"], s, e)
+        delivered, sent, integral, covered = delivered + d, sent + n, integral + i, covered + c
+    return delivered, sent, integral, covered
+
+
+def interval_metrics(truth_f: np.ndarray, errors: FormationErrors, band: np.ndarray, nearest: np.ndarray,
+                     t0: float, t1: float, last: bool, links: LinkEvents, segments: Sequence[Formation],
+                     address: Mapping[str, int], follower_address: int) -> dict[str, float | None]:
+    """The METRIC_KEYS of one follower over [t0, t1) ([t0, t1] if `last`).
+
+    `band` (settling band) and `nearest` (distance to the nearest vehicle) are per truth sample.
+    """
+    t = truth_f["t"]
+    window = (t >= t0 - _TIME_TOL) & ((t < t1 - _TIME_TOL) | (last & (t <= t1 + _TIME_TOL)))
+    ok = window & errors.valid
+    pos = errors.position[ok]
+    delivered, sent, age, covered = link_stats(links, segments, address, follower_address, t0,
+                                               t1 + (_TIME_TOL if last else 0.0))
+    w = np.flatnonzero(window)
+    return {
+        "rms_position_error_m": rms(pos),
+        "max_position_error_m": float(np.max(pos)) if len(pos) else None,
+        "final_position_error_m": float(pos[-1]) if len(pos) else None,
+        "rms_range_error_m": rms(errors.range[ok]),
+        "rms_bearing_error_rad": rms(errors.bearing[ok]),
+        "settling_time_s": settling_time(t[ok], pos, band[ok], t0),
+        "overshoot_m": overshoot(errors.range[ok]),
+        "min_separation_m": _nanmin(nearest[w]),
+        "control_effort": control_effort(t[w], truth_f["u_ref"][w], truth_f["r_ref"][w]),
+        "packet_delivery_ratio": delivered / sent if sent else None,
+        "mean_age_of_information_s": age / covered if covered > 0 else None,
+    }
+
+
+def _nanmin(values: np.ndarray) -> float | None:
+    values = values[~np.isnan(values)]
+    return float(np.min(values)) if len(values) else None
+
+
+def phase_bounds(schedule: FormationSchedule, t_start: float, t_end: float) -> list[tuple[float, float]]:
+    """Formation phases: [t_start, first inflection point), ..., [last inflection point, t_end]."""
+    cuts = [t for t in schedule.change_times(after=t_start + _TIME_TOL) if t < t_end - _TIME_TOL]
+    edges = [t_start, *cuts, t_end]
+    return list(itertools.pairwise(edges))
+
+
+def _reception_keys(events: np.ndarray) -> set[tuple[int, ...]]:
+    # One outcome per (frame, receiver), however many modems logged it.
+    return set(zip(events["sender"].tolist(), events["receiver"].tolist(), events["seq"].tolist(),
+                   np.rint(events["t_tx"] * 1e6).astype(np.int64).tolist(), events["reason"].tolist(),
+                   strict=True))
+
+
+def _drops_by_reason(events: np.ndarray) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for *_, reason in _reception_keys(events[events["kind"] == ModemEventKind.DROP]):
+        name = DropReason.NAMES.get(reason, f"unknown_{reason}")
+        counts[name] = counts.get(name, 0) + 1
+    return dict(sorted(counts.items()))
+
+
+def run_metrics(run: Any, band_m: float | None = None) -> dict[str, Any]:
+    """Every metric of a loaded run (an analysis.load.Run) as a JSON-ready dict.
+
+    `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
+    """
+    warnings = list(run.warnings)
+    schedule = run.schedule()
+    t_start, t_end = run.t_start, run.t_end
+    address = {v.id: v.address for v in run.vehicles}
+    truth = {vid: run.truth[vid] for vid in run.truth}
+    events = run.modem_events()
+    links = LinkEvents.of(events)
+    if not (events["kind"] == ModemEventKind.TX).any():
+        warnings.append("no transmissions recorded: packet delivery ratios are null")
+    followers = list(dict.fromkeys([*run.follower_ids, *schedule.followers()]))
+    phases = phase_bounds(schedule, t_start, t_end)
+    out_followers: dict[str, Any] = {}
+    total_delivered = total_sent = 0
+    for fid in followers:
+        segments = schedule.segments(fid)
+        if fid not in truth or len(truth[fid]) == 0:
+            warnings.append(f"{fid}: no truth recorded")
+            out_followers[fid] = {**dict.fromkeys(METRIC_KEYS), "settling_band_m": None, "phases": []}
+            continue
+        if not segments:
+            warnings.append(f"{fid}: no formation command: no formation errors")
+        for f in segments:
+            if f.leader not in truth:
+                warnings.append(f"{fid}: no truth of its leader {f.leader}")
+        tf = truth[fid]
+        errors = formation_errors(tf, segments, truth)
+        band = np.full(len(tf), band_m) if band_m is not None else DEFAULT_BAND_FRACTION * errors.l_d
+        nearest = separation(tf["t"], tf["x"], tf["y"], tf["z"],
+                             [rows for vid, rows in truth.items() if vid != fid])
+        common = (tf, errors, band, nearest)
+        link = (links, segments, address, address.get(fid, -1))
+        whole = interval_metrics(*common, t_start, t_end, True, *link)
+        valid_band = band[errors.valid]
+        final_band = float(valid_band[-1]) if len(valid_band) else None
+        entry: dict[str, Any] = {**whole, "settling_band_m": final_band}
+        entry["phases"] = []
+        for i, (a, b) in enumerate(phases):
+            f = schedule.at(fid, a + _TIME_TOL)
+            phase_band = band_m if band_m is not None else (DEFAULT_BAND_FRACTION * f.l_d if f else None)
+            metrics = interval_metrics(*common, a, b, i == len(phases) - 1, *link)
+            entry["phases"].append({
+                "index": i, "start_s": a, "end_s": b,
+                "leader": f.leader if f else None, "l_d": f.l_d if f else None,
+                "alpha_d": f.alpha_d if f else None, "depth_offset": f.depth_offset if f else None,
+                "label": f.label if f else "", "settling_band_m": phase_band, **metrics,
+            })
+        d, n, _, _ = link_stats(*link, t_start, t_end + _TIME_TOL)
+        total_delivered, total_sent = total_delivered + d, total_sent + n
+        out_followers[fid] = entry
+    return {
+        "file": str(run.path),
+        "mission": run.info.mission_name if run.info else "",
+        "seed": run.info.seed if run.info else None,
+        "truncated": run.truncated,
+        "t_start_s": t_start,
+        "t_end_s": t_end,
+        "duration_s": t_end - t_start,
+        "vehicles": [{"id": v.id, "address": v.address, "role": v.role, "model": v.model}
+                     for v in run.vehicles],
+        "settling_band": f"{band_m:g} m" if band_m is not None else f"{DEFAULT_BAND_FRACTION:.0%} of l_d",
+        "inflection_points_s": [a for a, _ in phases[1:]],
+        "packet_delivery_ratio": total_delivered / total_sent if total_sent else None,
+        "frames": {
+            "transmitted": len(_frame_keys(events[events["kind"] == ModemEventKind.TX])),
+            "delivered": len(_reception_keys(events[events["kind"] == ModemEventKind.DELIVERY])),
+            "dropped": len(_reception_keys(events[events["kind"] == ModemEventKind.DROP])),
+        },
+        "drops_by_reason": _drops_by_reason(events),
+        "followers": out_followers,
+        "warnings": warnings,
+    }

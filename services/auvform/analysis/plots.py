@@ -1,0 +1,189 @@
+"""PNG figures of a run (matplotlib, Agg backend).
+
+Conventions: plan view with East horizontal and North vertical, equal axes, units on every axis,
+angles in degrees, one colour per vehicle across all figures, start (circle) and end (square) marked,
+inflection points (formation changes) marked on the leader's track and on every time axis.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvform.analysis.load import Run
+from auvform.analysis.metrics import DEFAULT_BAND_FRACTION, FormationErrors, formation_errors
+from auvform.analysis.style import vehicle_colors
+from auvform.messages import DropReason, ModemEventKind
+
+_DROP_MARKERS = {
+    DropReason.LOSS: "x", DropReason.BURST: "+", DropReason.COLLISION: "*", DropReason.HALF_DUPLEX: "v",
+    DropReason.OUT_OF_RANGE: "s", DropReason.LATE: "D",
+}
+# Above this many links the timeline shows only the formation's leader-to-follower links.
+_MAX_ALL_LINKS = 12
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def follower_errors(run: Run) -> dict[str, FormationErrors]:
+    """Formation errors of every follower that has truth."""
+    schedule = run.schedule()
+    truth = {vid: run.truth[vid] for vid in run.truth}
+    followers = dict.fromkeys([*run.follower_ids, *schedule.followers()])
+    return {fid: formation_errors(truth[fid], schedule.segments(fid), truth)
+            for fid in followers if fid in truth}
+
+
+def plan_view(run: Run, errors: dict[str, FormationErrors], path: Path) -> Path:
+    """Tracks of every vehicle and the followers' desired slots, seen from above."""
+    plt = _pyplot()
+    colors = vehicle_colors(run.ids)
+    fig, ax = plt.subplots(figsize=(8, 8))
+    for v in run.vehicles:
+        rows = run.truth.get(v.id)
+        if rows is None or len(rows) == 0:
+            continue
+        c = colors[v.id]
+        ax.plot(rows["y"], rows["x"], color=c, linewidth=1.2, label=f"{v.id} ({v.role})")
+        ax.plot(rows["y"][0], rows["x"][0], "o", color=c, markersize=7)
+        ax.plot(rows["y"][-1], rows["x"][-1], "s", color=c, markersize=7)
+        e = errors.get(v.id)
+        if e is not None and e.valid.any():
+            ax.plot(np.where(e.valid, e.slot_y, np.nan), np.where(e.valid, e.slot_x, np.nan), "--", color=c,
+                    linewidth=0.8, alpha=0.7, label=f"{v.id} desired slot")
+    leader = run.leader_id
+    cuts = run.schedule().change_times(after=run.t_start)
+    if leader in run.truth and cuts:
+        rows = run.truth[leader]
+        xs, ys = np.interp(cuts, rows["t"], rows["x"]), np.interp(cuts, rows["t"], rows["y"])
+        ax.plot(ys, xs, "^", color="black", markersize=9, label="inflection point")
+        for i, (x, y, t) in enumerate(zip(xs, ys, cuts, strict=True), 1):
+            ax.annotate(f"IP{i} (t={t:g} s)", (y, x), textcoords="offset points", xytext=(6, 6), fontsize=8)
+    ax.plot([], [], "o", color="grey", label="start")
+    ax.plot([], [], "s", color="grey", label="end")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("East (m)")
+    ax.set_ylabel("North (m)")
+    ax.set_title(f"Plan view: {_title(run)}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return _save(fig, path)
+
+
+def formation_error(run: Run, errors: dict[str, FormationErrors], path: Path, band_m: float | None) -> Path:
+    """Position, range and bearing error of every follower against time."""
+    plt = _pyplot()
+    colors = vehicle_colors(run.ids)
+    fig, (ax_p, ax_r, ax_b) = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    for fid, e in errors.items():
+        c = colors.get(fid, "grey")
+        ax_p.plot(e.t, e.position, color=c, label=fid)
+        band = np.full(len(e.t), band_m) if band_m is not None else DEFAULT_BAND_FRACTION * e.l_d
+        ax_p.plot(e.t, band, ":", color=c, linewidth=0.8)
+        ax_r.plot(e.t, e.range, color=c, label=fid)
+        ax_b.plot(e.t, np.degrees(e.bearing), color=c, label=fid)
+    ax_p.plot([], [], ":", color="grey", label="settling band")
+    for t in run.schedule().change_times(after=run.t_start):
+        for ax in (ax_p, ax_r, ax_b):
+            ax.axvline(t, color="black", linestyle="--", linewidth=0.8, alpha=0.6)
+        ax_p.annotate(f"t={t:g} s", (t, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
+                      textcoords="offset points", fontsize=8)
+    ax_p.set_ylabel("Position error (m)")
+    ax_r.set_ylabel("Range error (m)")
+    ax_b.set_ylabel("Bearing error (deg)")
+    ax_b.set_xlabel("Time (s)")
+    ax_p.set_title(f"Formation error: {_title(run)}")
+    for ax in (ax_p, ax_r, ax_b):
+        ax.grid(True, alpha=0.3)
+    ax_p.legend(fontsize=8, loc="upper right")
+    return _save(fig, path)
+
+
+def _links(run: Run, events: np.ndarray) -> list[tuple[int, int]]:
+    """(sender, receiver) address pairs to draw: all of them if few, else the formation's links."""
+    received = events[events["kind"] != ModemEventKind.TX]
+    seen = sorted(set(zip(received["sender"].tolist(), received["receiver"].tolist(), strict=True)))
+    if len(seen) <= _MAX_ALL_LINKS:
+        return seen
+    address = {v.id: v.address for v in run.vehicles}
+    schedule = run.schedule()
+    formation = {(address[f.leader], address[fid]) for fid in schedule.followers() if fid in address
+                 for f in schedule.segments(fid) if f.leader in address}
+    return sorted(formation)
+
+
+def modem_timeline(run: Run, path: Path) -> Path:
+    """Transmissions per sender, deliveries and drops per link, against time."""
+    plt = _pyplot()
+    colors = vehicle_colors(run.ids)
+    name = {v.address: v.id for v in run.vehicles}
+    events = run.modem_events()
+    links = _links(run, events)
+    tx_senders = set(events["sender"][events["kind"] == ModemEventKind.TX].tolist())
+    senders = sorted({s for s, _ in links} | tx_senders)
+    rows: list[tuple[str, Any]] = [(f"{name.get(s, s)} tx", ("tx", s)) for s in senders]
+    rows += [(f"{name.get(s, s)} → {name.get(r, r)}", ("link", s, r)) for s, r in links]
+    fig, ax = plt.subplots(figsize=(11, 1.2 + 0.35 * max(len(rows), 1)))
+    used_reasons: set[int] = set()
+    for y, (_, key) in enumerate(rows):
+        if key[0] == "tx":
+            tx = events[(events["kind"] == ModemEventKind.TX) & (events["sender"] == key[1])]
+            ax.plot(tx["t"], np.full(len(tx), y), "|", color=colors.get(name.get(key[1], ""), "grey"),
+                    markersize=10)
+            continue
+        link = events[(events["sender"] == key[1]) & (events["receiver"] == key[2])]
+        got = link[link["kind"] == ModemEventKind.DELIVERY]
+        ax.plot(got["t"], np.full(len(got), y), ".", color=colors.get(name.get(key[2], ""), "grey"),
+                markersize=5)
+        lost = link[link["kind"] == ModemEventKind.DROP]
+        for reason in np.unique(lost["reason"]).tolist():
+            d = lost[lost["reason"] == reason]
+            ax.plot(d["t"], np.full(len(d), y), _DROP_MARKERS.get(reason, "x"), color="black", markersize=6)
+            used_reasons.add(reason)
+    ax.plot([], [], "|", color="grey", label="transmission (sender's colour)")
+    ax.plot([], [], ".", color="grey", label="delivery (receiver's colour)")
+    for reason in sorted(used_reasons):
+        ax.plot([], [], _DROP_MARKERS.get(reason, "x"), color="black",
+                label=f"drop: {DropReason.NAMES.get(reason, reason)}")
+    ax.set_yticks(range(len(rows)), [label for label, _ in rows], fontsize=8)
+    ax.set_ylim(-0.7, len(rows) - 0.3)
+    ax.invert_yaxis()
+    ax.set_xlabel("Time (s)")
+    ax.set_title(f"Acoustic link timeline: {_title(run)}")
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    return _save(fig, path)
+
+
+def write_plots(run: Run, out_dir: Path, band_m: float | None = None) -> list[Path]:
+    """All figures of a run as PNG files in `out_dir` (created if needed); returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    errors = follower_errors(run)
+    return [
+        plan_view(run, errors, out_dir / "plan_view.png"),
+        formation_error(run, errors, out_dir / "formation_error.png", band_m),
+        modem_timeline(run, out_dir / "modem_timeline.png"),
+    ]
+
+
+def _title(run: Run) -> str:
+    return run.info.mission_name if run.info and run.info.mission_name else run.path.name
+
+
+def _save(fig: Any, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    fig.clf()
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path

@@ -1,0 +1,134 @@
+"""`auvsim analyze` and the end-of-run summary: metrics as a table or JSON, plots and CSV tables.
+
+Results go to stdout (with --json nothing else does); warnings and the list of files written go to
+stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from auvform.analysis.load import Run, load_run
+from auvform.analysis.metrics import run_metrics
+from auvform.errors import ConfigError
+from auvform.recording.encode import json_compatible
+
+
+def _num(value: float | None, fmt: str = ".3f") -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def _deg(value: float | None) -> str:
+    return "-" if value is None else f"{math.degrees(value):.2f}"
+
+
+def _pdr_line(metrics: dict[str, Any]) -> str:
+    frames = metrics["frames"]
+    drops = ", ".join(f"{k} {v}" for k, v in metrics["drops_by_reason"].items()) or "none"
+    return (f"packet delivery ratio {_num(metrics['packet_delivery_ratio'])} on the formation links; "
+            f"{frames['transmitted']} frames sent, {frames['delivered']} deliveries, "
+            f"{frames['dropped']} drops ({drops})")
+
+
+def _columns(rows: list[list[str]]) -> list[str]:
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return ["  ".join(cell.ljust(w) if i < 2 else cell.rjust(w) for i, (cell, w) in enumerate(zip(r, widths,
+                                                                                                 strict=True)))
+            for r in rows]
+
+
+def format_table(metrics: dict[str, Any]) -> str:
+    """A readable report of run_metrics(): the run, one line per follower, then one per phase."""
+    lines = [
+        f"{metrics['file']}: mission '{metrics['mission']}', seed {metrics['seed']}, "
+        f"{metrics['duration_s']:g} s simulated, {len(metrics['vehicles'])} vehicles"
+        + (" (TRUNCATED LOG)" if metrics["truncated"] else ""),
+        _pdr_line(metrics),
+        f"settling band: {metrics['settling_band']}",
+        "",
+    ]
+    head = ["follower", "leader", "rms_pos(m)", "max_pos(m)", "final(m)", "rms_range(m)", "rms_bear(deg)",
+            "settle(s)", "overshoot(m)", "min_sep(m)", "effort", "PDR", "AoI(s)"]
+    rows = [head]
+    for fid, m in metrics["followers"].items():
+        leader = "/".join(dict.fromkeys(p["leader"] for p in m["phases"] if p["leader"])) or "-"
+        rows.append([fid, leader, _num(m["rms_position_error_m"]), _num(m["max_position_error_m"]),
+                     _num(m["final_position_error_m"]), _num(m["rms_range_error_m"]),
+                     _deg(m["rms_bearing_error_rad"]), _num(m["settling_time_s"], ".1f"),
+                     _num(m["overshoot_m"]), _num(m["min_separation_m"]), _num(m["control_effort"], ".4g"),
+                     _num(m["packet_delivery_ratio"]), _num(m["mean_age_of_information_s"], ".2f")])
+    lines += _columns(rows)
+    phase_rows = [["follower", "phase", "from(s)", "to(s)", "leader", "l_d(m)", "alpha_d(deg)", "rms_pos(m)",
+                   "final(m)", "settle(s)", "PDR", "AoI(s)"]]
+    for fid, m in metrics["followers"].items():
+        for p in m["phases"]:
+            phase_rows.append([fid, str(p["index"]), f"{p['start_s']:g}", f"{p['end_s']:g}",
+                               p["leader"] or "-", _num(p["l_d"], "g"), _deg(p["alpha_d"]),
+                               _num(p["rms_position_error_m"]),
+                               _num(p["final_position_error_m"]), _num(p["settling_time_s"], ".1f"),
+                               _num(p["packet_delivery_ratio"]), _num(p["mean_age_of_information_s"], ".2f")])
+    if len(phase_rows) > 1:
+        lines += ["", "phases (between inflection points):", *_columns(phase_rows)]
+    return "\n".join(lines)
+
+
+def summarize(run: Run) -> dict[str, Any]:
+    """The end-of-run summary: per follower final and RMS formation error and PDR, plus the run's."""
+    metrics = run_metrics(run)
+    return {
+        "duration_s": metrics["duration_s"],
+        "packet_delivery_ratio": metrics["packet_delivery_ratio"],
+        "truncated": metrics["truncated"],
+        "followers": {fid: {"final_position_error_m": m["final_position_error_m"],
+                            "rms_position_error_m": m["rms_position_error_m"],
+                            "packet_delivery_ratio": m["packet_delivery_ratio"]}
+                      for fid, m in metrics["followers"].items()},
+        "warnings": metrics["warnings"],
+    }
+
+
+def print_run_summary(path: Path, *, wall_s: float | None = None) -> dict[str, Any]:
+    """Load a finished run log and print its summary on stdout (warnings on stderr); returns it."""
+    summary = summarize(load_run(path))
+    for w in summary["warnings"]:
+        print(f"auvsim: warning: {w}", file=sys.stderr)
+    speed = ""
+    if wall_s:
+        speed = f" in {wall_s:.1f} s wall time ({summary['duration_s'] / wall_s:.0f}x real time)"
+    print(f"{path}: {summary['duration_s']:g} s simulated{speed}; "
+          f"packet delivery ratio {_num(summary['packet_delivery_ratio'])}")
+    for fid, m in summary["followers"].items():
+        print(f"  {fid}: formation error final {_num(m['final_position_error_m'])} m, "
+              f"RMS {_num(m['rms_position_error_m'])} m; PDR {_num(m['packet_delivery_ratio'])}")
+    return summary
+
+
+def analyze_command(path: Path, *, as_json: bool, plots_dir: Path | None, csv_dir: Path | None,
+                    band_m: float | None) -> int:
+    """`auvsim analyze`: print the metrics (table or JSON), optionally write plots and CSV tables."""
+    if band_m is not None and not (math.isfinite(band_m) and band_m > 0):
+        raise ConfigError("--band", f"must be a positive number of metres (got {band_m})")
+    run = load_run(path)
+    metrics = run_metrics(run, band_m)
+    for w in metrics["warnings"]:
+        print(f"auvsim analyze: warning: {w}", file=sys.stderr)
+    if as_json:
+        print(json.dumps(json_compatible(metrics), indent=2))
+    else:
+        print(format_table(metrics))
+    written: list[Path] = []
+    if plots_dir is not None:
+        from auvform.analysis.plots import write_plots
+
+        written += write_plots(run, Path(plots_dir), band_m)
+    if csv_dir is not None:
+        from auvform.analysis.tables import write_tables
+
+        written += write_tables(run, metrics, Path(csv_dir))
+    for p in written:
+        print(f"auvsim analyze: wrote {p}", file=sys.stderr)
+    return 0

@@ -1,0 +1,80 @@
+"""Tidy CSV tables of a run: one row per observation, one column per variable."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvform.analysis.load import Run
+from auvform.analysis.metrics import METRIC_KEYS
+from auvform.messages import (
+    CONTROLLER_DTYPE,
+    MODEM_EVENT_DTYPE,
+    TRUTH_DTYPE,
+    ControllerMode,
+    DropReason,
+    FormationCommand,
+    MissionEvent,
+    ModemEventKind,
+)
+
+_NAMES = {"mode": ControllerMode.NAMES, "kind": ModemEventKind.NAMES, "reason": DropReason.NAMES}
+
+
+def _write(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> Path:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(rows)
+    return path
+
+
+def _row_table(path: Path, key: str, dtype: np.dtype, per_vehicle: dict[str, np.ndarray]) -> Path:
+    """Rows of several vehicles in one table, with a first column naming the vehicle; codes as names."""
+    names = list(dtype.names or ())
+    convert = [(names.index(n), _NAMES[n]) for n in names if n in _NAMES]
+
+    def lines() -> Iterable[list[Any]]:
+        for vid, rows in per_vehicle.items():
+            for values in rows.tolist():
+                values = list(values)
+                for i, table in convert:
+                    values[i] = table.get(values[i], values[i])
+                yield [vid, *values]
+
+    return _write(path, [key, *names], lines())
+
+
+def metric_rows(metrics: dict[str, Any]) -> tuple[list[str], list[list[Any]]]:
+    """The per-follower metrics as a tidy table: one row per follower and phase ("all" for the run)."""
+    header = ["follower", "phase", "start_s", "end_s", "leader", "l_d", "alpha_d", "settling_band_m",
+              *METRIC_KEYS]
+    rows = []
+    for fid, m in metrics["followers"].items():
+        rows.append([fid, "all", metrics["t_start_s"], metrics["t_end_s"], "", "", "", m["settling_band_m"],
+                     *(m[k] for k in METRIC_KEYS)])
+        for p in m["phases"]:
+            rows.append([fid, p["index"], p["start_s"], p["end_s"], p["leader"], p["l_d"], p["alpha_d"],
+                         p["settling_band_m"], *(p[k] for k in METRIC_KEYS)])
+    return header, [["" if v is None else v for v in row] for row in rows]
+
+
+def write_tables(run: Run, metrics: dict[str, Any], out_dir: Path) -> list[Path]:
+    """truth.csv, controller.csv, modem.csv, mission_events.csv, formation_commands.csv and metrics.csv."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [
+        _row_table(out_dir / "truth.csv", "vehicle", TRUTH_DTYPE, dict(run.truth)),
+        _row_table(out_dir / "controller.csv", "vehicle", CONTROLLER_DTYPE, dict(run.controller)),
+        _row_table(out_dir / "modem.csv", "recorded_by", MODEM_EVENT_DTYPE, dict(run.modem)),
+        _write(out_dir / "mission_events.csv", [f.name for f in fields(MissionEvent)],
+               (list(asdict(e).values()) for e in run.mission_events)),
+        _write(out_dir / "formation_commands.csv", [f.name for f in fields(FormationCommand)],
+               (["" if v is None else v for v in asdict(c).values()] for c in run.formation_commands)),
+        _write(out_dir / "metrics.csv", *metric_rows(metrics)),
+    ]
+    return paths

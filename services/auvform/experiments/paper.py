@@ -1,0 +1,111 @@
+"""`auvsim paper`: the paper's scenarios (section 5) run through the real FMUs and controllers.
+
+Each mission under `mission/paper/` (Unicycle, the paper's ideal vehicle) and `mission/paper/remus/`
+(REMUS 100, in a geometry it can fly) is run in-process with a perfect link, and the per-follower
+figures are printed: settling time into a 0.05 m band, RMS and peak slot position error, final error.
+For the blended path the time of the peak error after settling is printed beside the changeovers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from auvform.config.loader import load_mission
+
+PAPER_BAND_M = 0.05
+PAPER_DIR = Path(__file__).resolve().parents[3] / "mission" / "paper"
+
+
+@dataclass(frozen=True)
+class ScenarioRow:
+    """Figures of one follower in one scenario."""
+
+    scenario: str
+    vehicle: str
+    follower: str
+    settling_time_s: float | None
+    rms_error_m: float | None
+    peak_error_m: float | None
+    final_error_m: float | None
+    late_peak: str = ""
+
+
+def scenario_files(vehicle: str, root: Path = PAPER_DIR) -> list[Path]:
+    """The mission files of the paper's scenarios for a vehicle model ("Unicycle" or "Remus100")."""
+    folder = root if vehicle == "Unicycle" else root / "remus"
+    return sorted(folder.glob("*.yaml"))
+
+
+def run_scenario(path: Path, workdir: Path) -> list[ScenarioRow]:
+    """Run one scenario in-process and compute its figures."""
+    import numpy as np
+
+    from auvform.analysis.load import load_run
+    from auvform.analysis.metrics import run_metrics
+    from auvform.onboard.factory import make_trajectory
+    from auvform.transport.inproc import run_inproc
+
+    mission = load_mission(path)
+    out = workdir / f"{mission.name}.mcap"
+    run_inproc(mission, out, mission_path=path)
+    run = load_run(out)
+    metrics = run_metrics(run, band_m=PAPER_BAND_M)
+    changeovers = getattr(make_trajectory(mission.leader_trajectory), "changeover_times", ())
+    inner = [c for c in changeovers if 0.0 < c < mission.timing.duration_s]
+    rows = []
+    for fid, m in metrics["followers"].items():
+        late = ""
+        if mission.leader_trajectory.type == "blended" and m["settling_time_s"] is not None:
+            err = _position_error(run, fid)
+            t = run.truth[fid]["t"]
+            after = t > m["settling_time_s"]
+            if after.any():
+                i = int(np.argmax(np.where(after, err, -1.0)))
+                nearest = min(inner, key=lambda c: abs(c - t[i])) if inner else float("nan")
+                late = (f"peak {err[i]:.3f} m at t = {t[i]:.1f} s (changeover at {nearest:.1f} s); "
+                        f"changeovers {', '.join(f'{c:.1f}' for c in inner)}")
+        model = mission.vehicle(fid).model
+        rows.append(ScenarioRow(mission.name, model, fid, m["settling_time_s"], m["rms_position_error_m"],
+                                m["max_position_error_m"], m["final_position_error_m"], late))
+    return rows
+
+
+def _position_error(run, follower_id: str):
+    from auvform.analysis.metrics import formation_errors
+
+    return formation_errors(run.truth[follower_id], run.schedule().segments(follower_id), run.truth).position
+
+
+def _fmt(value: float | None, spec: str = ".3f") -> str:
+    return "never" if value is None else format(value, spec)
+
+
+def paper_command(args: argparse.Namespace) -> int:
+    """Run the paper's scenarios and print the table of figures."""
+    vehicles = ["Unicycle", "Remus100"] if args.vehicle == "both" else [args.vehicle]
+    rows: list[ScenarioRow] = []
+    with tempfile.TemporaryDirectory(prefix="auvsim-paper-") as tmp:
+        for vehicle in vehicles:
+            for path in scenario_files(vehicle):
+                rows.extend(run_scenario(path, Path(tmp)))
+    header = ["scenario", "vehicle", "follower", f"settling (s, {PAPER_BAND_M} m band)", "RMS error (m)",
+              "peak error (m)", "final error (m)"]
+    table = [[r.scenario, r.vehicle, r.follower, _fmt(r.settling_time_s, ".1f"), _fmt(r.rms_error_m),
+              _fmt(r.peak_error_m), _fmt(r.final_error_m)] for r in rows]
+    if args.markdown:
+        print("| " + " | ".join(header) + " |")
+        print("|" + "---|" * len(header))
+        for line in table:
+            print("| " + " | ".join(line) + " |")
+    else:
+        widths = [max(len(h), *(len(line[i]) for line in table)) for i, h in enumerate(header)]
+        print("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+        for line in table:
+            print("  ".join(c.ljust(w) for c, w in zip(line, widths)))
+    for r in rows:
+        if r.late_peak:
+            print(f"{r.scenario} {r.follower}: {r.late_peak}")
+    return 0
