@@ -41,8 +41,6 @@ def scenario_files(vehicle: str, root: Path = PAPER_DIR) -> list[Path]:
 
 def run_scenario(path: Path, workdir: Path) -> list[ScenarioRow]:
     """Run one scenario in-process and compute its figures."""
-    import numpy as np
-
     from auvform.analysis.load import load_run
     from auvform.analysis.metrics import run_metrics
     from auvform.onboard.factory import make_trajectory
@@ -58,19 +56,34 @@ def run_scenario(path: Path, workdir: Path) -> list[ScenarioRow]:
     rows = []
     for fid, m in metrics["followers"].items():
         late = ""
-        if mission.leader_trajectory.type == "blended" and m["settling_time_s"] is not None:
-            err = _position_error(run, fid)
-            t = run.truth[fid]["t"]
-            after = t > m["settling_time_s"]
-            if after.any():
-                i = int(np.argmax(np.where(after, err, -1.0)))
-                nearest = min(inner, key=lambda c: abs(c - t[i])) if inner else float("nan")
-                late = (f"peak {err[i]:.3f} m at t = {t[i]:.1f} s (changeover at {nearest:.1f} s); "
-                        f"changeovers {', '.join(f'{c:.1f}' for c in inner)}")
+        if mission.leader_trajectory.type == "blended":
+            peaks = error_peaks(run.truth[fid]["t"], _position_error(run, fid), after_s=5.0)
+            late = "; ".join(f"peak {e:.3f} m at t = {t:.1f} s (changeover {_nearest(inner, t):.1f} s)"
+                             for t, e in peaks) or "no peaks"
         model = mission.vehicle(fid).model
         rows.append(ScenarioRow(mission.name, model, fid, m["settling_time_s"], m["rms_position_error_m"],
                                 m["max_position_error_m"], m["final_position_error_m"], late))
     return rows
+
+
+def error_peaks(t, error, *, after_s: float, floor_m: float = 0.02, merge_s: float = 5.0):
+    """Local maxima of an error series after `after_s`, above `floor_m`, at most one per `merge_s`."""
+    import numpy as np
+
+    err = np.nan_to_num(np.asarray(error), nan=0.0)
+    inner = (err[1:-1] >= err[:-2]) & (err[1:-1] > err[2:]) & (err[1:-1] > floor_m) & (t[1:-1] > after_s)
+    peaks: list[tuple[float, float]] = []
+    for i in np.flatnonzero(inner) + 1:
+        if peaks and t[i] - peaks[-1][0] < merge_s:
+            if err[i] > peaks[-1][1]:
+                peaks[-1] = (float(t[i]), float(err[i]))
+            continue
+        peaks.append((float(t[i]), float(err[i])))
+    return peaks
+
+
+def _nearest(times, t: float) -> float:
+    return min(times, key=lambda c: abs(c - t)) if times else float("nan")
 
 
 def _position_error(run, follower_id: str):
