@@ -102,6 +102,24 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return bench_command(args)
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from auvform.experiments.sweep import sweep_command
+
+    return sweep_command(args)
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from auvform.experiments.study import study_command
+
+    return study_command(args)
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from auvform.experiments.tune import tune_command
+
+    return tune_command(args)
+
+
 def _add_service_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mission", type=Path, required=True, help="mission file (YAML)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
@@ -117,7 +135,9 @@ def _add_service_options(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of `auvsim` and its verbs."""
-    parser = argparse.ArgumentParser(prog="auvsim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="auvsim", description="Leader-follower AUV formations: distributed co-simulation over Zenoh, "
+        "FMU vehicles, a modelled acoustic link, MCAP logs.")
     parser.add_argument("--version", action="version", version=f"auvsim {__version__}")
     sub = parser.add_subparsers(dest="verb", required=True, metavar="VERB")
 
@@ -179,6 +199,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", choices=("Unicycle", "Remus100", "both"), default="both")
     p.add_argument("--markdown", action="store_true", help="print a Markdown table")
     p.set_defaults(func=_cmd_paper)
+
+    from auvform.experiments import cli_options  # light: argparse only
+
+    p = sub.add_parser("sweep", help="run a mission over a grid of parameters and seeds, in parallel")
+    cli_options.add_sweep_arguments(p)
+    p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("study", help="run a shipped study (several sweeps) and write its table and figures")
+    cli_options.add_study_arguments(p)
+    p.set_defaults(func=_cmd_study)
+
+    p = sub.add_parser("tune", help="find the controller gains that minimise a metric (derivative-free)")
+    cli_options.add_tune_arguments(p)
+    p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("bench", help="measure co-simulation throughput (inproc vs zenoh) and agent memory")
     p.add_argument("--duration", type=float, default=600.0)
