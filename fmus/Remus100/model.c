@@ -14,13 +14,26 @@
  *   - the current is rotated into the body with the full rotation matrix and the rigid-body Coriolis term
  *     uses the linear-velocity-independent form, so the relative-velocity formulation is exact for an
  *     irrotational current (Fossen 2021, property 8.1);
- *   - hull lift uses the angle of attack of the flow that actually meets the hull, so a vehicle at rest
- *     in a current from astern does not see alpha = pi;
+ *   - hull lift uses the angle of attack and the dynamic pressure of the flow in the vertical plane, so
+ *     a vehicle at rest in a current from astern does not see alpha = pi, nor one in a beam current an
+ *     axial drag (sway is resisted by the cross-flow drag);
  *   - the propeller advance speed uses the speed through the water, and the propeller does not reverse.
  *
  * The low-level autopilot (control_mode = 1) is part of the same ODE: its loops' integrators and speed
  * reference model are states, so the closed loop is one system that RK4 integrates independently of
  * the communication step (the controller is continuous-time, not sampled at the communication step).
+ *
+ * Numerics: the glue integrates all 21 states (body velocity, position, quaternion, the three actuator
+ * lags, the autopilot states) together with classical RK4 at h_internal = 0.02 s.  The fastest modes
+ * are the fin lags (1/T_fin = 10 1/s, h lambda = 0.2) and the lightly damped roll pendulum (omega about
+ * 6.2 rad/s, zeta = 0.3, poles -1.9 +- 5.9i, |h lambda| = 0.12).  RK4's local error there is about
+ * |h lambda|^5 / 120 = 3e-7 per step, while the reference's forward Euler at the same step removes
+ * about a fifth of the roll damping (decay 1.5 instead of 1.9 1/s).  Four right-hand sides per step cost
+ * about 1 us in C.  Stepping the whole state at once keeps plant, actuators and controller consistent
+ * inside each step; splitting them (controller sampled, plant integrated) would make the result depend
+ * on the communication step.  Saturations and anti-windup switches are not smooth, which makes RK4
+ * locally first order at the switching instants: between h = 0.01 and 0.02 s the track moves by about
+ * 6e-5 m over a 60 s manoeuvre, far below anything the formation controller can see.
  */
 #include <math.h>
 #include <stdio.h>
@@ -452,9 +465,12 @@ void model_derivatives(const ModelData *m, const double *x, double *dx)
     tau[5] = k->x_fin * Y_r;
 
     /* Hull lift and drag in the vertical plane.  The angle of attack is that of the flow meeting the
-     * hull, in (-pi/2, pi/2]; for flow from astern the force directions flip with the flow. */
+     * hull, in (-pi/2, pi/2]; for flow from astern the force directions flip with the flow.  The dynamic
+     * pressure uses the speed in that plane (Fossen: the total speed, the same in straight runs), so a
+     * beam current, which the cross-flow drag below already resists, adds no axial force whose sign
+     * would flip with a vanishing surge speed. */
     if (U_rv2 > 0.0) {
-        /* (cu, cw) = unit vector of the relative flow in the x-z plane = sgn (cos alpha, sin alpha) */
+        /* (cu, cw) = unit vector of the relative flow in the x-z plane = sgn(u_r) (cos alpha, sin alpha) */
         const double inv = 1.0 / sqrt(U_rv2);
         cu = ur * inv;
         cw = wr * inv;
@@ -466,8 +482,8 @@ void model_derivatives(const ModelData *m, const double *x, double *dx)
     }
     cl = k->hull_cl_alpha * alpha;
     cd = k->hull_cd0 + cl * cl / (PI * OSWALD * k->hull_aspect);
-    F_drag = 0.5 * rho * U_r * U_r * k->hull_area * cd;
-    F_lift = 0.5 * rho * U_r * U_r * k->hull_area * cl;
+    F_drag = 0.5 * rho * U_rv2 * k->hull_area * cd;
+    F_lift = 0.5 * rho * U_rv2 * k->hull_area * cl;
     tau[0] += -F_drag * cu + F_lift * cw;
     tau[2] += -F_drag * cw - F_lift * cu;
 

@@ -140,12 +140,13 @@ static void set_start_values(ModelData *m)
 {
     char msg[MESSAGE_LENGTH];
     size_t i;
+    int j;
     memset(m, 0, sizeof *m);
     for (i = 0; i < N_REALS; i++) {
         m->real[i] = MODEL_REALS[i].start;
     }
-    for (i = 0; i < N_INTEGERS; i++) {
-        m->integer[i] = MODEL_INTEGERS[i].start;
+    for (j = 0; j < (int)N_INTEGERS; j++) { /* signed: N_INTEGERS may be 0 */
+        m->integer[j] = MODEL_INTEGERS[j].start;
     }
     /* The defaults are consistent by construction, so this only fills x and the constants. */
     (void)model_initialize(m, msg, sizeof msg);
@@ -194,7 +195,10 @@ static int state_is_finite(const ModelData *m)
     return 1;
 }
 
-/* One classical Runge-Kutta step of size h on m->x; all buffers live on the stack (no allocation). */
+/* One classical Runge-Kutta step of size h on m->x; all buffers live on the stack (no allocation).
+ * RK4 is shared by every model: fourth order for the smooth parts of vehicle dynamics at a fixed step,
+ * explicit (no Jacobian, no allocation), and its stability region covers the stiffest modes of the
+ * models at their default steps with a wide margin (see each model.c for the numbers). */
 static void rk4_step(ModelData *m, double h)
 {
     double x0[N_STATES], k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], xt[N_STATES];

@@ -98,3 +98,23 @@ def test_summary_for_the_launcher(run_path: Path, capsys: pytest.CaptureFixture[
     out = capsys.readouterr().out
     assert "60 s simulated in 2.0 s wall time (30x real time)" in out
     assert "f1: formation error final 1.000 m" in out
+
+
+def test_analyze_of_a_cut_log_warns_on_stderr(run_path: Path, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    cut = tmp_path / "cut.mcap"
+    data = run_path.read_bytes()
+    cut.write_bytes(data[:len(data) - 100])  # the summary section and footer are gone
+    assert main(["analyze", str(cut), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["truncated"] is True
+    assert "auvsim analyze: warning:" in captured.err and "not finished" in captured.err
+
+
+def test_analyze_of_a_file_that_is_not_mcap_fails_cleanly(tmp_path: Path,
+                                                          capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "x.mcap"
+    path.write_text("hello\n")
+    assert main(["analyze", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("auvsim analyze: error:") and "x.mcap: not an MCAP file" in err

@@ -109,8 +109,8 @@ def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(missions_dir
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     run = load_run(out / "run.mcap")
-    lost = [e for e in run.mission_events if e["kind"] == "vehicle_lost"]
-    assert [e["vehicle"] for e in lost] == ["f2"]
+    lost = [e for e in run.mission_events if e.kind == "vehicle_lost"]
+    assert [e.vehicle for e in lost] == ["f2"]
     # The others went on to the end of the mission.
     for vid in ("leader", "f1", "f3"):
         assert run.truth[vid]["t"][-1] == pytest.approx(449.9, abs=0.5)

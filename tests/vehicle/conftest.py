@@ -11,6 +11,7 @@ import pytest
 from auvform.state import Actuators, BodyVelocity, Pose
 from auvform.vehicle import FmuVehicle, build_fmus
 
+
 @dataclass(frozen=True)
 class Sample:
     """One recorded communication point of a flight."""
@@ -22,11 +23,14 @@ class Sample:
 
 
 @pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Both FMUs, built once for the session into a private directory."""
-    out = tmp_path_factory.mktemp("vehicle-fmus")
-    build_fmus(out)
-    return out
+def built_fmus(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    """Both FMUs, built once for the session into a private directory (what build_fmus returned)."""
+    return build_fmus(tmp_path_factory.mktemp("vehicle-fmus"))
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(built_fmus: list[Path]) -> Path:
+    return built_fmus[0].parent
 
 
 @pytest.fixture(scope="session")

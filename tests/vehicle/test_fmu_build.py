@@ -16,8 +16,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from auvform.errors import FmuError
-from auvform.vehicle import FmuVehicle, build_fmu, build_fmus, fmu_path
-from auvform.vehicle import fmu_build
+from auvform.vehicle import FmuVehicle, build_fmu, fmu_build, fmu_path
 
 
 @pytest.fixture
@@ -41,12 +40,12 @@ def test_archive_holds_description_binary_and_complete_sources(fmu_dir, model):
     with zipfile.ZipFile(fmu_dir / f"{model}.fmu") as archive:
         names = set(archive.namelist())
         description = ET.fromstring(archive.read("modelDescription.xml"))
-    assert f"binaries/linux64/{model}.so" in names
+        binary = archive.read(f"binaries/linux64/{model}.so")
     shipped = {n.removeprefix("sources/") for n in names if n.startswith("sources/")}
     assert shipped == {"fmi2_glue.c", "model.h", "model.c", "config.h", *fmu_build.FMI2_HEADERS}
     listed = {f.get("name") for f in description.iterfind("CoSimulation/SourceFiles/File")}
     assert listed == {"fmi2_glue.c", "model.c"}
-    assert description.get("guid") in (fmu_dir / f"{model}.fmu").read_bytes().decode("latin-1")
+    assert description.get("guid").encode() in binary  # the GUID the binary checks at instantiation
 
 
 def test_shipped_sources_rebuild_without_the_repository(fmu_dir, tmp_path):
@@ -55,8 +54,8 @@ def test_shipped_sources_rebuild_without_the_repository(fmu_dir, tmp_path):
     sources = tmp_path / "fmu" / "sources"
     library = tmp_path / "rebuilt.so"
     c_files = [str(sources / f) for f in ("fmi2_glue.c", "model.c")]
-    subprocess.run(["cc", "-std=c99", "-shared", "-fPIC", f"-I{sources}", *c_files, "-o", str(library), "-lm"],
-                   check=True, capture_output=True)
+    command = ["cc", "-std=c99", "-shared", "-fPIC", f"-I{sources}", *c_files, "-o", str(library), "-lm"]
+    subprocess.run(command, check=True, capture_output=True)
     dll = ctypes.CDLL(str(library))
     dll.fmi2GetVersion.restype = ctypes.c_char_p
     assert dll.fmi2GetVersion() == b"2.0"
@@ -119,7 +118,7 @@ def test_unknown_model_lists_the_known_ones(tmp_path):
 
 def test_missing_compiler(monkeypatch, tmp_path):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    with pytest.raises(FmuError, match="C compiler .*no-such-cc.* not found"):
+    with pytest.raises(FmuError, match=r"C compiler .*no-such-cc.* not found"):
         build_fmu("Unicycle", tmp_path / "out")
 
 
@@ -127,27 +126,25 @@ def test_compile_error_carries_the_compiler_output(sources_copy, tmp_path):
     model_c = sources_copy / "Unicycle" / "model.c"
     model_c.write_text(model_c.read_text() + "\nthis is not C;\n")
     out = tmp_path / "out"
-    with pytest.raises(FmuError, match=r"compiling the Unicycle FMU failed: .*\n.*model\.c.*error"):
+    with pytest.raises(FmuError, match=r"(?s)compiling the Unicycle FMU failed: .*model\.c:\d+:\d+: error"):
         build_fmu("Unicycle", out)
     assert list(out.glob("*")) == []
 
 
 def test_guid_mismatch_between_xml_and_config_is_caught(sources_copy, tmp_path):
     xml = sources_copy / "Remus100" / "modelDescription.xml"
-    xml.write_text(re.sub(r'guid="\{[^}]+\}"', 'guid="{00000000-0000-4000-8000-000000000000}"', xml.read_text()))
-    with pytest.raises(FmuError, match="differs from MODEL_GUID in config.h"):
+    other_guid = 'guid="{00000000-0000-4000-8000-000000000000}"'
+    xml.write_text(re.sub(r'guid="\{[^}]+\}"', other_guid, xml.read_text()))
+    with pytest.raises(FmuError, match=r"differs from MODEL_GUID in config\.h"):
         build_fmu("Remus100", tmp_path)
-
-
-def _build_into(out_dir: str) -> str:
-    return str(build_fmu("Unicycle", Path(out_dir)))
 
 
 def test_concurrent_builds_into_one_directory(tmp_path, unicycle_fmu):
     out = tmp_path / "shared"
+    # Spawned workers import the builder from the package (a test module is not importable there).
     with multiprocessing.get_context("spawn").Pool(4) as pool:
-        paths = pool.map(_build_into, [str(out)] * 4)
-    assert set(paths) == {str(out / "Unicycle.fmu")}
+        paths = pool.starmap_async(build_fmu, [("Unicycle", out)] * 4).get(timeout=120)
+    assert set(paths) == {out / "Unicycle.fmu"}
     assert sorted(p.name for p in out.iterdir()) == ["Unicycle.fmu"]  # no temporary files left
     assert validate_fmu(str(out / "Unicycle.fmu")) == []
     with FmuVehicle(out / "Unicycle.fmu", {"u0": 1.0}) as vehicle:
@@ -157,6 +154,6 @@ def test_concurrent_builds_into_one_directory(tmp_path, unicycle_fmu):
     assert (out / "Unicycle.fmu").read_bytes() == unicycle_fmu.read_bytes()
 
 
-def test_build_fmus_returns_every_model(tmp_path):
-    paths = build_fmus(tmp_path)
-    assert [p.name for p in paths] == ["Remus100.fmu", "Unicycle.fmu"]
+def test_build_fmus_returns_every_model(built_fmus):
+    assert [p.name for p in built_fmus] == ["Remus100.fmu", "Unicycle.fmu"]
+    assert all(p.is_file() for p in built_fmus)

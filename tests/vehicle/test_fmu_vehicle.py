@@ -53,7 +53,7 @@ def test_zip_without_model_description(tmp_path):
 
 
 def test_unknown_parameter_is_named_with_the_valid_ones(remus_fmu):
-    with pytest.raises(FmuError, match="unknown parameter 'h_step'; valid parameters: .*h_internal"):
+    with pytest.raises(FmuError, match=r"unknown parameter 'h_step'; valid parameters: .*h_internal"):
         FmuVehicle(remus_fmu, {"h_step": 0.01})
     with pytest.raises(FmuError, match="unknown parameter 'x'"):  # an output, not a parameter
         FmuVehicle(remus_fmu, {"x": 1.0})

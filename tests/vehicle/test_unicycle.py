@@ -61,7 +61,8 @@ def test_depth_lags_and_heave_rate_has_direct_feedthrough(unicycle, simulate):
     samples = simulate(vehicle, (0.0, 0.0, 2.2), 3.0)
     for s in samples:
         assert s.pose.z == pytest.approx(2.2 - 0.2 * math.exp(-s.t), abs=1e-8)
-    assert all(s.pose.phi == s.pose.theta == s.velocity.v == s.velocity.p == s.velocity.q == 0.0 for s in samples)
+    zeros = [(s.pose.phi, s.pose.theta, s.velocity.v, s.velocity.p, s.velocity.q) for s in samples]
+    assert zeros == [(0.0,) * 5] * len(samples)
 
 
 def test_heading_is_wrapped(unicycle, simulate):

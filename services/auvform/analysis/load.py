@@ -73,6 +73,10 @@ class LazyRows(Mapping[str, np.ndarray]):
             self._rows[vehicle_id] = rows[np.argsort(rows["t"], kind="stable")]
         return self._rows[vehicle_id]
 
+    def __contains__(self, vehicle_id: object) -> bool:
+        # Mapping's default would decode the rows just to answer.
+        return vehicle_id in self._payloads
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._payloads)
 

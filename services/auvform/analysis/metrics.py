@@ -23,14 +23,18 @@ RMS values are over samples (the ticks are uniform).
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from auvform.analysis.formation import Formation, FormationSchedule, slot_position, wrap_angle
 from auvform.messages import DropReason, ModemEventKind
+
+if TYPE_CHECKING:
+    from auvform.analysis.load import Run
 
 DEFAULT_BAND_FRACTION = 0.05
 _TIME_TOL = 1e-9
@@ -48,11 +52,12 @@ class FormationErrors:
     """Per-sample formation errors of one follower, aligned with its truth rows.
 
     `valid` marks samples with a formation in force and leader truth around that time; the other
-    arrays are NaN where it is False.
+    arrays are NaN where it is False. `segment` is the index of the formation in force (-1: none).
     """
 
     t: np.ndarray
     valid: np.ndarray
+    segment: np.ndarray
     l_d: np.ndarray
     slot_x: np.ndarray
     slot_y: np.ndarray
@@ -101,7 +106,7 @@ def formation_errors(follower: np.ndarray, segments: Sequence[Formation],
         out["range"][idx] = np.hypot(xf - xl, yf - yl) - formation.l_d
         out["bearing"][idx] = wrap_angle(np.arctan2(yf - yl, xf - xl) - psil - formation.alpha_d)
         valid[idx] = True
-    return FormationErrors(t=t, valid=valid, **out)
+    return FormationErrors(t=t, valid=valid, segment=seg, **out)
 
 
 def rms(values: np.ndarray) -> float | None:
@@ -288,60 +293,80 @@ def _drops_by_reason(events: np.ndarray) -> dict[str, int]:
     return dict(sorted(counts.items()))
 
 
-def run_metrics(run: Any, band_m: float | None = None) -> dict[str, Any]:
-    """Every metric of a loaded run (an analysis.load.Run) as a JSON-ready dict.
+@dataclass(frozen=True)
+class _RunData:
+    """What the per-follower metrics need from a run, decoded once."""
 
-    `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
-    """
-    warnings = list(run.warnings)
-    schedule = run.schedule()
-    t_start, t_end = run.t_start, run.t_end
-    address = {v.id: v.address for v in run.vehicles}
-    truth = {vid: run.truth[vid] for vid in run.truth}
-    events = run.modem_events()
-    links = LinkEvents.of(events)
-    if not (events["kind"] == ModemEventKind.TX).any():
-        warnings.append("no transmissions recorded: packet delivery ratios are null")
-    followers = list(dict.fromkeys([*run.follower_ids, *schedule.followers()]))
-    phases = phase_bounds(schedule, t_start, t_end)
-    out_followers: dict[str, Any] = {}
-    total_delivered = total_sent = 0
-    for fid in followers:
-        segments = schedule.segments(fid)
-        if fid not in truth or len(truth[fid]) == 0:
+    truth: dict[str, np.ndarray]
+    links: LinkEvents
+    address: dict[str, int]
+    schedule: FormationSchedule
+    phases: list[tuple[float, float]]
+    t_start: float
+    t_end: float
+    band_m: float | None
+
+    def band(self, l_d: np.ndarray) -> np.ndarray:
+        """The settling band for samples whose formation distance is `l_d` (NaN: no formation)."""
+        if self.band_m is not None:
+            return np.where(np.isnan(l_d), np.nan, self.band_m)
+        return DEFAULT_BAND_FRACTION * l_d
+
+    def follower(self, fid: str, warnings: list[str]) -> tuple[dict[str, Any], int, int]:
+        """(metrics entry, leader frames delivered, leader frames sent) of one follower."""
+        segments = self.schedule.segments(fid)
+        if fid not in self.truth or len(self.truth[fid]) == 0:
             warnings.append(f"{fid}: no truth recorded")
-            out_followers[fid] = {**dict.fromkeys(METRIC_KEYS), "settling_band_m": None, "phases": []}
-            continue
+            return {**dict.fromkeys(METRIC_KEYS), "settling_band_m": None, "phases": []}, 0, 0
         if not segments:
             warnings.append(f"{fid}: no formation command: no formation errors")
-        for f in segments:
-            if f.leader not in truth:
-                warnings.append(f"{fid}: no truth of its leader {f.leader}")
-        tf = truth[fid]
-        errors = formation_errors(tf, segments, truth)
-        band = np.full(len(tf), band_m) if band_m is not None else DEFAULT_BAND_FRACTION * errors.l_d
+        warnings.extend(f"{fid}: no truth of its leader {f.leader}"
+                        for f in segments if f.leader not in self.truth)
+        tf = self.truth[fid]
+        errors = formation_errors(tf, segments, self.truth)
+        band = self.band(errors.l_d)
         nearest = separation(tf["t"], tf["x"], tf["y"], tf["z"],
-                             [rows for vid, rows in truth.items() if vid != fid])
+                             [rows for vid, rows in self.truth.items() if vid != fid])
         common = (tf, errors, band, nearest)
-        link = (links, segments, address, address.get(fid, -1))
-        whole = interval_metrics(*common, t_start, t_end, True, *link)
+        link = (self.links, segments, self.address, self.address.get(fid, -1))
         valid_band = band[errors.valid]
-        final_band = float(valid_band[-1]) if len(valid_band) else None
-        entry: dict[str, Any] = {**whole, "settling_band_m": final_band}
-        entry["phases"] = []
-        for i, (a, b) in enumerate(phases):
-            f = schedule.at(fid, a + _TIME_TOL)
-            phase_band = band_m if band_m is not None else (DEFAULT_BAND_FRACTION * f.l_d if f else None)
-            metrics = interval_metrics(*common, a, b, i == len(phases) - 1, *link)
+        entry: dict[str, Any] = {**interval_metrics(*common, self.t_start, self.t_end, True, *link),
+                                 "settling_band_m": float(valid_band[-1]) if len(valid_band) else None,
+                                 "phases": []}
+        for i, (a, b) in enumerate(self.phases):
+            f = self.schedule.at(fid, a + _TIME_TOL)
+            phase_band = float(self.band(np.array([f.l_d if f else np.nan]))[0])
             entry["phases"].append({
                 "index": i, "start_s": a, "end_s": b,
                 "leader": f.leader if f else None, "l_d": f.l_d if f else None,
                 "alpha_d": f.alpha_d if f else None, "depth_offset": f.depth_offset if f else None,
-                "label": f.label if f else "", "settling_band_m": phase_band, **metrics,
+                "label": f.label if f else "",
+                "settling_band_m": None if math.isnan(phase_band) else phase_band,
+                **interval_metrics(*common, a, b, i == len(self.phases) - 1, *link),
             })
-        d, n, _, _ = link_stats(*link, t_start, t_end + _TIME_TOL)
-        total_delivered, total_sent = total_delivered + d, total_sent + n
-        out_followers[fid] = entry
+        delivered, sent, _, _ = link_stats(*link, self.t_start, self.t_end + _TIME_TOL)
+        return entry, delivered, sent
+
+
+def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
+    """Every metric of a loaded run as a JSON-ready dict (NaN-free; None where undefined).
+
+    `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
+    """
+    truth = {vid: run.truth[vid] for vid in run.truth}
+    events = run.modem_events()
+    warnings = list(run.warnings)  # after decoding: decoding may have added some
+    if not (events["kind"] == ModemEventKind.TX).any():
+        warnings.append("no transmissions recorded: packet delivery ratios are null")
+    schedule = run.schedule()
+    t_start, t_end = run.t_start, run.t_end
+    data = _RunData(truth, LinkEvents.of(events), {v.id: v.address for v in run.vehicles}, schedule,
+                    phase_bounds(schedule, t_start, t_end), t_start, t_end, band_m)
+    followers: dict[str, Any] = {}
+    total_delivered = total_sent = 0
+    for fid in dict.fromkeys([*run.follower_ids, *schedule.followers()]):
+        followers[fid], delivered, sent = data.follower(fid, warnings)
+        total_delivered, total_sent = total_delivered + delivered, total_sent + sent
     return {
         "file": str(run.path),
         "mission": run.info.mission_name if run.info else "",
@@ -353,7 +378,7 @@ def run_metrics(run: Any, band_m: float | None = None) -> dict[str, Any]:
         "vehicles": [{"id": v.id, "address": v.address, "role": v.role, "model": v.model}
                      for v in run.vehicles],
         "settling_band": f"{band_m:g} m" if band_m is not None else f"{DEFAULT_BAND_FRACTION:.0%} of l_d",
-        "inflection_points_s": [a for a, _ in phases[1:]],
+        "inflection_points_s": [a for a, _ in data.phases[1:]],
         "packet_delivery_ratio": total_delivered / total_sent if total_sent else None,
         "frames": {
             "transmitted": len(_frame_keys(events[events["kind"] == ModemEventKind.TX])),
@@ -361,6 +386,6 @@ def run_metrics(run: Any, band_m: float | None = None) -> dict[str, Any]:
             "dropped": len(_reception_keys(events[events["kind"] == ModemEventKind.DROP])),
         },
         "drops_by_reason": _drops_by_reason(events),
-        "followers": out_followers,
+        "followers": followers,
         "warnings": warnings,
     }

@@ -58,8 +58,11 @@ def plan_view(run: Run, errors: dict[str, FormationErrors], path: Path) -> Path:
         ax.plot(rows["y"][-1], rows["x"][-1], "s", color=c, markersize=7)
         e = errors.get(v.id)
         if e is not None and e.valid.any():
-            ax.plot(np.where(e.valid, e.slot_y, np.nan), np.where(e.valid, e.slot_x, np.nan), "--", color=c,
-                    linewidth=0.8, alpha=0.7, label=f"{v.id} desired slot")
+            # The slot jumps at a formation change: break the line there instead of joining the jump.
+            cuts = np.flatnonzero(np.diff(e.segment) != 0) + 1
+            sx = np.insert(np.where(e.valid, e.slot_x, np.nan), cuts, np.nan)
+            sy = np.insert(np.where(e.valid, e.slot_y, np.nan), cuts, np.nan)
+            ax.plot(sy, sx, "--", color=c, linewidth=0.8, alpha=0.7, label=f"{v.id} desired slot")
     leader = run.leader_id
     cuts = run.schedule().change_times(after=run.t_start)
     if leader in run.truth and cuts:

@@ -95,7 +95,10 @@ class LineOfSightGuidance:
             if slope <= 1e-9:
                 slope = max(s.speed * s.speed, 1e-9)
             # Bounded steps: far from the path the Newton step is unreliable.
-            tau -= clamp(g / slope, -2.0, 2.0)
+            step = clamp(g / slope, -2.0, 2.0)
+            tau -= step
+            if abs(step) < 1e-4:  # warm-started from the last tick, one step usually suffices
+                break
         tau = max(tau, self.trajectory.t_start)
         self._t_path = tau
         return tau
@@ -109,7 +112,8 @@ class LineOfSightGuidance:
         lim = self.limits
         r = clamp(s.yaw_rate + self.k_psi * wrap_angle(psi_d - own.psi), -lim.r_max, lim.r_max)
         u = clamp(s.speed + self.k_along * (t - tau) * s.speed, lim.u_min, lim.u_max)
-        return AutopilotCommand(u, r, self.trajectory.sample(t).z)
+        # Depth is scheduled on the path point (depth profiles vary slowly along the path).
+        return AutopilotCommand(u, r, s.z)
 
     @property
     def path_time(self) -> float | None:

@@ -56,8 +56,8 @@ def _stepping_seconds(mcap: Path) -> float | None:
     from auvform.analysis.load import load_run
 
     for ev in load_run(mcap).mission_events:
-        m = re.search(r"stepping ([0-9.]+) s", ev["detail"])
-        if ev["kind"] == "mission_end" and m:
+        m = re.search(r"stepping ([0-9.]+) s", ev.detail)
+        if ev.kind == "mission_end" and m:
             return float(m.group(1))
     return None
 
@@ -66,6 +66,7 @@ def _run_case(raw: dict, transport: str, workdir: Path) -> dict:
     mission_path = workdir / f"{raw['name']}.yaml"
     mission_path.write_text(yaml.safe_dump(raw))
     out = workdir / f"{raw['name']}-{transport}"
+    out.mkdir(parents=True, exist_ok=True)
     duration = raw["timing"]["duration_s"]
     started = time.monotonic()
     if transport == "inproc":

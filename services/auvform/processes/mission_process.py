@@ -44,6 +44,8 @@ class MissionLink:
         self.rejected = 0
         self.alive: set[str] = set()
         self.lost: queue.Queue[str] = queue.Queue()
+        # When each absent agent's token went away (monotonic s); a token that comes back is removed.
+        self._gone_since: dict[str, float] = {}
         self.recorder_up = threading.Event()
         self._changed = threading.Condition()
         self.pub_grant = reliable_publisher(session, keys.grant())
@@ -75,10 +77,22 @@ class MissionLink:
         with self._changed:
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(vid)
+                self._gone_since.pop(vid, None)
             else:
                 self.alive.discard(vid)
+                self._gone_since.setdefault(vid, time.monotonic())
                 self.lost.put(vid)
             self._changed.notify_all()
+
+    def gone_for(self, timeout_s: float) -> list[str]:
+        """Agents whose liveliness token has been absent for more than `timeout_s` (wall clock).
+
+        A router restart or a short network cut withdraws every token and declares it again once
+        the sessions reconnect; only an absence that lasts is a loss.
+        """
+        now = time.monotonic()
+        with self._changed:
+            return sorted(vid for vid, since in self._gone_since.items() if now - since > timeout_s)
 
     def _on_recorder(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -205,13 +219,15 @@ def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress) -> None:
             rep = link.reports.get()
             if rep.vehicle == mission.leader.id:
                 leader_xy = (rep.x, rep.y)
-        while not link.lost.empty():
-            vid = link.lost.get()
+        for vid in link.gone_for(timing.liveliness_timeout_s):
             if vid not in lost_seen:
                 lost_seen.add(vid)
-                link.event(max(t, 0.0), "vehicle_lost", vid, "liveliness lost")
-                for cmd in plan.on_vehicle_lost(vid, max(t, 0.0)):
+                t_lost = max(t, 0.0)
+                log("mission", f"vehicle {vid} lost at t={t_lost:.1f} s (liveliness lost)")
+                link.event(t_lost, "vehicle_lost", vid, "liveliness lost")
+                for cmd in plan.on_vehicle_lost(vid, t_lost):
                     link.formation(cmd)
+                    link.event(t_lost, "fallback_leader", cmd.follower, f"now follows {cmd.leader}")
         if t >= 0:
             for cmd in plan.due(plan.tick_of(t) if t > 0 else 0, leader_xy):
                 link.formation(cmd)

@@ -53,6 +53,8 @@ def main(args: argparse.Namespace) -> int:
     finals: set[str] = set()
     lost: set[str] = set()
     stopped_at: float | None = None
+    # The mission service says how the run ended; an interrupted run is one even if this process was not.
+    mission_interrupted = False
     try:
         while not stop.is_set:
             if stopped_at is not None:
@@ -76,8 +78,10 @@ def main(args: argparse.Namespace) -> int:
                     recording.add_event(ev)
                     if ev.kind == "vehicle_lost":
                         lost.add(ev.vehicle)
-                    if ev.kind == "mission_end" and stopped_at is None:
-                        stopped_at = time.monotonic()
+                    if ev.kind == "mission_end":
+                        mission_interrupted = ev.detail.startswith("interrupted")
+                        if stopped_at is None:
+                            stopped_at = time.monotonic()
                 elif topic == "grant":
                     if decode_grant(data).stop and stopped_at is None:
                         stopped_at = time.monotonic()
@@ -104,7 +108,7 @@ def main(args: argparse.Namespace) -> int:
                         recording.add_batch(kind, ids_by_address[address], rows)
                 except MessageError:
                     recording.rejected += 1
-        recording.close(interrupted=stop.is_set)
+        recording.close(interrupted=stop.is_set or mission_interrupted)
         session.close()
         if recording.rejected:
             log("recorder", f"dropped {recording.rejected} malformed message(s)")

@@ -101,7 +101,7 @@ class _Collector:
         """Decompress one Chunk record's body and take in the records inside."""
         _, end_time, size, crc, clen = _CHUNK_HEAD.unpack_from(body)
         pos = _CHUNK_HEAD.size
-        compression = bytes(body[pos:pos + clen]).decode()
+        compression = body[pos:pos + clen].decode()
         pos += clen
         (rlen,) = struct.unpack_from("<Q", body, pos)
         pos += 8

@@ -43,8 +43,9 @@ from auvform.recording.schemas import SCHEMAS, schema_bytes
 if TYPE_CHECKING:
     from auvform.recording.live import LiveSink
 
-# Large enough for good zstd ratios, small enough that a killed run loses little (about 2 s of a
-# 16-vehicle run at 1000x real time, or 10 s of simulation time of 16 vehicles at 10 Hz).
+# Large enough for good zstd ratios, small enough that a killed run loses little: about 1700
+# messages, some 5 s of simulation time of 16 vehicles at 10 Hz. In slow (realtime) runs the wall-clock
+# flush bounds the loss instead.
 DEFAULT_CHUNK_SIZE = 512 * 1024
 DEFAULT_FLUSH_INTERVAL_S = 5.0
 
@@ -251,12 +252,12 @@ class RunLogWriter:
         """Write the pending scenes, the summary section and indexes, and close the file (idempotent)."""
         if self._closed:
             return
-        self._closed = True
         try:
             for msg in self._display.finish():
                 self._write_display(msg)
             self._mcap.finish()
         finally:
+            self._closed = True
             self._file.close()
             if self._live is not None:
                 self._live.close()
@@ -315,6 +316,7 @@ class RunLogWriter:
             self._last_time_ns = max(self._last_time_ns, max(times))
 
     def _write(self, topic: str, t_ns: int, data: bytes) -> None:
+        self._check_open()
         cid = self._channel_ids[topic]
         self._mcap.add_message(cid, t_ns, data, t_ns, self._sequence[cid])
         self._sequence[cid] += 1

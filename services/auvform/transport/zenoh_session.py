@@ -2,6 +2,11 @@
 
 Multicast scouting is unreliable in containers and CI and would let unrelated runs on the machine
 find each other, so it is always off; processes reach each other only through the endpoints given.
+
+A client whose router goes away keeps trying to reconnect (Zenoh does that by itself) and declares
+its subscribers and liveliness tokens again once it is back; we only make it retry sooner than
+Zenoh's default back-off (1 s doubling to 4 s), because every second without a router is a second of
+lost simulation data in a realtime run. A configuration file that sets `connect/retry` keeps its own.
 """
 
 from __future__ import annotations
@@ -13,6 +18,9 @@ from pathlib import Path
 import zenoh
 
 from auvform.errors import AuvsimError
+
+# Reconnection back-off of client sessions (see the module docstring).
+CLIENT_RETRY = {"period_init_ms": 250, "period_max_ms": 2000, "period_increase_factor": 2}
 
 
 def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str] = (),
@@ -27,6 +35,8 @@ def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str]
         conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", "false")
+    if mode == "client" and conf.get_json("connect/retry") == "null":
+        conf.insert_json5("connect/retry", json.dumps(CLIENT_RETRY))
     if connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     if listen:

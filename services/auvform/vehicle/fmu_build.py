@@ -43,7 +43,9 @@ def fmu_sources_dir() -> Path:
     if override:
         path = Path(override)
         if not (path / "common" / "model.h").is_file():
-            raise FmuError(f"AUVFORM_FMU_SOURCES={override} does not hold the FMU sources (no common/model.h)")
+            raise FmuError(
+                f"AUVFORM_FMU_SOURCES={override} does not hold the FMU sources (no common/model.h)"
+            )
         return path
     try:
         packaged = resources.files("auvform.fmu_sources")
@@ -135,7 +137,9 @@ def _check_consistency(model: str, sources: dict[str, Path], description: Path) 
     listed = {f.get("name") for f in cosim.iterfind("SourceFiles/File")}
     shipped = {name for name in sources if name.endswith(".c")}
     if listed != shipped:
-        raise FmuError(f"{description}: <SourceFiles> lists {sorted(listed)} but the sources are {sorted(shipped)}")
+        raise FmuError(
+            f"{description}: <SourceFiles> lists {sorted(listed)} but the sources are {sorted(shipped)}"
+        )
 
 
 def source_hash(model: str) -> str:
@@ -177,8 +181,11 @@ def _write_fmu(model: str, sources: dict[str, Path], description: Path, library:
     fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".tmp", dir=dest.parent)
     try:
         with os.fdopen(fd, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as archive:
-            entries = [("modelDescription.xml", description), (f"binaries/{platform}/{model}{suffix}", library)]
-            entries += [(f"sources/{name}", sources[name]) for name in sorted(sources)]
+            entries = [
+                ("modelDescription.xml", description),
+                (f"binaries/{platform}/{model}{suffix}", library),
+                *((f"sources/{name}", sources[name]) for name in sorted(sources)),
+            ]
             for arcname, path in entries:
                 info = zipfile.ZipInfo(arcname, date_time=_ZIP_DATE_TIME)
                 info.compress_type = zipfile.ZIP_DEFLATED

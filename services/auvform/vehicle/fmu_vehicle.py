@@ -130,13 +130,13 @@ class FmuVehicle:
         self._bind_functions()
         self._input_vrs, self._input_values = self._input_arrays(input_names)
         self.input_names: tuple[str, ...] = tuple(input_names)
-        self._pose_vrs, self._pose_values = self._output_arrays(POSE_NAMES, required=True)
-        self._velocity_vrs, self._velocity_values = self._output_arrays(VELOCITY_NAMES, required=True)
+        self._pose_vrs, self._pose_values = self._output_arrays(POSE_NAMES)
+        self._velocity_vrs, self._velocity_values = self._output_arrays(VELOCITY_NAMES)
         self._has_actuators = all(name in self._variables for name in ACTUATOR_NAMES)
         if self._has_actuators:
-            self._actuator_vrs, self._actuator_values = self._output_arrays(ACTUATOR_NAMES, required=True)
+            self._actuator_vrs, self._actuator_values = self._output_arrays(ACTUATOR_NAMES)
         all_names = POSE_NAMES + VELOCITY_NAMES + (ACTUATOR_NAMES if self._has_actuators else ())
-        self._all_vrs, _ = self._output_arrays(all_names, required=True)
+        self._all_vrs, _ = self._output_arrays(all_names)
         # Arguments of the raw per-tick calls, converted once.
         self._n_inputs = len(self.input_names)
         self._c_n_inputs = ctypes.c_size_t(self._n_inputs)
@@ -190,15 +190,17 @@ class FmuVehicle:
             variable = self._variables.get(name)
             if variable is None or variable.causality != "parameter":
                 raise FmuError(
-                    f"{self.model_identifier}: unknown parameter {name!r}; valid parameters: {', '.join(valid)}"
+                    f"{self.model_identifier}: unknown parameter {name!r}; "
+                    f"valid parameters: {', '.join(valid)}"
                 )
-            if variable.type == "Integer" and float(value) != int(value):
+            if variable.type == "Integer" and not float(value).is_integer():
                 raise FmuError(f"{self.model_identifier}: parameter {name!r} is an Integer (got {value!r})")
 
     def _bind_functions(self) -> None:
         dll = self._slave.dll
-        c_int, c_void_p, c_double, c_size_t = ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_size_t
-        # Hot path, raw: (c_void_p, c_uint array, c_size_t, c_double array) and (c_void_p, c_double, c_double, c_int).
+        c_int, c_void_p, c_size_t = ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t
+        # Per-tick functions, raw: called with (c_void_p, c_uint array, c_size_t, c_double array) and
+        # (c_void_p, c_double, c_double, c_int) objects made once in _prepare.
         self._set_real = _c_function(dll, "fmi2SetReal", c_int)
         self._get_real = _c_function(dll, "fmi2GetReal", c_int)
         self._do_step = _c_function(dll, "fmi2DoStep", c_int)
@@ -230,9 +232,9 @@ class FmuVehicle:
         vrs = (ctypes.c_uint * len(names))(*(self._variables[n].valueReference for n in names))
         return vrs, (ctypes.c_double * len(names))()
 
-    def _output_arrays(self, names: Sequence[str], *, required: bool) -> tuple[Any, Any]:
+    def _output_arrays(self, names: Sequence[str]) -> tuple[Any, Any]:
         missing = [n for n in names if n not in self._variables]
-        if missing and required:
+        if missing:
             raise FmuError(f"{self.path} is not a vehicle FMU: it lacks the outputs {', '.join(missing)}")
         vrs = (ctypes.c_uint * len(names))(*(self._variables[n].valueReference for n in names))
         return vrs, (ctypes.c_double * len(names))()
@@ -346,7 +348,7 @@ class FmuVehicle:
         return buffer.raw
 
     def set_state(self, data: bytes) -> None:
-        """Restore a state returned by ``get_state`` (time included)."""
+        """Restore a state returned by ``get_state``: time, state, inputs and parameters alike."""
         component = self._component
         size = ctypes.c_size_t()
         status = self._state_size(component, self._state, ctypes.byref(size))

@@ -1,0 +1,188 @@
+"""Figures of a sweep summary (matplotlib, Agg): lines with confidence bands, and heatmaps.
+
+Both read summary rows (`results.summarize`): a coordinate value per parameter column and
+`<metric>.mean` / `<metric>.ci95` per metric. Units are on every axis; angles are shown in degrees
+(metrics in radians are converted); a third parameter makes one panel per value.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from auvform.analysis.style import PALETTE
+
+_METRIC_NAMES = {
+    "rms_position_error_m": "RMS position error (m)",
+    "max_position_error_m": "max position error (m)",
+    "final_position_error_m": "final position error (m)",
+    "rms_range_error_m": "RMS range error (m)",
+    "rms_bearing_error_rad": "RMS bearing error (deg)",
+    "settling_time_s": "settling time (s)",
+    "overshoot_m": "overshoot (m)",
+    "min_separation_m": "minimum separation (m)",
+    "control_effort": "control effort (integral of r_ref² + du_ref/dt²)",
+    "packet_delivery_ratio": "packet delivery ratio",
+    "mean_age_of_information_s": "mean age of information (s)",
+    "frames_transmitted": "frames transmitted",
+    "frames_delivered": "frames delivered",
+    "frames_dropped": "frames dropped",
+    "duration_s": "simulated time (s)",
+    "wall_s": "wall time (s)",
+}
+_COLUMN_NAMES = {
+    "channel.tdma.cycle_s": "TDMA cycle (s)",
+    "channel.loss.p": "Bernoulli loss probability",
+    "channel.jitter_s": "jitter (s)",
+    "vehicles.*.controller.kv": "Kv",
+    "vehicles.*.controller.kw": "Kw",
+    "vehicles.*.controller.horizon_s": "controller horizon (s)",
+    "vehicles.*.estimator.kind": "estimator",
+    "vehicles.*.controller.kind": "controller",
+}
+
+
+def metric_label(metric: str) -> str:
+    """An axis label for a results column, with its unit: `mean.rms_position_error_m` ->
+    "RMS position error (m), mean of followers"."""
+    owner, _, key = metric.rpartition(".")
+    name = _METRIC_NAMES.get(key, key)
+    if owner == "mean":
+        return f"{name}, mean of followers"
+    if owner == "run":
+        return f"{name} (whole run)" if "(" not in name else name
+    return f"{owner}: {name}" if owner else name
+
+
+def metric_scale(metric: str) -> float:
+    """Factor from stored values to displayed ones (radians are shown in degrees)."""
+    return 180.0 / math.pi if metric.endswith("_rad") else 1.0
+
+
+def column_label(column: str, labels: Mapping[str, str] | None = None) -> str:
+    """A label for a parameter column: a given one, a known one, or the name with its unit."""
+    if labels and column in labels:
+        return labels[column]
+    if column in _COLUMN_NAMES:
+        return _COLUMN_NAMES[column]
+    last = column.rsplit(".", 1)[-1]
+    for suffix, unit in (("_s", "s"), ("_m", "m"), ("_hz", "Hz")):
+        if last.endswith(suffix):
+            return f"{last[: -len(suffix)].replace('_', ' ')} ({unit})"
+    return last.replace("_", " ")
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _levels(rows: Sequence[Mapping[str, Any]], column: str | None) -> list[Any]:
+    if column is None:
+        return [None]
+    values = list(dict.fromkeys(r.get(column) for r in rows))
+    if all(_is_number(v) for v in values):
+        values.sort()
+    return values
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _value(row: Mapping[str, Any], key: str, scale: float) -> float:
+    v = row.get(key)
+    return float(v) * scale if _is_number(v) else math.nan
+
+
+def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metric: str, hue: str | None = None,
+                 panel: str | None = None, labels: Mapping[str, str] | None = None, title: str = "",
+                 log_y: bool = False) -> Path:
+    """`metric` against parameter `x` with 95 % confidence bands; one line per `hue` value, one panel
+    per `panel` value. A non-numeric `x` is spread evenly with its values as tick labels."""
+    plt = _pyplot()
+    panels, hues, xs = _levels(rows, panel), _levels(rows, hue), _levels(rows, x)
+    numeric_x = all(_is_number(v) for v in xs)
+    pos = {v: (float(v) if numeric_x else float(i)) for i, v in enumerate(xs)}
+    scale = metric_scale(metric)
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels) + 1.0, 4.2), sharey=True, squeeze=False)
+    for ax, pv in zip(axes[0], panels, strict=True):
+        for i, hv in enumerate(hues):
+            pts = sorted((pos[r.get(x)], _value(r, f"{metric}.mean", scale), _value(r, f"{metric}.ci95", scale))
+                         for r in rows if (panel is None or r.get(panel) == pv) and (hue is None or r.get(hue) == hv))
+            if not pts:
+                continue
+            px, mean, ci = zip(*pts, strict=True)
+            color = PALETTE[i % len(PALETTE)]
+            ax.plot(px, mean, "o-", color=color, linewidth=1.5, markersize=4,
+                    label=str(hv) if hue is not None else None)
+            lo = [m - c if math.isfinite(c) else m for m, c in zip(mean, ci, strict=True)]
+            hi = [m + c if math.isfinite(c) else m for m, c in zip(mean, ci, strict=True)]
+            ax.fill_between(px, lo, hi, color=color, alpha=0.2, linewidth=0)
+        if not numeric_x:
+            ax.set_xticks(list(pos.values()), [str(v) for v in xs])
+        ax.set_xlabel(column_label(x, labels))
+        if log_y:
+            ax.set_yscale("log")
+        if panel is not None:
+            ax.set_title(f"{column_label(panel, labels)}: {pv}", fontsize=10)
+        ax.grid(True, alpha=0.3, which="both")
+    axes[0][0].set_ylabel(metric_label(metric))
+    if hue is not None:
+        axes[0][-1].legend(title=column_label(hue, labels), fontsize=8, title_fontsize=8, loc="best")
+    fig.suptitle(title or "Mean and 95 % confidence interval over seeds", fontsize=11)
+    return _save(fig, path)
+
+
+def heatmap_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, y: str, metric: str,
+                   panel: str | None = None, labels: Mapping[str, str] | None = None, title: str = "") -> Path:
+    """Mean of `metric` over the grid of parameters `x` (columns) and `y` (rows), one panel per
+    `panel` value, each cell annotated with its value."""
+    plt = _pyplot()
+    import numpy as np
+
+    panels, xs, ys = _levels(rows, panel), _levels(rows, x), _levels(rows, y)
+    scale = metric_scale(metric)
+    grids = []
+    for pv in panels:
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for r in rows:
+            if panel is None or r.get(panel) == pv:
+                grid[ys.index(r.get(y)), xs.index(r.get(x))] = _value(r, f"{metric}.mean", scale)
+        grids.append(grid)
+    finite = np.concatenate([g[np.isfinite(g)] for g in grids]) if grids else np.zeros(0)
+    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.8 * len(panels) + 1.5, 4.2), squeeze=False)
+    image = None
+    for ax, pv, grid in zip(axes[0], panels, grids, strict=True):
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)
+        for (i, j), v in np.ndenumerate(grid):
+            if np.isfinite(v):
+                bright = (v - vmin) / (vmax - vmin) > 0.6 if vmax > vmin else False
+                ax.text(j, i, f"{v:#.3g}", ha="center", va="center", fontsize=8,
+                        color="black" if bright else "white")
+        ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+        ax.set_yticks(range(len(ys)), [str(v) for v in ys])
+        ax.set_xlabel(column_label(x, labels))
+        ax.set_ylabel(column_label(y, labels))
+        if panel is not None:
+            ax.set_title(f"{column_label(panel, labels)}: {pv}", fontsize=10)
+    if image is not None:
+        fig.colorbar(image, ax=axes[0].tolist(), label=metric_label(metric))
+    fig.suptitle(title or f"{metric_label(metric)} (mean over seeds)", fontsize=11)
+    return _save(fig, path)
+
+
+def _save(fig: Any, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path

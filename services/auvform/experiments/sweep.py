@@ -1,0 +1,220 @@
+"""`auvsim sweep`: a mission over a grid of parameters and seeds, in parallel, resumably.
+
+    auvsim sweep mission.yaml --grid channel.tdma.cycle_s=1,2,4 --grid channel.loss.p=0,0.1 \\
+        --seeds 4 --jobs 2 --out sweeps/cycle-loss
+
+The grid is the Cartesian product of the `--grid` axes; each point runs with N seeds: the mission's
+seed (after `--set` overrides) plus 0 .. N-1. Each run is its own `auvsim run` subprocess writing
+`OUT/runs/<run id>/run.mcap` (see `runner`); the run id names the parameters and the seed, e.g.
+`cycle_s=2,p=0.1,seed=3`. Every point is validated before anything starts. Output:
+
+* `OUT/results.csv`: one row per finished run (parameters, seed, run id, every metric);
+* `OUT/summary.csv`: one row per grid point (mean, 95 % CI half-width and count of each metric);
+* `OUT/lines.png` (metric against the first parameter, a line per value of the second, a panel per
+  value of the third) and, with two or three parameters, `OUT/heatmap.png`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from auvform.config.loader import load_mission
+from auvform.errors import AuvsimError, ConfigError
+from auvform.experiments.cli_options import DEFAULT_METRIC
+from auvform.experiments.grid import Axis, GridPoint, grid_points, parse_grid_option, run_id
+from auvform.experiments.runner import Execution, RunSpec, available_cores, execute_runs
+from auvform.experiments.results import (
+    RUN_ITEMS,
+    flatten_metrics,
+    metric_columns,
+    summarize,
+    summary_columns,
+    write_csv_atomic,
+)
+
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A grid of missions: `mission` with `base_overrides`, every point of `axes`, `n_seeds` seeds each."""
+
+    mission: Path
+    axes: tuple[Axis, ...]
+    n_seeds: int = 1
+    base_overrides: tuple[str, ...] = ()
+    band_m: float | None = None
+    name: str = "sweep"
+    labels: dict[str, str] = field(default_factory=dict)
+    """Display labels of parameter columns (for figures and tables)."""
+
+    def __post_init__(self) -> None:
+        if self.n_seeds < 1:
+            raise ConfigError("--seeds", f"must be >= 1 (got {self.n_seeds})")
+        if self.band_m is not None and not self.band_m > 0:
+            raise ConfigError("--band", f"must be a positive number of metres (got {self.band_m})")
+
+    @property
+    def param_columns(self) -> list[str]:
+        """Result columns that hold parameters (one per axis, plus extra level coordinates)."""
+        return [c for a in self.axes for c in a.columns]
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """A run of the sweep: its grid point, seed and spec."""
+
+    point: GridPoint
+    seed: int
+    spec: RunSpec
+
+
+def _describe(point: GridPoint) -> str:
+    return ", ".join(f"{k}={v}" for k, v in point.coords.items()) or "(no parameters)"
+
+
+def validate(sweep: Sweep) -> tuple[list[str], int]:
+    """Load the mission at every grid point (ConfigError naming the point on the first bad one).
+
+    Returns the follower ids and the base seed (the mission's, after the base overrides).
+    """
+    base = load_mission(sweep.mission, sweep.base_overrides)
+    for point in grid_points(sweep.axes):
+        try:
+            load_mission(sweep.mission, [*sweep.base_overrides, *point.overrides])
+        except ConfigError as exc:
+            raise ConfigError(exc.field, f"{exc.detail} [grid point {_describe(point)}]",
+                              source=exc.source) from None
+    return [v.id for v in base.followers], base.seed
+
+
+def plan(sweep: Sweep, base_seed: int) -> list[PlannedRun]:
+    """Every run of the sweep in a stable order (points as the grid orders them, then seeds)."""
+    runs = []
+    for point in grid_points(sweep.axes):
+        for k in range(sweep.n_seeds):
+            seed = base_seed + k
+            spec = RunSpec(run_id(point, sweep.axes, seed), sweep.mission,
+                           (*sweep.base_overrides, *point.overrides), seed, tuple(point.coords.items()))
+            runs.append(PlannedRun(point, seed, spec))
+    return runs
+
+
+def check_metric(metric: str, followers: Sequence[str]) -> None:
+    """The metric must be a results column: `mean.<m>`, `<follower>.<m>` or `run.<item>`."""
+    from auvform.analysis.metrics import METRIC_KEYS
+
+    owner, _, key = metric.rpartition(".")
+    ok = (owner in ("mean", *followers) and key in METRIC_KEYS) or (owner == "run" and key in RUN_ITEMS)
+    if not ok:
+        raise ConfigError("--metric", f"not a results column (got {metric!r}); use mean.<metric>, "
+                          f"<follower>.<metric> or run.<item> with a metric among {', '.join(METRIC_KEYS)}")
+
+
+def result_rows(sweep: Sweep, runs: Sequence[PlannedRun], execution: Execution) -> list[dict[str, Any]]:
+    """One row per finished run of the plan, in plan order."""
+    rows = []
+    for r in runs:
+        record = execution.finished.get(r.spec.run_id)
+        if record is None:
+            continue
+        rows.append({**r.point.coords, "seed": r.seed, "run_id": r.spec.run_id, **flatten_metrics(record)})
+    return rows
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What `run_sweep` wrote and measured."""
+
+    execution: Execution
+    rows: list[dict[str, Any]]
+    summary: list[dict[str, Any]]
+    files: list[Path]
+    total_runs: int
+
+
+def write_tables(sweep: Sweep, out: Path, rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[Path]]:
+    """results.csv and summary.csv from the finished rows."""
+    params = sweep.param_columns
+    metrics = metric_columns(rows, params)
+    results = write_csv_atomic(out / "results.csv", [*params, "seed", "run_id", *metrics], rows)
+    summary = summarize(rows, params, metrics)
+    summary_file = write_csv_atomic(out / "summary.csv", summary_columns(params, metrics), summary)
+    return summary, [results, summary_file]
+
+
+def write_plots(sweep: Sweep, out: Path, summary: list[dict[str, Any]], metric: str,
+                log_y: bool = False) -> list[Path]:
+    """lines.png (and heatmap.png with 2-3 parameters) of `metric`; nothing for other shapes."""
+    from auvform.experiments.figures import heatmap_figure, lines_figure
+
+    axes = [a.name for a in sweep.axes]
+    if not summary or not 1 <= len(axes) <= 3 or f"{metric}.mean" not in summary[0]:
+        return []
+    hue = axes[1] if len(axes) > 1 else None
+    panel = axes[2] if len(axes) > 2 else None
+    files = [lines_figure(summary, out / "lines.png", x=axes[0], metric=metric, hue=hue, panel=panel,
+                          labels=sweep.labels, log_y=log_y)]
+    if len(axes) >= 2:
+        files.append(heatmap_figure(summary, out / "heatmap.png", x=axes[0], y=axes[1], metric=metric,
+                                    panel=panel, labels=sweep.labels))
+    return files
+
+
+def run_sweep(sweep: Sweep, out: Path, *, jobs: int, transport: str = "inproc", metric: str = DEFAULT_METRIC,
+              plots: bool = True, log_y: bool = False, validated: tuple[list[str], int] | None = None) -> SweepOutcome:
+    """Validate, run what has not finished, write the tables (always, even when interrupted) and plots."""
+    followers, base_seed = validated or validate(sweep)
+    check_metric(metric, followers)
+    runs = plan(sweep, base_seed)
+    _prepare_fmus(sweep.mission, sweep.base_overrides)
+    out.mkdir(parents=True, exist_ok=True)
+    execution = execute_runs([r.spec for r in runs], out / "runs", jobs=jobs, transport=transport,
+                             band_m=sweep.band_m, label=sweep.name)
+    rows = result_rows(sweep, runs, execution)
+    summary, files = write_tables(sweep, out, rows)
+    if plots and not execution.interrupted:
+        files += write_plots(sweep, out, summary, metric, log_y)
+    return SweepOutcome(execution, rows, summary, files, len(runs))
+
+
+def _prepare_fmus(mission: Path, overrides: Sequence[str]) -> None:
+    # Build the FMUs once here: parallel runs would otherwise all build them at the same time.
+    from auvform.vehicle import fmu_path
+
+    for model in sorted({v.model for v in load_mission(mission, overrides).vehicles}):
+        fmu_path(model)
+
+
+def report(outcome: SweepOutcome, label: str, out: Path) -> None:
+    """The summary line and the list of files on stderr; failures raise AuvsimError (exit 1)."""
+    ex = outcome.execution
+    print(ex.summary(label, outcome.total_runs), file=sys.stderr)
+    for path in outcome.files:
+        print(f"{label}: wrote {path}", file=sys.stderr)
+    if ex.interrupted:
+        raise KeyboardInterrupt
+    if ex.failed:
+        first = next(iter(ex.failed.items()))
+        raise AuvsimError(f"{len(ex.failed)} of {outcome.total_runs} runs failed (first: {first[0]}: {first[1]}; "
+                          f"logs in {out / 'runs'}/<run id>/run.log); rerun the same command to retry them")
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """`auvsim sweep`."""
+    if not args.grid:
+        raise ConfigError("--grid", "give at least one --grid PATH=V1,V2,...")
+    axes = tuple(parse_grid_option(g) for g in args.grid)
+    sweep = Sweep(args.mission, axes, n_seeds=args.seeds, base_overrides=tuple(args.overrides),
+                  band_m=args.band, name="sweep")
+    jobs = args.jobs or available_cores()
+    if jobs < 1:
+        raise ConfigError("--jobs", f"must be >= 1 (got {jobs})")
+    outcome = run_sweep(sweep, args.out, jobs=jobs, transport=args.transport, metric=args.metric,
+                        log_y=args.log_y)
+    report(outcome, "sweep", args.out)
+    return 0

@@ -1,0 +1,225 @@
+"""Faults in a running `auvsim run`: kill -9 of the leader and of the recorder, a router restart, Ctrl-C.
+
+Each test runs the real command on its own copy of a mission file, so the orphan scan (every process
+whose command line names that file) sees only this test's processes. Ports are free ones; the
+routers listen on loopback only.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvform.analysis.load import load_run
+
+ACOUSTIC = "formation_change_acoustic.yaml"
+# No inflection points: the runs here are shorter than the shipped mission and about faults only.
+NO_CHANGES = ["--set", "inflection_points=[]"]
+
+
+def _copy_mission(missions_dir: Path, tmp_path: Path, name: str = ACOUSTIC) -> Path:
+    dst = tmp_path / f"mission-{tmp_path.name}.yaml"
+    shutil.copy(missions_dir / name, dst)
+    return dst
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _cmdline(pid: int) -> list[str]:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace").split("\0")
+    except OSError:
+        return []
+
+
+def _wait_for(what: str, predicate: Callable[[], object], timeout: float = 60.0) -> object:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _service_pid(processes_with, mission: Path, *tokens: str) -> int | None:
+    """The PID of the run's service process whose argv contains `tokens` in a row (e.g. "--id", "f2")."""
+    n = len(tokens)
+    for pid in processes_with(str(mission)):
+        argv = _cmdline(pid)
+        if "auvform.cli" in argv and any(argv[i:i + n] == list(tokens) for i in range(len(argv))):
+            return pid
+    return None
+
+
+class Run:
+    """An `auvsim run` in the background, its output in files (a pipe could fill and block it)."""
+
+    def __init__(self, mission: Path, out: Path, *args: str) -> None:
+        self.out = out
+        out.mkdir(parents=True)
+        self._stdout = (out / "stdout.txt").open("w")
+        self._stderr = (out / "stderr.txt").open("w")
+        self.proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
+                                      "--quiet", *args], stdout=self._stdout, stderr=self._stderr,
+                                     stdin=subprocess.DEVNULL)
+
+    def wait(self, timeout: float = 120.0) -> int:
+        try:
+            return self.proc.wait(timeout=timeout)
+        finally:
+            self._stdout.close()
+            self._stderr.close()
+
+    @property
+    def stderr(self) -> str:
+        return (self.out / "stderr.txt").read_text()
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+@pytest.fixture
+def runs():
+    """Started runs, killed at the end if a test failed half-way (the children end with their router)."""
+    started: list[Run] = []
+    yield lambda *a: started.append(Run(*a)) or started[-1]
+    for run in started:
+        run.kill()
+
+
+def _all_started(processes_with, mission: Path, ids: list[str]) -> bool:
+    return all(_service_pid(processes_with, mission, "--id", vid) for vid in ids) and bool(
+        _service_pid(processes_with, mission, "mission"))
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_kill_9_of_the_leader_followers_switch_to_the_fallback_leader(
+        mode: str, missions_dir: Path, tmp_path: Path, runs, processes_with) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    end = 200.0 if mode == "realtime" else 450.0
+    timing = ["--realtime", "--rtf", "20"] if mode == "realtime" else []
+    run = runs(mission, tmp_path / "run", *timing, "--set", f"timing.duration_s={end:g}", *NO_CHANGES,
+               "--set", "timing.liveliness_timeout_s=1")
+    ids = ["leader", "f1", "f2", "f3"]
+    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ids))
+    time.sleep(3.0)  # start-up, then some formation flight
+    os.kill(_service_pid(processes_with, mission, "--id", "leader"), signal.SIGKILL)
+    assert run.wait() == 0, run.stderr
+    rec = load_run(run.out / "run.mcap")
+    lost = [e for e in rec.mission_events if e.kind == "vehicle_lost"]
+    assert [e.vehicle for e in lost] == ["leader"]
+    # The mission names f1 as f3's fallback leader; f1 and f2 have none and keep their (lost) leader.
+    fallback = [e for e in rec.mission_events if e.kind == "fallback_leader"]
+    assert [(e.vehicle, e.detail) for e in fallback] == [("f3", "now follows f1")]
+    commands = [c for c in rec.formation_commands if c.follower == "f3" and c.t > 0]
+    assert [c.leader for c in commands] == ["f1"]
+    # f3's controller rows name its leader's modem address: the leader's first, f1's at the end.
+    leaders = rec.controller["f3"]["leader"]
+    assert leaders[0] == rec.address("leader")
+    assert leaders[-1] == rec.address("f1")
+    switched = rec.controller["f3"]["t"][np.argmax(leaders == rec.address("f1"))]
+    assert switched == pytest.approx(commands[0].t, abs=3.0)  # realtime: the command arrives when it arrives
+    assert rec.truth["leader"]["t"][-1] < switched <= lost[0].t + 3.0
+    for vid in ("f1", "f2", "f3"):
+        assert rec.truth[vid]["t"][-1] == pytest.approx(end - 0.1, abs=0.5)
+    assert processes_with(str(mission)) == []
+
+
+def test_kill_9_of_the_recorder_leaves_a_recoverable_log_and_no_orphans(
+        missions_dir: Path, tmp_path: Path, runs, processes_with) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
+    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ["leader", "f3"]))
+    time.sleep(4.0)
+    os.kill(_service_pid(processes_with, mission, "recorder"), signal.SIGKILL)
+    run.wait()
+    # The agents and the mission service went on to the end and left; so did the router.
+    assert processes_with(str(mission)) == []
+    rec = load_run(run.out / "run.mcap")
+    assert rec.truncated
+    assert any("not finished" in w for w in rec.warnings)
+    # Complete chunks survive: some of every vehicle's ground truth, but not the whole mission.
+    assert set(rec.truth) == {"leader", "f1", "f2", "f3"}
+    assert 0 < rec.t_end < 449.0
+    assert "warning" in run.stderr and "not finished" in run.stderr
+
+
+def _router(port: int, log: Path) -> subprocess.Popen:
+    proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "router", "--listen", f"tcp/127.0.0.1:{port}"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log.open("a"))
+
+    def listening() -> bool:
+        with socket.socket() as s:
+            return s.connect_ex(("127.0.0.1", port)) == 0
+
+    _wait_for(f"the router on port {port}", listening, timeout=20.0)
+    return proc
+
+
+@pytest.fixture
+def routers():
+    """Routers started by a test, stopped at its end."""
+    started: list[subprocess.Popen] = []
+    yield lambda port, log: started.append(_router(port, log)) or started[-1]
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+
+
+def test_router_restart_mid_run_in_realtime_agents_reconnect_and_the_run_completes(
+        missions_dir: Path, tmp_path: Path, runs, routers, processes_with) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    port = _free_port()
+    router = routers(port, tmp_path / "router.log")
+    run = runs(mission, tmp_path / "run", "--connect", f"tcp/127.0.0.1:{port}", "--realtime", "--rtf", "10",
+               "--set", "timing.duration_s=150", "--set", "timing.liveliness_timeout_s=5", *NO_CHANGES)
+    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ["leader", "f3"]))
+    time.sleep(4.0)
+    router.kill()
+    router.wait()
+    time.sleep(1.0)  # everyone notices the loss and starts retrying
+    routers(port, tmp_path / "router.log")
+    assert run.wait() == 0, run.stderr
+    rec = load_run(run.out / "run.mcap")
+    assert not rec.truncated
+    # Nobody was declared lost: the tokens came back within the liveliness timeout.
+    assert [e.kind for e in rec.mission_events if e.kind == "vehicle_lost"] == []
+    end = [e for e in rec.mission_events if e.kind == "mission_end"]
+    assert len(end) == 1 and end[0].detail.startswith("completed")
+    for vid in ("leader", "f1", "f2", "f3"):
+        assert rec.truth[vid]["t"][-1] == pytest.approx(149.9, abs=0.5)
+    assert processes_with(str(mission)) == []
+
+
+def test_sigint_to_auvsim_run_stops_everything_and_finishes_the_log(
+        missions_dir: Path, tmp_path: Path, runs, processes_with) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
+    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ["leader", "f3"]))
+    time.sleep(3.0)
+    run.proc.send_signal(signal.SIGINT)
+    assert run.wait(timeout=60) == 130
+    assert "interrupted" in run.stderr
+    assert processes_with(str(mission)) == []
+    rec = load_run(run.out / "run.mcap")
+    assert not rec.truncated and rec.warnings == []
+    assert rec.summary is not None and rec.summary["interrupted"] is True
+    assert 0 < rec.t_end < 449.0

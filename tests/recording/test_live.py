@@ -1,0 +1,130 @@
+"""LiveSink: a Foxglove WebSocket client subscribes to a vehicle's pose and receives it while the run goes."""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import os
+import socket
+import struct
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvform.errors import AuvsimError
+from auvform.messages import TRUTH_DTYPE, FormationCommand
+from auvform.recording.frames import ned_to_enu
+from auvform.recording.live import LiveSink
+from auvform.recording.run_log import RunLogWriter, VehicleInfo
+
+# foxglove-sdk 0.30 speaks this subprotocol (it refuses the older "foxglove.websocket.v1").
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+class MiniClient:
+    """Just enough of a WebSocket client (RFC 6455) for the Foxglove protocol: text out, frames in."""
+
+    def __init__(self, port: int) -> None:
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                           f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                           f"Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n").encode())
+        self.buf = b""
+        while b"\r\n\r\n" not in self.buf:
+            self.buf += self._recv()
+        head, _, self.buf = self.buf.partition(b"\r\n\r\n")
+        assert head.startswith(b"HTTP/1.1 101"), head
+
+    def _recv(self) -> bytes:
+        data = self.sock.recv(65536)
+        if not data:
+            raise EOFError("server closed the connection")
+        return data
+
+    def _take(self, n: int) -> bytes:
+        while len(self.buf) < n:
+            self.buf += self._recv()
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def frame(self) -> tuple[int, bytes]:
+        """(opcode, payload) of the next frame: 1 text, 2 binary."""
+        b0, b1 = self._take(2)
+        n = b1 & 0x7F
+        if n == 126:
+            (n,) = struct.unpack(">H", self._take(2))
+        elif n == 127:
+            (n,) = struct.unpack(">Q", self._take(8))
+        return b0 & 0x0F, self._take(n)
+
+    def send_json(self, obj: dict) -> None:
+        data, mask = json.dumps(obj).encode(), os.urandom(4)
+        n = len(data)
+        head = bytes([0x81]) + (bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack(">H", n))
+        self.sock.sendall(head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(data)))
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def _truth(t: np.ndarray) -> np.ndarray:
+    rows = np.zeros(len(t), dtype=TRUTH_DTYPE)
+    rows["t"], rows["x"], rows["y"], rows["z"], rows["psi"] = t, 2.0 * t, 1.0, 3.0, 0.5
+    return rows
+
+
+def test_a_client_receives_live_poses(tmp_path: Path) -> None:
+    sink = LiveSink(port=0)
+    assert sink.port > 0 and sink.url == f"ws://127.0.0.1:{sink.port}"
+    vehicles = [VehicleInfo("L", 0, "leader", "Unicycle"), VehicleInfo("f1", 1, "follower", "Unicycle")]
+    writer = RunLogWriter(tmp_path / "run.mcap", vehicles, metadata={}, live=sink)
+    client = MiniClient(sink.port)
+    try:
+        channels: dict[str, dict] = {}
+        while "/L/pose" not in channels:
+            opcode, payload = client.frame()
+            msg = json.loads(payload) if opcode == 1 else {}
+            if msg.get("op") == "advertise":
+                channels.update({c["topic"]: c for c in msg["channels"]})
+        assert channels["/L/pose"]["schemaName"] == "foxglove.PoseInFrame"
+        assert channels["/L/pose"]["encoding"] == "json"
+        assert channels["/scene"]["schemaEncoding"] == "jsonschema"
+        assert {"/tf", "/scene", "/log", "/f1/pose"} <= set(channels)
+        subscription = {"id": 7, "channelId": channels["/L/pose"]["id"]}
+        client.send_json({"op": "subscribe", "subscriptions": [subscription]})
+        deadline = time.monotonic() + 10.0
+        while not sink.subscribed("/L/pose"):
+            assert time.monotonic() < deadline, "the subscription never arrived"
+            time.sleep(0.01)
+
+        writer.write_formation_command(FormationCommand(0.0, "f1", 4.0, math.pi / 2))
+        writer.write_truth("L", _truth(np.arange(12) * 0.1))
+        while True:
+            opcode, payload = client.frame()
+            if opcode == 2 and payload[0] == 0x01:  # message data: op, subscription id, log time, payload
+                sub_id, log_time = struct.unpack_from("<IQ", payload, 1)
+                pose = json.loads(payload[13:])
+                break
+        assert sub_id == 7 and log_time == 0
+        p = pose["pose"]["position"]
+        assert (p["x"], p["y"], p["z"]) == pytest.approx(ned_to_enu(0.0, 1.0, 3.0))
+        assert pose["frame_id"] == "world"
+    finally:
+        client.close()
+        writer.close()  # closes the sink too
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", sink.port), timeout=2).close()
+
+
+def test_a_busy_port_is_a_clear_error() -> None:
+    sink = LiveSink(port=0)
+    try:
+        with pytest.raises(AuvsimError, match=f"cannot serve Foxglove on 127.0.0.1:{sink.port}"):
+            LiveSink(port=sink.port)
+    finally:
+        sink.close()
+        sink.close()
