@@ -66,8 +66,10 @@ for name in "${names[@]}"; do
         -days "$days" -extfile "$ext" -out "$dir/cert.pem" 2>/dev/null
     cp "$ca_cert" "$dir/ca.pem"
     rm -f "$dir/req.csr" "$ext"
-    # Containers may run as another user than the one who made the files: keys readable, not writable.
-    chmod 644 "$dir/key.pem" "$dir/cert.pem" "$dir/ca.pem"
+    # The key stays readable by its owner only: build the image with --build-arg AUVSIM_UID=$(id -u)
+    # so that the services run as that owner (see services/docker/Dockerfile).
+    chmod 600 "$dir/key.pem"
+    chmod 644 "$dir/cert.pem" "$dir/ca.pem"
     chmod 755 "$dir"
 done
 chmod 755 "$out"

@@ -202,3 +202,47 @@ def test_configuration_errors(tmp_path: Path) -> None:
         VehicleInfo("a/b", 0, "leader", "Remus100")
     with pytest.raises(AuvsimError, match="cannot create the run log"):
         RunLogWriter(tmp_path / "missing" / "run.mcap", VEHICLES, metadata={})
+
+
+def _held(t: np.ndarray, l_d: np.ndarray, alpha_d: float) -> np.ndarray:
+    """Controller rows of f1 following L (address 0) with the given formation, desired depth 6 m."""
+    rows = np.zeros(len(t), dtype=CONTROLLER_DTYPE)
+    rows["t"], rows["leader"], rows["mode"], rows["des_z"] = t, 0, 2, 6.0
+    rows["l_d"], rows["alpha_d"] = l_d, alpha_d
+    return rows
+
+
+def _widening_run(path: Path, command_first: bool) -> list[dict]:
+    """f1 widens from 4 m to 8 m at t = 5 s; the command comes before or after the telemetry."""
+    t = np.arange(101) * 0.1
+    with RunLogWriter(path, VEHICLES[:2], metadata={}) as w:
+        w.write_formation_command(FormationCommand(0.0, "f1", 4.0, math.pi / 2))
+        late = FormationCommand(5.0, "f1", 8.0, math.pi / 2)
+        if command_first:
+            w.write_formation_command(late)
+        for vid in ("L", "f1"):
+            w.write_truth(vid, _track(vid, t))
+        w.write_controller("f1", _held(t, np.where(t < 5.0 - 1e-9, 4.0, 8.0), math.pi / 2))
+        assert w.counters["/scene"] == 21  # every tick complete: nothing waits for close
+        if not command_first:
+            w.write_formation_command(late)
+    return [doc for topic, _, _, _, doc in _messages(path) if topic == "/scene"]
+
+
+def test_slots_follow_the_controllers_formation_whenever_the_command_arrives(tmp_path: Path) -> None:
+    scenes = _widening_run(tmp_path / "early.mcap", command_first=True)
+    assert _widening_run(tmp_path / "late.mcap", command_first=False) == scenes
+    slot = {e["id"]: e for e in scenes[10]["entities"]}["f1/slot"]["spheres"][0]["pose"]["position"]
+    leader = _track("L", np.array([5.0]))[0]
+    x, y, _ = slot_position(leader["x"], leader["y"], leader["z"], leader["psi"], 8.0, math.pi / 2, 0.0)
+    assert (slot["x"], slot["y"], slot["z"]) == pytest.approx(ned_to_enu(float(x), float(y), 6.0))
+
+
+def test_scenes_wait_for_the_followers_controller_rows(tmp_path: Path) -> None:
+    t = np.arange(101) * 0.1
+    with RunLogWriter(tmp_path / "run.mcap", VEHICLES[:2], metadata={}) as w:
+        for vid in ("L", "f1"):
+            w.write_truth(vid, _track(vid, t))
+        assert w.counters["/scene"] == 0
+        w.write_controller("f1", _held(t[:50], np.full(50, 4.0), math.pi / 2))
+        assert w.counters["/scene"] == 10  # ticks 0.0 .. 4.5 s

@@ -32,7 +32,7 @@ from auvform.messages import (
     WindowReport,
 )
 from auvform.onboard import factory
-from auvform.state import Actuators, BodyVelocity, Pose
+from auvform.state import Pose
 
 
 REALTIME_LATE_BOUND_S = 2.0
@@ -43,9 +43,8 @@ class Vehicle(Protocol):
 
     def set_inputs(self, *values: float) -> None: ...
     def step(self, dt: float) -> None: ...
+    def state_tuple(self) -> tuple[float, ...]: ...
     def pose(self) -> Pose: ...
-    def velocity(self) -> BodyVelocity: ...
-    def actuators(self) -> Actuators: ...
 
 
 def make_tdma(mission: Mission) -> TdmaSchedule | None:
@@ -125,26 +124,25 @@ class Agent:
         vehicle = self.vehicle
         modem = self.modem
         controller = self.controller
+        truth = self._truth
+        rows = self._controller_rows
         for k in range(self.tick, tick_end):
             t = k * dt
-            pose = vehicle.pose()
+            st = vehicle.state_tuple()  # x y z phi theta psi u v w p q r rudder stern rpm
+            pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4])
             for delivery in modem.deliver_due(t):
                 if controller is not None and delivery.frame.sender == self.leader_address:
                     controller.observe_leader(delivery.frame.pose())
             if controller is not None:
                 out = controller.step(pose, t)
                 cmd = out.command
-                self._controller_rows.append(out.internals.as_tuple(self.leader_address))
+                rows.append(out.internals.as_tuple(self.leader_address))
             else:
                 cmd = self.guidance.command(pose, t)
             if modem.tx_due(t - dt, t):
                 send(modem.transmit(pose, t))
                 self.frames_sent += 1
-            vel = vehicle.velocity()
-            act = vehicle.actuators()
-            self._truth.append((t, pose.x, pose.y, pose.z, pose.phi, pose.theta, pose.psi,
-                                vel.u, vel.v, vel.w, vel.p, vel.q, vel.r,
-                                act.rudder, act.stern, act.rpm, cmd.u_ref, cmd.r_ref, cmd.z_ref))
+            truth.append((t, *st, cmd.u_ref, cmd.r_ref, cmd.z_ref))
             vehicle.set_inputs(cmd.u_ref, cmd.r_ref, cmd.z_ref)
             vehicle.step(dt)
         self.tick = max(self.tick, tick_end)

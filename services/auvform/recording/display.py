@@ -1,17 +1,18 @@
 """Foxglove display messages (ENU) built from NED truth, decimated to a display rate of simulation time.
 
 Poses and transforms of a vehicle come from its own truth alone. The scene draws every vehicle and
-every follower's slot at one display tick, so it needs all vehicles' samples for that tick; truth
-batches of different vehicles arrive in any order, so samples wait in a small buffer until every
-vehicle has reported the tick (or the tick is `SCENE_LAG_S` of simulation time behind the newest one,
-so that a vehicle that stopped reporting does not freeze the scene).
+every follower's slot at one display tick, so it needs every vehicle's truth and every follower's
+controller row for that tick; batches of different vehicles arrive in any order, so samples wait in
+a small buffer until the tick is complete (or `SCENE_LAG_S` of simulation time behind the newest
+sample, so that a vehicle that stopped reporting does not freeze the scene). The scene is thus a
+function of the telemetry alone, whatever order it arrived in.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -124,34 +125,63 @@ def slot_entity(follower_id: str, t: float, follower: Sample, slot: tuple[float,
     )
 
 
-class DisplayDecimator:
-    """Turns truth batches into decimated pose, transform and scene messages."""
+Held = tuple[str | None, float, float, float]
+"""(leader id, l_d, alpha_d, desired depth) a follower's controller reports for one tick."""
 
-    def __init__(self, vehicle_ids: Sequence[str], rate_hz: float, schedule: FormationSchedule,
+
+@dataclass
+class _Tick:
+    """What has arrived for one display tick."""
+
+    truth: dict[str, Sample] = field(default_factory=dict)
+    held: dict[str, Held] = field(default_factory=dict)
+
+
+class DisplayDecimator:
+    """Turns truth and controller batches into decimated pose, transform and scene messages.
+
+    A follower's slot is drawn for the formation its own controller reports at that tick (leader,
+    l_d, alpha_d; at the controller's desired depth): that comes in the follower's own telemetry, so
+    the scene does not depend on whether a formation command reached the recorder before or after
+    the telemetry of the same tick. Followers that record no controller rows fall back on the
+    formation commands (`schedule`).
+    """
+
+    def __init__(self, vehicle_ids: Sequence[str], follower_ids: Sequence[str],
+                 id_by_address: Mapping[int, str], rate_hz: float, schedule: FormationSchedule,
                  colors: Mapping[str, tuple[float, float, float]]) -> None:
         self.vehicle_ids = list(vehicle_ids)
+        self.follower_ids = list(follower_ids)
+        self.id_by_address = dict(id_by_address)
         self.rate_hz = rate_hz
         self.schedule = schedule
         self.colors = dict(colors)
-        self._next_tick = {vid: 0 for vid in self.vehicle_ids}
-        self._pending: dict[int, dict[str, Sample]] = {}
+        self._next_truth: dict[str, int] = {}
+        self._next_held: dict[str, int] = {}
+        self._pending: dict[int, _Tick] = {}
         self._newest_tick = -1
-        self._last: dict[str, Sample] = {}
+        self._last_truth: dict[str, Sample] = {}
+        self._last_held: dict[str, Held] = {}
         self._lag_ticks = max(1, math.ceil(SCENE_LAG_S * rate_hz))
 
-    def add_truth(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
-        """Display messages due for these truth rows of one vehicle (TRUTH_DTYPE, in time order)."""
+    def _first_of_each_tick(self, rows: np.ndarray, next_tick: dict[str, int], vehicle_id: str) -> list[int]:
+        """Indices of the first row of each display tick not taken yet (and advance the vehicle's tick)."""
         if len(rows) == 0:
             return []
         ticks = np.floor(rows["t"] * self.rate_hz + _TICK_EPS).astype(np.int64)
-        nxt = self._next_tick.setdefault(vehicle_id, 0)
-        out: list[DisplayMessage] = []
-        # The first row of each display tick not shown yet.
+        nxt = next_tick.get(vehicle_id, 0)
+        picked = []
         for i in np.flatnonzero(np.diff(ticks, prepend=nxt - 1) > 0).tolist():
-            k = int(ticks[i])
-            if k < nxt:
-                continue
-            nxt = k + 1
+            if ticks[i] >= nxt:
+                picked.append(i)
+                nxt = int(ticks[i]) + 1
+        next_tick[vehicle_id] = nxt
+        return picked
+
+    def add_truth(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
+        """Display messages due for these truth rows of one vehicle (TRUTH_DTYPE, in time order)."""
+        out: list[DisplayMessage] = []
+        for i in self._first_of_each_tick(rows, self._next_truth, vehicle_id):
             r = rows[i]
             sample: Sample = (float(r["t"]), float(r["x"]), float(r["y"]), float(r["z"]),
                               float(r["phi"]), float(r["theta"]), float(r["psi"]))
@@ -163,20 +193,37 @@ class DisplayDecimator:
                                       dumps_finite(pose_in_frame(sample[0], pose))))
             out.append(DisplayMessage(topics.TF_TOPIC, topics.TRANSFORM_SCHEMA, t_ns,
                                       dumps_finite(frame_transform(sample[0], vehicle_id, pose))))
-            self._pending.setdefault(k, {})[vehicle_id] = sample
+            k = self._tick(sample[0])
+            self._pending.setdefault(k, _Tick()).truth[vehicle_id] = sample
             self._newest_tick = max(self._newest_tick, k)
-        self._next_tick[vehicle_id] = nxt
-        out.extend(self._due_scenes())
-        return out
+        return out + self._due_scenes()
+
+    def add_controller(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
+        """Scenes due once these controller rows (CONTROLLER_DTYPE, in time order) are known."""
+        for i in self._first_of_each_tick(rows, self._next_held, vehicle_id):
+            r = rows[i]
+            l_d, alpha_d, des_z = float(r["l_d"]), float(r["alpha_d"]), float(r["des_z"])
+            leader = self.id_by_address.get(int(r["leader"]))
+            if not (math.isfinite(l_d) and math.isfinite(alpha_d)):
+                leader = None
+            self._pending.setdefault(self._tick(float(r["t"])), _Tick()).held[vehicle_id] = (
+                leader, l_d, alpha_d, des_z)
+        return self._due_scenes()
 
     def finish(self) -> list[DisplayMessage]:
         """Scenes of every tick still waiting (at the end of the run)."""
         return [self._scene(k) for k in sorted(self._pending)]
 
+    def _tick(self, t: float) -> int:
+        return math.floor(t * self.rate_hz + _TICK_EPS)
+
+    def _complete(self, tick: _Tick) -> bool:
+        return (all(v in tick.truth for v in self.vehicle_ids)
+                and all(f in tick.held for f in self.follower_ids))
+
     def _due_scenes(self) -> list[DisplayMessage]:
-        n = len(self.vehicle_ids)
-        ready = [k for k, samples in self._pending.items()
-                 if len(samples) >= n or k <= self._newest_tick - self._lag_ticks]
+        ready = [k for k, tick in self._pending.items()
+                 if self._complete(tick) or k <= self._newest_tick - self._lag_ticks]
         if not ready:
             return []
         # Once a tick is complete, no vehicle reports an earlier one: everything up to it can go.
@@ -184,22 +231,38 @@ class DisplayDecimator:
         return [self._scene(k) for k in sorted(self._pending) if k <= last]
 
     def _scene(self, k: int) -> DisplayMessage:
-        self._last.update(self._pending.pop(k))
+        tick = self._pending.pop(k)
+        self._last_truth.update(tick.truth)
+        self._last_held.update(tick.held)
         t = k / self.rate_hz
-        entities = []
-        for vid in self.vehicle_ids:
-            if vid in self._last:
-                entities.append(vehicle_entity(vid, t, enu_pose(*self._last[vid][1:]), self._rgb(vid)))
-        for fid in self.schedule.followers():
-            formation = self.schedule.at(fid, t)
-            if formation is None or fid not in self._last or formation.leader not in self._last:
-                continue
-            _, x, y, z, _, _, psi = self._last[formation.leader]
-            slot = slot_position(x, y, z, psi, formation.l_d, formation.alpha_d, formation.depth_offset)
-            entities.append(slot_entity(fid, t, self._last[fid], (float(slot[0]), float(slot[1]),
-                                                                   float(slot[2])), self._rgb(fid)))
+        entities = [vehicle_entity(vid, t, enu_pose(*self._last_truth[vid][1:]), self._rgb(vid))
+                    for vid in self.vehicle_ids if vid in self._last_truth]
+        for fid in dict.fromkeys([*self.follower_ids, *self.schedule.followers()]):
+            slot = self._slot(fid, t)
+            if slot is not None:
+                entities.append(slot_entity(fid, t, self._last_truth[fid], slot, self._rgb(fid)))
         return DisplayMessage(topics.SCENE_TOPIC, topics.SCENE_SCHEMA, to_ns(t),
                               dumps_finite({"deletions": [], "entities": entities}))
+
+    def _slot(self, fid: str, t: float) -> tuple[float, float, float] | None:
+        """NED slot of a follower at display time t, from its controller's formation or the commands."""
+        if fid not in self._last_truth:
+            return None
+        held = self._last_held.get(fid)
+        if held is not None:
+            leader, l_d, alpha_d, des_z = held
+            depth_offset = 0.0  # the desired depth says it (the leader's depth until it has one)
+        else:
+            formation = self.schedule.at(fid, t)
+            if formation is None:
+                return None
+            leader, l_d, alpha_d, des_z = formation.leader, formation.l_d, formation.alpha_d, math.nan
+            depth_offset = formation.depth_offset
+        if leader is None or leader not in self._last_truth:
+            return None
+        _, x, y, z, _, _, psi = self._last_truth[leader]
+        sx, sy, sz = slot_position(x, y, z, psi, l_d, alpha_d, depth_offset)
+        return float(sx), float(sy), float(des_z) if math.isfinite(des_z) else float(sz)
 
     def _rgb(self, vehicle_id: str) -> tuple[float, float, float]:
         return self.colors.get(vehicle_id, (0.5, 0.5, 0.5))

@@ -183,7 +183,9 @@ class RunLogWriter:
         leaders = [v.id for v in self.vehicles if v.role == "leader"]
         self._schedule = FormationSchedule(leaders[0] if leaders else None)
         colors = {vid: rgb(c) for vid, c in vehicle_colors(ids).items()}
-        self._display = DisplayDecimator(ids, display_rate_hz, self._schedule, colors)
+        self._display = DisplayDecimator(ids, [v.id for v in self.vehicles if v.role == "follower"],
+                                         {v.address: v.id for v in self.vehicles}, display_rate_hz,
+                                         self._schedule, colors)
         self._last_time_ns = 0
 
     # --- public API ------------------------------------------------------------------------------
@@ -202,9 +204,11 @@ class RunLogWriter:
         self._maybe_flush()
 
     def write_controller(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """Controller rows (CONTROLLER_DTYPE) of one vehicle."""
+        """Controller rows (CONTROLLER_DTYPE) of one follower; the scene draws its slot from them."""
         rows = self._rows(vehicle_id, rows, CONTROLLER_DTYPE)
         self._write_rows(topics.controller_topic(vehicle_id), rows, CONTROLLER_ENCODER)
+        for msg in self._display.add_controller(vehicle_id, rows):
+            self._write_display(msg)
         self._maybe_flush()
 
     def write_modem(self, vehicle_id: str, rows: np.ndarray) -> None:

@@ -136,7 +136,8 @@ class FmuVehicle:
         if self._has_actuators:
             self._actuator_vrs, self._actuator_values = self._output_arrays(ACTUATOR_NAMES)
         all_names = POSE_NAMES + VELOCITY_NAMES + (ACTUATOR_NAMES if self._has_actuators else ())
-        self._all_vrs, _ = self._output_arrays(all_names)
+        self._all_vrs, self._all_values = self._output_arrays(all_names)
+        self._missing_actuators = () if self._has_actuators else (0.0, 0.0, 0.0)
         # Arguments of the raw per-tick calls, converted once.
         self._n_inputs = len(self.input_names)
         self._c_n_inputs = ctypes.c_size_t(self._n_inputs)
@@ -316,6 +317,16 @@ class FmuVehicle:
         if not self._has_actuators:
             return Actuators()
         return Actuators(*self._read(self._actuator_vrs, self._c_three, self._actuator_values))
+
+    def state_tuple(self) -> tuple[float, ...]:
+        """All outputs at once: x y z phi theta psi, u v w p q r, rudder stern rpm (zeros if none).
+
+        The per-tick fast path: one fmi2GetReal into a preallocated array and no objects built.
+        """
+        status = self._get_real(self._component, self._all_vrs, self._c_n_all, self._all_values)
+        if status > _FMI2_WARNING:
+            raise self._error("fmi2GetReal", status)
+        return (*self._all_values, *self._missing_actuators)
 
     def read_outputs(self, out: Any) -> None:
         """Fill ``out`` (a writable buffer of 16 float64, e.g. a numpy array) in OUTPUT_FIELDS order."""

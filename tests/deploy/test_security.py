@@ -1,0 +1,216 @@
+"""Mutual TLS and access control, with the shipped configuration (services/deploy/zenoh) and the
+certificates of services/deploy/gen_certs.sh, on a Python router (`auvsim router --zenoh-config`).
+
+An intruder holding a valid certificate (agent f2's) can neither inject a formation command nor
+spoof another vehicle's pose or liveliness; a session without a certificate of the run's CA cannot
+connect at all; the legitimate services still run a whole mission through the same router.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from auvform.analysis.load import load_run
+from auvform.errors import AuvsimError
+from auvform.transport.keys import RunKeys
+from auvform.transport.zenoh_session import open_session
+
+ROOT = Path(__file__).resolve().parents[2]
+DEPLOY = ROOT / "services" / "deploy"
+SERVICES = ["router", "mission", "recorder", "leader", "f1", "f2", "f3"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Certificates of the run's CA for every service, and a "mission" one from another CA."""
+    good = tmp_path_factory.mktemp("certs")
+    rogue = tmp_path_factory.mktemp("rogue")
+    for out, names in ((good, SERVICES), (rogue, ["mission"])):
+        res = subprocess.run(["bash", str(DEPLOY / "gen_certs.sh"), str(out), *names], capture_output=True,
+                             text=True, timeout=60)
+        assert res.returncode == 0, res.stderr
+    dirs = {name: good / name for name in SERVICES}
+    dirs["rogue-mission"] = rogue / "mission"
+    # The private keys are for their owner only.
+    assert (dirs["f1"] / "key.pem").stat().st_mode & 0o077 == 0
+    return dirs
+
+
+def _config(name: str, cert_dir: Path, out_dir: Path) -> Path:
+    """A shipped configuration with its container paths (/certs/...) pointing at `cert_dir`."""
+    text = (DEPLOY / "zenoh" / name).read_text().replace("/certs/", f"{cert_dir}/")
+    path = out_dir / f"{cert_dir.name}-{cert_dir.parent.name}-{name}"
+    path.write_text(text)
+    return path
+
+
+def _wait_listening(port: int, proc: subprocess.Popen, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, "the router exited"
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise AssertionError(f"the router did not listen on {port}")
+
+
+@pytest.fixture
+def router(certs: dict[str, Path], tmp_path: Path) -> Iterator[str]:
+    """A TLS + access-control router on a free loopback port; yields its endpoint."""
+    port = _free_port()
+    endpoint = f"tls/127.0.0.1:{port}"  # an address the router's certificate names (gen_certs.sh ROUTER_IPS)
+    config = _config("router-tls-acl.json5", certs["router"], tmp_path)
+    proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "router", "--listen", f"tls/127.0.0.1:{port}",
+                             "--zenoh-config", str(config)], stdin=subprocess.DEVNULL,
+                            stderr=(tmp_path / "router.log").open("w"))
+    try:
+        _wait_listening(port, proc)
+        yield endpoint
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def _session(service: str, certs: dict[str, Path], tmp_path: Path, endpoint: str) -> zenoh.Session:
+    config = _config("client-tls.json5", certs[service], tmp_path)
+    return open_session("client", connect=[endpoint], config_file=config)
+
+
+class Inbox:
+    """Everything a subscription to the whole run receives, as (key, payload) pairs."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[str, bytes]] = []
+        self.tokens: list[str] = []
+        self._lock = threading.Lock()
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        with self._lock:
+            self.items.append((str(sample.key_expr), sample.payload.to_bytes()))
+
+    def on_token(self, sample: zenoh.Sample) -> None:
+        with self._lock:
+            self.tokens.append(str(sample.key_expr))
+
+    def wait_for(self, key: str, payload: bytes, timeout: float = 10.0) -> None:
+        deadline = time.monotonic() + timeout
+        while (key, payload) not in self.items:
+            assert time.monotonic() < deadline, f"{key} never arrived; got {self.items}"
+            time.sleep(0.02)
+
+
+def test_an_intruder_with_another_agents_certificate_cannot_command_or_spoof(
+        certs: dict[str, Path], router: str, tmp_path: Path) -> None:
+    keys = RunKeys("auvsim", f"sec-{tmp_path.name[-12:]}")
+    sessions = []
+    try:
+        recorder = _session("recorder", certs, tmp_path, router)
+        mission = _session("mission", certs, tmp_path, router)
+        f1 = _session("f1", certs, tmp_path, router)
+        intruder = _session("f2", certs, tmp_path, router)  # a real agent's certificate, misused
+        sessions += [recorder, mission, f1, intruder]
+        inbox = Inbox()
+        sub = recorder.declare_subscriber(keys.all(), inbox.on_sample)
+        tokens = recorder.liveliness().declare_subscriber(keys.alive_all("agent"), inbox.on_token)
+        time.sleep(0.5)  # the subscription reaches the router
+
+        intruder.put(keys.formation("f1"), b"evil: formation")
+        intruder.put(keys.grant(), b"evil: grant")
+        intruder.put(keys.medium("f1"), b"evil: pose of f1")
+        intruder.put(keys.telemetry("f1"), b"evil: truth of f1")
+        intruder.put(keys.report("f1"), b"evil: report of f1")
+        spoofed = intruder.liveliness().declare_token(keys.alive("agent", "f1"))
+        intruder.put(keys.medium("f2"), b"f2: own pose")  # what its certificate does allow
+
+        mission.put(keys.formation("f1"), b"mission: formation")
+        mission.put(keys.grant(), b"mission: grant")
+        f1.put(keys.medium("f1"), b"f1: own pose")
+        own = f1.liveliness().declare_token(keys.alive("agent", "f1"))
+        for key, payload in [(keys.formation("f1"), b"mission: formation"), (keys.grant(), b"mission: grant"),
+                             (keys.medium("f1"), b"f1: own pose"), (keys.medium("f2"), b"f2: own pose")]:
+            inbox.wait_for(key, payload)
+        time.sleep(0.5)  # anything let through would have arrived by now
+        assert [p for _, p in inbox.items if p.startswith(b"evil")] == []
+        assert sorted(p for _, p in inbox.items) == [b"f1: own pose", b"f2: own pose", b"mission: formation",
+                                                     b"mission: grant"]
+        # One token for f1 arrived: its own (the intruder's was refused).
+        assert inbox.tokens == [keys.alive("agent", "f1")]
+        for declared in (spoofed, own, tokens, sub):
+            declared.undeclare()
+    finally:
+        for s in sessions:
+            s.close()
+
+
+def test_a_session_without_a_certificate_of_the_run_cannot_connect(
+        certs: dict[str, Path], router: str, tmp_path: Path) -> None:
+    # No client certificate at all: the router requires one (mutual TLS).
+    no_cert = tmp_path / "no-cert.json5"
+    no_cert.write_text(json.dumps({"connect": {"timeout_ms": 0}, "transport": {"link": {"tls": {
+        "root_ca_certificate": str(certs["f1"] / "ca.pem")}}}}))
+    with pytest.raises(AuvsimError, match="cannot open"):
+        open_session("client", connect=[router], config_file=no_cert)
+    # A certificate named "mission" from another CA: the router does not trust it.
+    rogue = _config("client-tls.json5", certs["rogue-mission"], tmp_path)
+    text = rogue.read_text().replace("timeout_ms: 60000", "timeout_ms: 0")
+    rogue.write_text(text)
+    with pytest.raises(AuvsimError, match="cannot open"):
+        open_session("client", connect=[router], config_file=rogue)
+    # Plain TCP to the TLS port is no way in either.
+    plain = tmp_path / "plain.json5"
+    plain.write_text(json.dumps({"connect": {"timeout_ms": 0}}))
+    with pytest.raises(AuvsimError, match="cannot open"):
+        open_session("client", connect=[router.replace("tls/", "tcp/")], config_file=plain)
+
+
+def test_the_legitimate_services_run_a_mission_through_the_access_controlled_router(
+        certs: dict[str, Path], router: str, missions_dir: Path, tmp_path: Path) -> None:
+    mission = tmp_path / "mission.yaml"
+    shutil.copy(missions_dir / "formation_change_acoustic.yaml", mission)
+    run_id = f"sec-{tmp_path.name[-12:]}"
+    common = ["--mission", str(mission), "--run-id", run_id, "--connect", router, "--set", "timing.duration_s=30",
+              "--set", "inflection_points=[]"]
+    out = tmp_path / "run.mcap"
+    procs: dict[str, subprocess.Popen] = {}
+    try:
+        for name, extra in [("recorder", ["--out", str(out)]), *((v, ["--id", v]) for v in SERVICES[3:]),
+                            ("mission", [])]:
+            verb = name if name in ("recorder", "mission") else "agent"
+            config = _config("client-tls.json5", certs[name], tmp_path)
+            procs[name] = subprocess.Popen(
+                [sys.executable, "-m", "auvform.cli", verb, *common, "--zenoh-config", str(config), *extra],
+                stdin=subprocess.DEVNULL, stderr=(tmp_path / f"{name}.log").open("w"))
+        for name, proc in procs.items():
+            assert proc.wait(timeout=120) == 0, (tmp_path / f"{name}.log").read_text()
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    run = load_run(out)
+    assert not run.truncated
+    for vid in SERVICES[3:]:
+        assert len(run.truth[vid]) == 300
+    assert [e.kind for e in run.mission_events if e.kind == "vehicle_lost"] == []
+    # Nothing legitimate was refused: the services saw no malformed or missing messages.
+    for name in procs:
+        log = (tmp_path / f"{name}.log").read_text()
+        assert "never arrived" not in log and "malformed" not in log, log
