@@ -8,6 +8,7 @@ tracebacks are for bugs only.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -226,6 +227,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        profile_dir = os.environ.get("AUVSIM_PROFILE_DIR")
+        if profile_dir:  # performance work: every process of a run writes its own cProfile stats
+            import cProfile
+
+            name = f"{args.verb}-{getattr(args, 'vehicle_id', '') or os.getpid()}.prof"
+            with cProfile.Profile() as prof:
+                try:
+                    return int(args.func(args) or 0)
+                finally:
+                    prof.dump_stats(str(Path(profile_dir) / name))
         return int(args.func(args) or 0)
     except AuvsimError as exc:
         print(f"auvsim {args.verb}: error: {exc}", file=sys.stderr)

@@ -12,14 +12,14 @@ Three families:
 
 from __future__ import annotations
 
-import json
 import math
 import struct
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
+import orjson
 
 from auvform.state import Pose
 
@@ -275,35 +275,50 @@ class MissionEvent:
 
 def _from_json(cls: type, data: bytes) -> Any:
     try:
-        obj = json.loads(data)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        obj = orjson.loads(data)
+    except orjson.JSONDecodeError as exc:
         raise MessageError(f"{cls.__name__}: not JSON ({exc})") from None
     if not isinstance(obj, dict):
         raise MessageError(f"{cls.__name__}: expected a JSON object")
     try:
         if cls is Grant:
-            obj["commands"] = [FormationCommand(**c) for c in obj.get("commands", [])]
+            commands = obj.get("commands", [])
+            if not isinstance(commands, list) or not all(isinstance(c, dict) for c in commands):
+                raise MessageError("Grant.commands: expected a list of objects")
+            obj["commands"] = [_checked(FormationCommand(**c)) for c in commands]
         msg = cls(**obj)
     except TypeError as exc:
         raise MessageError(f"{cls.__name__}: {exc}") from None
-    _check_types(msg)
+    return _checked(msg)
+
+
+# Field checks per message class, computed once: (name, kind) with kind in float, int, str.
+_FIELD_KINDS: dict[type, list[tuple[str, str]]] = {}
+
+
+def _checked(msg: Any) -> Any:
+    cls = type(msg)
+    kinds = _FIELD_KINDS.get(cls)
+    if kinds is None:
+        kinds = [(f.name, f.type) for f in cls.__dataclass_fields__.values()
+                 if f.type in ("float", "int", "str")]
+        _FIELD_KINDS[cls] = kinds
+    for name, kind in kinds:
+        value = getattr(msg, name)
+        if kind == "float":
+            ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        elif kind == "int":
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        else:
+            ok = isinstance(value, str)
+        if not ok:
+            raise MessageError(f"{cls.__name__}.{name}: expected {kind}, got {value!r}")
     return msg
-
-
-def _check_types(msg: Any) -> None:
-    for name, value in asdict(msg).items():
-        expected = type(msg).__dataclass_fields__[name].type
-        if expected in ("float",) and not (isinstance(value, int | float) and math.isfinite(value)):
-            raise MessageError(f"{type(msg).__name__}.{name}: expected a finite number, got {value!r}")
-        if expected == "int" and not isinstance(value, int):
-            raise MessageError(f"{type(msg).__name__}.{name}: expected an integer, got {value!r}")
-        if expected == "str" and not isinstance(value, str):
-            raise MessageError(f"{type(msg).__name__}.{name}: expected a string, got {value!r}")
 
 
 def encode_json(msg: Any) -> bytes:
     """Encode a control-plane dataclass message as compact JSON."""
-    return json.dumps(asdict(msg), separators=(",", ":")).encode()
+    return orjson.dumps(msg)
 
 
 def decode_grant(data: bytes) -> Grant:

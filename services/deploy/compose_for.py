@@ -11,8 +11,8 @@ time grants; each agent publishes only under its own id). The shipped top-level 
 services/deploy/docker-compose.tls.yml and services/deploy/zenoh/router-tls-acl.json5 are this
 script's output for mission/formation_change_acoustic.yaml (tests/deploy/test_compose.py checks it).
 
-Run from the repository root: paths in the output are relative to it, as docker compose resolves
-them against the first compose file's folder.
+Run it from the repository root: MISSION is relative to it, as it is to /app in the image, and
+docker compose resolves the output's relative paths against the first compose file's folder.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ IMAGE = "auvform:${AUVSIM_TAG:-latest}"
 ZENOH_IMAGE = "eclipse/zenoh:${ZENOH_VERSION:-1.10.2}"
 DOCKERFILE = "services/docker/Dockerfile"
 ROUTER_PORT = 7447
-# Where the Dockerfile puts the Zenoh configurations and where each service finds its certificate.
+# Where the Dockerfile puts the Zenoh configurations, and where each service finds its certificate.
 CONFIG_DIR = "/app/deploy/zenoh"
 CERTS_DIR = "/certs"
 HOST_CERTS = "./services/deploy/certs"
@@ -41,66 +41,53 @@ HOST_CERTS = "./services/deploy/certs"
 RUN_ID = "${RUN_ID:-compose-run}"
 TIMING = ["--set", "timing.mode=${AUVSIM_MODE:-lockstep}", "--set", "timing.rtf=${AUVSIM_RTF:-1}"]
 DEFAULT_PREFIX = "auvsim"
+OUTPUTS = ("--out docker-compose.yml --tls-out services/deploy/docker-compose.tls.yml "
+           "--acl-out services/deploy/zenoh/router-tls-acl.json5")
 
-REGENERATE = ("--out docker-compose.yml --tls-out services/deploy/docker-compose.tls.yml "
-              "--acl-out services/deploy/zenoh/router-tls-acl.json5")
-
-
-def _service_command(verb: str, mission_path: str, prefix: str, connect: str, config: str,
-                     *extra: str) -> list[str]:
-    prefix_args = [] if prefix == DEFAULT_PREFIX else ["--prefix", prefix]
-    return [verb, "--mission", mission_path, "--run-id", RUN_ID, *prefix_args, "--connect", connect,
-            "--zenoh-config", f"{CONFIG_DIR}/{config}", *TIMING, *extra]
-
-
-def service_names(vehicle_ids: Sequence[str]) -> list[str]:
-    """The compose services of a run besides the router, in start order (vehicles by mission id)."""
-    return ["recorder", *vehicle_ids, "mission"]
+Doc = dict[str, Any]
 
 
 def _commands(vehicle_ids: Sequence[str], mission_path: str, prefix: str, connect: str,
               config: str) -> dict[str, list[str]]:
     """The `auvsim` command of every service but the router (the image's entry point is `auvsim`)."""
-    where = (f"${{MISSION:-{mission_path}}}", prefix, connect, config)
-    commands = {"recorder": _service_command("recorder", *where, "--out", f"/runs/{RUN_ID}.mcap")}
+    common = ["--mission", f"${{MISSION:-{mission_path}}}", "--run-id", RUN_ID,
+              *([] if prefix == DEFAULT_PREFIX else ["--prefix", prefix]),
+              "--connect", connect, "--zenoh-config", f"{CONFIG_DIR}/{config}", *TIMING]
+    commands = {"recorder": ["recorder", *common, "--out", f"/runs/{RUN_ID}.mcap"]}
     for vid in vehicle_ids:
-        commands[vid] = _service_command("agent", *where, "--id", vid)
-    commands["mission"] = _service_command("mission", *where)
+        commands[vid] = ["agent", *common, "--id", vid]
+    commands["mission"] = ["mission", *common]
     return commands
 
 
-def plain_compose(vehicle_ids: Sequence[str], mission_path: str, prefix: str = DEFAULT_PREFIX) -> dict[str, Any]:
-    """The compose file of a plain (TCP, no authentication) run of `mission_path` (a path inside the image)."""
-    services: dict[str, Any] = {
+def plain_compose(vehicle_ids: Sequence[str], mission_path: str, prefix: str = DEFAULT_PREFIX) -> Doc:
+    """The compose file of a plain run (TCP, no authentication); `mission_path` is inside the image."""
+    services: Doc = {
         "router": {
             "image": ZENOH_IMAGE,
             # zenohd's own arguments: an explicit endpoint, and no multicast (the compose network
-            # does not need it and it would answer other Zenoh users' scouting).
+            # does not need it, and it would answer other Zenoh users' scouting).
             "command": ["--listen", f"tcp/0.0.0.0:{ROUTER_PORT}", "--no-multicast-scouting"],
         },
     }
     connect = f"tcp/router:{ROUTER_PORT}"
     for name, command in _commands(vehicle_ids, mission_path, prefix, connect, "client.json5").items():
-        service: dict[str, Any] = {
-            "image": IMAGE,
-            "build": {"context": ".", "dockerfile": DOCKERFILE},
-            "command": command,
-            "depends_on": ["router"],
-        }
+        service: Doc = {"image": IMAGE, "build": {"context": ".", "dockerfile": DOCKERFILE},
+                        "command": command, "depends_on": ["router"]}
         if name == "recorder":
             service["volumes"] = ["./runs:/runs"]
         services[name] = service
     return {"services": services}
 
 
-def tls_override(vehicle_ids: Sequence[str], mission_path: str, prefix: str = DEFAULT_PREFIX) -> dict[str, Any]:
-    """An override of `plain_compose`: mutual TLS and a router enforcing the access control."""
-    services: dict[str, Any] = {
+def tls_override(vehicle_ids: Sequence[str], mission_path: str, prefix: str = DEFAULT_PREFIX) -> Doc:
+    """An override of `plain_compose`: mutual TLS, and a router enforcing the access control."""
+    services: Doc = {
         "router": {
             "command": ["--config", f"{CONFIG_DIR}/router-tls-acl.json5", "--listen",
                         f"tls/0.0.0.0:{ROUTER_PORT}", "--no-multicast-scouting"],
             "volumes": [f"{HOST_CERTS}/router:{CERTS_DIR}:ro", f"./services/deploy/zenoh:{CONFIG_DIR}:ro"],
-            # Authenticated and access-controlled: other hosts may join the run (see the README).
+            # Authenticated and access-controlled: vehicles on other hosts may join (see the README).
             "ports": [f"{ROUTER_PORT}:{ROUTER_PORT}"],
         },
     }
@@ -111,17 +98,18 @@ def tls_override(vehicle_ids: Sequence[str], mission_path: str, prefix: str = DE
     return {"services": services}
 
 
-def _allow(rule_id: str, messages: list[str], key_exprs: list[str], flow: str = "ingress") -> dict[str, Any]:
-    return {"id": rule_id, "permission": "allow", "flows": [flow], "messages": messages, "key_exprs": key_exprs}
+def _allow(rule_id: str, messages: list[str], key_exprs: list[str], flow: str = "ingress") -> Doc:
+    return {"id": rule_id, "permission": "allow", "flows": [flow], "messages": messages,
+            "key_exprs": key_exprs}
 
 
-def router_acl(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> dict[str, Any]:
+def router_acl(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> Doc:
     """Zenoh access control for a run's router: deny by default, then what each certificate may do.
 
     Subjects are certificates' common names (gen_certs.sh names them after the services). Every
     authenticated service may subscribe to the run and receive what is routed to it; publications
-    are allowed only on the keys that service owns (auvform.transport.keys). `*` stands for the run
-    id, so one configuration serves every run.
+    and liveliness tokens are allowed only on the keys that service owns (auvform.transport.keys).
+    `*` stands for the run id, so one configuration serves every run.
     """
     keys = RunKeys(prefix, "RUN")
     run = keys.root.replace("/RUN", "/*")
@@ -129,17 +117,20 @@ def router_acl(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> dict
     def k(key: str) -> str:
         return key.replace(keys.root, run)
 
+    # Subscriptions travel both ways: in from a subscriber, and out to the publishers, which send
+    # only what some subscriber wants (a declared publisher that knows of none stays silent).
+    subscribe = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"]
     rules = [
-        _allow("subscribe", ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"],
-               [f"{run}/**"]),
-        _allow("deliver", ["put", "liveliness_token", "reply"], [f"{run}/**"], flow="egress"),
+        _allow("subscribe", subscribe, [f"{run}/**"]),
+        _allow("deliver", ["put", "liveliness_token", "reply", *subscribe], [f"{run}/**"], flow="egress"),
         _allow("mission-publishes", ["put"], [k(keys.formation_all()), k(keys.grant()), k(keys.start()),
                                               k(keys.events())]),
         _allow("mission-alive", ["liveliness_token"], [k(keys.alive("mission", "mission"))]),
         _allow("recorder-alive", ["liveliness_token"], [k(keys.alive("recorder", "recorder"))]),
     ]
-    subjects: list[dict[str, Any]] = [{"id": "any-service"}, {"id": "mission", "cert_common_names": ["mission"]},
-                                      {"id": "recorder", "cert_common_names": ["recorder"]}]
+    subjects: list[Doc] = [{"id": "any-service"},
+                           {"id": "mission", "cert_common_names": ["mission"]},
+                           {"id": "recorder", "cert_common_names": ["recorder"]}]
     policies = [{"rules": ["subscribe", "deliver"], "subjects": ["any-service"]},
                 {"rules": ["mission-publishes", "mission-alive"], "subjects": ["mission"]},
                 {"rules": ["recorder-alive"], "subjects": ["recorder"]}]
@@ -154,17 +145,15 @@ def router_acl(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> dict
             "policies": policies}
 
 
-def router_tls_config(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> dict[str, Any]:
-    """The router's whole Zenoh configuration: TLS only, client certificates required, access control."""
+def router_tls_config(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> Doc:
+    """The router's Zenoh configuration: TLS only, client certificates required, access control."""
+    tls = {"root_ca_certificate": f"{CERTS_DIR}/ca.pem", "listen_certificate": f"{CERTS_DIR}/cert.pem",
+           "listen_private_key": f"{CERTS_DIR}/key.pem", "enable_mtls": True}
     return {
         "mode": "router",
         "listen": {"endpoints": [f"tls/0.0.0.0:{ROUTER_PORT}"]},
         "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
-        "transport": {"link": {
-            "protocols": ["tls"],
-            "tls": {"root_ca_certificate": f"{CERTS_DIR}/ca.pem", "listen_certificate": f"{CERTS_DIR}/cert.pem",
-                    "listen_private_key": f"{CERTS_DIR}/key.pem", "enable_mtls": True},
-        }},
+        "transport": {"link": {"protocols": ["tls"], "tls": tls}},
         "access_control": router_acl(vehicle_ids, prefix),
     }
 
@@ -173,34 +162,38 @@ def _comment(lines: Sequence[str], marker: str) -> str:
     return "".join(f"{marker} {line}".rstrip() + "\n" for line in lines)
 
 
+def _yaml(doc: Doc) -> str:
+    # Flow style for the leaves keeps each command on a line or two.
+    return yaml.safe_dump(doc, sort_keys=False, width=200, default_flow_style=None)
+
+
 def render(mission_file: str, *, prefix: str = DEFAULT_PREFIX) -> dict[str, str]:
-    """The three generated files for `mission_file` (a path relative to the repository root, which
-    is also where it lives in the image): keys "compose", "tls", "acl"."""
+    """The generated files for `mission_file` (relative to the repository root, which is also where
+    it lives in the image): "compose", "tls" (the override) and "acl" (the router's configuration)."""
     ids = list(load_mission(Path(mission_file)).ids)
     prefix_arg = "" if prefix == DEFAULT_PREFIX else f" --prefix {prefix}"
     generated = [f"Generated by services/deploy/compose_for.py from {mission_file}: edit that script, or",
-                 f"regenerate: python services/deploy/compose_for.py {mission_file}{prefix_arg} {REGENERATE}"]
-    tls_usage = ["", "Mutual TLS and access control on top of docker-compose.yml (make the certificates first):",
+                 f"regenerate: python services/deploy/compose_for.py {mission_file}{prefix_arg} {OUTPUTS}"]
+    tls_usage = ["", "Mutual TLS and access control on top of docker-compose.yml (certificates first):",
                  f"  services/deploy/gen_certs.sh services/deploy/certs router mission recorder {' '.join(ids)}",
                  "  docker compose -f docker-compose.yml -f services/deploy/docker-compose.tls.yml up"]
     acl_usage = ["", "The router's configuration in docker-compose.tls.yml: TLS only, client certificates",
                  "required, access control by certificate common name (paths are inside the container)."]
     return {
-        "compose": _comment(generated, "#") + yaml.safe_dump(plain_compose(ids, mission_file, prefix),
-                                                              sort_keys=False, width=200, default_flow_style=None),
-        "tls": _comment(generated + tls_usage, "#") + yaml.safe_dump(tls_override(ids, mission_file, prefix),
-                                                                      sort_keys=False, width=200, default_flow_style=None),
-        "acl": _comment(generated + acl_usage, "//") + json.dumps(router_tls_config(ids, prefix), indent=2) + "\n",
+        "compose": _comment(generated, "#") + _yaml(plain_compose(ids, mission_file, prefix)),
+        "tls": _comment(generated + tls_usage, "#") + _yaml(tls_override(ids, mission_file, prefix)),
+        "acl": _comment(generated + acl_usage, "//") + json.dumps(router_tls_config(ids, prefix), indent=2)
+        + "\n",
     }
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Write the files asked for (the compose file to stdout without --out)."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("mission", help="mission file, relative to the repository root (the image has the same layout)")
+    p.add_argument("mission", help="mission file, relative to the repository root (as in the image)")
     p.add_argument("--out", type=Path, default=None, help="compose file to write (default: stdout)")
     p.add_argument("--tls-out", type=Path, default=None, help="TLS override file to write")
-    p.add_argument("--acl-out", type=Path, default=None, help="router TLS + access control configuration to write")
+    p.add_argument("--acl-out", type=Path, default=None, help="router configuration (TLS, access control)")
     p.add_argument("--prefix", default=DEFAULT_PREFIX, help="Zenoh key prefix of the runs (default: auvsim)")
     args = p.parse_args(argv)
     files = render(args.mission, prefix=args.prefix)

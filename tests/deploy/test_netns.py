@@ -26,6 +26,7 @@ import pytest
 from auvform.analysis.load import load_run
 
 RELAY = Path(__file__).with_name("tcp_relay.py")
+CLIENT_CONFIG = Path(__file__).resolve().parents[2] / "services" / "deploy" / "zenoh" / "client.json5"
 ROUTER_PORT = 7447  # inside the router's own namespace: no other Zenoh user can be there
 RELAY_PORT = 7448
 RATE = "4mbit"  # per link and direction
@@ -156,11 +157,6 @@ def _wait_for_line(log: Path, text: str, timeout: float = 30.0) -> None:
         time.sleep(0.05)
 
 
-def _service(verb: str, mission: Path, run_id: str, connect: str, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "auvform.cli", verb, "--mission", str(mission), "--run-id", run_id,
-            "--connect", connect, *extra]
-
-
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_a_run_across_namespaces_over_degraded_links_completes(
         mode: str, network: Network, missions_dir: Path, tmp_path: Path) -> None:
@@ -176,25 +172,29 @@ def test_a_run_across_namespaces_over_degraded_links_completes(
     run_id = f"netns-{network.tag}-{mode}"
 
     hosts = {role: network.add_host(role) for role in ["mission", "recorder", *VEHICLES]}
-    network.start(network.hub, [sys.executable, "-m", "auvform.cli", "router", "--listen",
-                                f"tcp/127.0.0.1:{ROUTER_PORT}"], tmp_path / "router.log")
-    relay = network.start(network.hub, [
-        sys.executable, str(RELAY), "--listen", f"0.0.0.0:{RELAY_PORT}", "--to", f"127.0.0.1:{ROUTER_PORT}",
-        "--delay-ms", str(DELAY_MS), "--stall-p", str(STALL_P), "--stall-ms", str(STALL_MS), "--seed", "1"],
-        tmp_path / "relay.log")
-    for name in ("router", "relay"):
-        _wait_for_line(tmp_path / f"{name}.log", "listening")
 
     def connect(role: str) -> str:
         return f"tcp/{hosts[role].gateway}:{RELAY_PORT}"
 
+    def service(verb: str, role: str, *extra: str) -> list[str]:
+        # The shipped client configuration of docker-compose.yml: wait for the router, reconnect fast.
+        return [sys.executable, "-m", "auvform.cli", verb, "--mission", str(mission), "--run-id", run_id,
+                "--connect", connect(role), "--zenoh-config", str(CLIENT_CONFIG), *common, *extra]
+
+    # The services first, the router last: as containers do, they wait for it.
     out = tmp_path / "run.mcap"
-    recorder = network.start(hosts["recorder"].ns, _service("recorder", mission, run_id, connect("recorder"),
-                                                            "--out", str(out), *common), tmp_path / "recorder.log")
-    agents = [network.start(hosts[v].ns, _service("agent", mission, run_id, connect(v), "--id", v, *common),
-                            tmp_path / f"{v}.log") for v in VEHICLES]
-    mission_proc = network.start(hosts["mission"].ns, _service("mission", mission, run_id, connect("mission"),
-                                                               *common), tmp_path / "mission.log")
+    recorder = network.start(hosts["recorder"].ns, service("recorder", "recorder", "--out", str(out)),
+                             tmp_path / "recorder.log")
+    agents = [network.start(hosts[v].ns, service("agent", v, "--id", v), tmp_path / f"{v}.log") for v in VEHICLES]
+    mission_proc = network.start(hosts["mission"].ns, service("mission", "mission"), tmp_path / "mission.log")
+    time.sleep(1.0)
+    network.start(network.hub, [sys.executable, "-m", "auvform.cli", "router", "--listen",
+                                f"tcp/127.0.0.1:{ROUTER_PORT}"], tmp_path / "router.log")
+    _wait_for_line(tmp_path / "router.log", "listening")
+    relay = network.start(network.hub, [
+        sys.executable, str(RELAY), "--listen", f"0.0.0.0:{RELAY_PORT}", "--to", f"127.0.0.1:{ROUTER_PORT}",
+        "--delay-ms", str(DELAY_MS), "--stall-p", str(STALL_P), "--stall-ms", str(STALL_MS), "--seed", "1"],
+        tmp_path / "relay.log")
 
     def log(name: str) -> str:
         return (tmp_path / f"{name}.log").read_text()

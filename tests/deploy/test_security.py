@@ -24,7 +24,7 @@ import zenoh
 from auvform.analysis.load import load_run
 from auvform.errors import AuvsimError
 from auvform.transport.keys import RunKeys
-from auvform.transport.zenoh_session import open_session
+from auvform.transport.zenoh_session import open_session, reliable_publisher
 
 ROOT = Path(__file__).resolve().parents[2]
 DEPLOY = ROOT / "services" / "deploy"
@@ -134,7 +134,9 @@ def test_an_intruder_with_another_agents_certificate_cannot_command_or_spoof(
 
         intruder.put(keys.formation("f1"), b"evil: formation")
         intruder.put(keys.grant(), b"evil: grant")
-        intruder.put(keys.medium("f1"), b"evil: pose of f1")
+        # The way an agent publishes its frames (a declared publisher), but on another vehicle's key.
+        spoofer = reliable_publisher(intruder, keys.medium("f1"))
+        spoofer.put(b"evil: pose of f1")
         intruder.put(keys.telemetry("f1"), b"evil: truth of f1")
         intruder.put(keys.report("f1"), b"evil: report of f1")
         spoofed = intruder.liveliness().declare_token(keys.alive("agent", "f1"))
@@ -153,7 +155,7 @@ def test_an_intruder_with_another_agents_certificate_cannot_command_or_spoof(
                                                      b"mission: grant"]
         # One token for f1 arrived: its own (the intruder's was refused).
         assert inbox.tokens == [keys.alive("agent", "f1")]
-        for declared in (spoofed, own, tokens, sub):
+        for declared in (spoofer, spoofed, own, tokens, sub):
             declared.undeclare()
     finally:
         for s in sessions:

@@ -36,7 +36,9 @@ SHORT = ["--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=10"
          "--set", "inflection_points.1.at.t=20"]
 
 
-def test_run_over_zenoh_writes_a_valid_mcap_and_a_summary(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
+def test_run_over_zenoh_writes_a_valid_mcap_and_a_summary(
+    missions_dir: Path, tmp_path: Path, auvsim, processes_with
+) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     out = tmp_path / "zenoh"
     res = auvsim("run", str(mission), "--out", str(out), *SHORT)
@@ -49,7 +51,9 @@ def test_run_over_zenoh_writes_a_valid_mcap_and_a_summary(missions_dir: Path, tm
     assert processes_with(str(mission)) == []
 
 
-def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
+def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(
+    missions_dir: Path, tmp_path: Path, auvsim, processes_with
+) -> None:
     mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
     args = ["--set", "timing.duration_s=40", "--set", "inflection_points.0.at.t=15",
             "--set", "inflection_points.1.at.t=30"]
@@ -67,7 +71,9 @@ def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(missions_dir
     assert len(modem) > 0
 
 
-def test_a_different_seed_changes_the_acoustic_run(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
+def test_a_different_seed_changes_the_acoustic_run(
+    missions_dir: Path, tmp_path: Path, auvsim, processes_with
+) -> None:
     mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
     args = ["--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=15",
             "--set", "inflection_points.1.at.t=25", "--transport", "inproc", "--set", "channel.loss.p=0.3"]
@@ -77,7 +83,9 @@ def test_a_different_seed_changes_the_acoustic_run(missions_dir: Path, tmp_path:
     assert _payloads(tmp_path / "a" / "run.mcap") != _payloads(tmp_path / "b" / "run.mcap")
 
 
-def test_invalid_mission_exits_2_naming_the_field_and_starts_nothing(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
+def test_invalid_mission_exits_2_naming_the_field_and_starts_nothing(
+    missions_dir: Path, tmp_path: Path, auvsim, processes_with
+) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     out = tmp_path / "bad"
     res = auvsim("run", str(mission), "--out", str(out), "--set", "vehicles.f2.formation.l_d=-1")
@@ -87,7 +95,9 @@ def test_invalid_mission_exits_2_naming_the_field_and_starts_nothing(missions_di
     assert processes_with(str(mission)) == []
 
 
-def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
+def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(
+    missions_dir: Path, tmp_path: Path, auvsim, processes_with
+) -> None:
     mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
     out = tmp_path / "fault"
     proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
@@ -106,7 +116,7 @@ def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(missions_dir
     import os
 
     os.kill(victim, signal.SIGKILL)
-    stdout, stderr = proc.communicate(timeout=120)
+    _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     run = load_run(out / "run.mcap")
     lost = [e for e in run.mission_events if e.kind == "vehicle_lost"]

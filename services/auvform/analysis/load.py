@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 
 from auvform.analysis.formation import FormationSchedule
 from auvform.errors import AuvsimError
@@ -150,15 +151,15 @@ class Run:
 
 
 def _decode_objects(payloads: list[bytes], warnings: list[str], topic: str) -> list[Any]:
-    # One json.loads over the joined payloads: much cheaper than one call per message.
+    # One orjson.loads over the joined payloads: much cheaper than one call per message.
     try:
-        return json.loads(b"[" + b",".join(payloads) + b"]")
+        return orjson.loads(b"[" + b",".join(payloads) + b"]")
     except (json.JSONDecodeError, UnicodeDecodeError):
         pass
     objs, bad = [], 0
     for p in payloads:
         try:
-            objs.append(json.loads(p))
+            objs.append(orjson.loads(p))
         except (json.JSONDecodeError, UnicodeDecodeError):
             bad += 1
     warnings.append(f"{topic}: {bad} message(s) are not valid JSON; skipped")

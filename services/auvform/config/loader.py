@@ -82,7 +82,8 @@ def _build(tp: Any, raw: Any, path: str, field_name: str = "") -> Any:
             return tuple(_build(args[0], item, f"{path}[{i}]", field_name) for i, item in enumerate(raw))
         if len(raw) != len(args):
             raise ConfigError(path, f"expected {len(args)} values, got {len(raw)}")
-        return tuple(_build(a, item, f"{path}[{i}]", field_name) for i, (a, item) in enumerate(zip(args, raw)))
+        pairs = enumerate(zip(args, raw, strict=True))
+        return tuple(_build(a, item, f"{path}[{i}]", field_name) for i, (a, item) in pairs)
     if origin is dict:
         if not isinstance(raw, Mapping):
             raise ConfigError(path, f"expected a mapping, got {raw!r}")
@@ -205,7 +206,8 @@ def _cross_check(m: schema.Mission) -> None:
         for name in ("leader", "fallback_leader"):
             target = getattr(v, name)
             if target is not None and target not in ids:
-                raise ConfigError(f"vehicles[{v.id}].{name}", f"no vehicle {target!r} (have {', '.join(ids)})")
+                raise ConfigError(f"vehicles[{v.id}].{name}",
+                                  f"no vehicle {target!r} (have {', '.join(ids)})")
             if target == v.id:
                 raise ConfigError(f"vehicles[{v.id}].{name}", "a vehicle cannot follow itself")
     _check_no_cycles({v.id: v.leader for v in m.followers}, "vehicles")
@@ -214,7 +216,7 @@ def _cross_check(m: schema.Mission) -> None:
         where = f"inflection_points[{i}]"
         for fid in (*ip.formations, *ip.leaders):
             if fid not in follower_ids:
-                raise ConfigError(f"{where}", f"{fid!r} is not a follower (followers: {', '.join(follower_ids)})")
+                raise ConfigError(where, f"{fid!r} is not a follower (followers: {', '.join(follower_ids)})")
         for fid, lid in ip.leaders.items():
             if lid not in ids or lid == fid:
                 raise ConfigError(f"{where}.leaders.{fid}", f"invalid leader {lid!r}")
@@ -276,8 +278,9 @@ def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
     where = ".".join(full[: len(full) - len(rest)])
     if isinstance(node, list):
         if key == "*":
-            targets = [i for i, item in enumerate(node)
-                       if not (isinstance(item, Mapping) and item.get("role") == "leader")] or list(range(len(node)))
+            followers = [i for i, item in enumerate(node)
+                         if not (isinstance(item, Mapping) and item.get("role") == "leader")]
+            targets = followers or list(range(len(node)))
         else:
             targets = [_list_index(node, key, where)]
         for idx in targets:

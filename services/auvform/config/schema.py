@@ -180,7 +180,8 @@ class TrajectorySpec:
         _require(self.speed > 0.0, "speed", f"must be > 0 (got {self.speed})")
         _require(self.depth >= 0.0, "depth", f"must be >= 0 (got {self.depth})")
         if self.type == "quintic":
-            _require(len(self.points) == 3, "points", f"a quintic needs exactly 3 points (got {len(self.points)})")
+            _require(len(self.points) == 3, "points",
+                     f"a quintic needs exactly 3 points (got {len(self.points)})")
         if self.type == "blended":
             _require(len(self.segments) > 0, "segments", "a blended path needs at least one segment")
         if self.type == "waypoints":

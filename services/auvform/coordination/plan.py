@@ -61,7 +61,8 @@ class MissionPlan:
             if at.t is not None:
                 hit = self.tick_of(at.t) <= tick
             else:
-                hit = leader_xy is not None and math.hypot(leader_xy[0] - at.x, leader_xy[1] - at.y) <= at.radius
+                hit = (leader_xy is not None
+                       and math.hypot(leader_xy[0] - at.x, leader_xy[1] - at.y) <= at.radius)
             if hit:
                 fired.append((i, ip))
                 self._pending.remove((i, ip))
@@ -88,9 +89,10 @@ class MissionPlan:
         if ip.shape is not None:
             fleet_leader = self.mission.leader.id
             active = [f.id for f in self.mission.followers if f.id not in self._lost]
-            for fid, slot in zip(active, shape_slots(ip.shape, len(active), ip.spacing)):
+            for fid, slot in zip(active, shape_slots(ip.shape, len(active), ip.spacing), strict=True):
                 h = self._holding[fid]
-                h.leader, h.l_d, h.alpha_d, h.depth_offset = fleet_leader, slot.l_d, slot.alpha_d, slot.depth_offset
+                h.leader = fleet_leader
+                h.l_d, h.alpha_d, h.depth_offset = slot.l_d, slot.alpha_d, slot.depth_offset
                 changed.append(fid)
         for fid, spec in ip.formations.items():
             h = self._holding[fid]

@@ -115,9 +115,9 @@ def paper_command(args: argparse.Namespace) -> int:
             print("| " + " | ".join(line) + " |")
     else:
         widths = [max(len(h), *(len(line[i]) for line in table)) for i, h in enumerate(header)]
-        print("  ".join(h.ljust(w) for h, w in zip(header, widths)))
+        print("  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)))
         for line in table:
-            print("  ".join(c.ljust(w) for c, w in zip(line, widths)))
+            print("  ".join(c.ljust(w) for c, w in zip(line, widths, strict=True)))
     for r in rows:
         if r.late_peak:
             print(f"{r.scenario} {r.follower}: {r.late_peak}")

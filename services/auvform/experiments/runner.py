@@ -39,6 +39,7 @@ class RunSpec:
     """One run to make: a mission file with overrides and a seed, and the coordinates it stands for."""
 
     run_id: str
+    run_dir: Path
     mission: Path
     overrides: tuple[str, ...]
     seed: int
@@ -180,10 +181,10 @@ class Progress:
 class Execution:
     """What a call of `execute_runs` did."""
 
-    finished: dict[str, dict[str, Any]] = field(default_factory=dict)
-    """Run id -> record (metrics.json) of every finished run, skipped ones included."""
-    failed: dict[str, str] = field(default_factory=dict)
-    """Run id -> why it failed."""
+    finished: dict[Path, dict[str, Any]] = field(default_factory=dict)
+    """Run directory -> record (metrics.json) of every finished run, skipped ones included."""
+    failed: dict[Path, str] = field(default_factory=dict)
+    """Run directory -> why it failed."""
     skipped: int = 0
     started: int = 0
     interrupted: bool = False
@@ -285,25 +286,24 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def execute_runs(specs: Sequence[RunSpec], runs_dir: Path, *, jobs: int, transport: str = "inproc",
+def execute_runs(specs: Sequence[RunSpec], *, jobs: int, transport: str = "inproc",
                  band_m: float | None = None, label: str = "sweep",
-                 on_finished: Callable[[str, dict[str, Any]], None] | None = None) -> Execution:
+                 on_finished: Callable[[RunSpec, dict[str, Any]], None] | None = None) -> Execution:
     """Make every run of `specs` that has not finished yet, `jobs` at a time.
 
     Returns what happened; on Ctrl-C or SIGTERM the running runs are stopped and the Execution
     comes back with `interrupted` set (the caller decides how to exit).
     """
-    runs_dir.mkdir(parents=True, exist_ok=True)
     texts = {p: p.read_text() for p in {s.mission for s in specs}}
-    keys = {s.run_id: config_key(texts[s.mission], s.overrides, s.seed, band_m) for s in specs}
+    keys = {s.run_dir: config_key(texts[s.mission], s.overrides, s.seed, band_m) for s in specs}
     if len(keys) != len(specs):
-        raise ValueError("run ids must be unique")
+        raise ValueError("run directories must be unique")
     result = Execution()
     todo = []
     for s in specs:
-        record = read_record(runs_dir / s.run_id, keys[s.run_id])
+        record = read_record(s.run_dir, keys[s.run_dir])
         if record is not None:
-            result.finished[s.run_id] = record
+            result.finished[s.run_dir] = record
             result.skipped += 1
         else:
             todo.append(s)
@@ -313,7 +313,7 @@ def execute_runs(specs: Sequence[RunSpec], runs_dir: Path, *, jobs: int, transpo
     lock = threading.Lock()
 
     def one(spec: RunSpec) -> None:
-        run_dir = runs_dir / spec.run_id
+        run_dir = spec.run_dir
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / METRICS_FILE).unlink(missing_ok=True)  # a stale record must not survive a failed rerun
         mission_copy = run_dir / "mission.yaml"
@@ -334,22 +334,22 @@ def execute_runs(specs: Sequence[RunSpec], runs_dir: Path, *, jobs: int, transpo
         if rc != 0:
             if not sup.stopping.is_set():
                 with lock:
-                    result.failed[spec.run_id] = f"exit code {rc}: {_last_line(run_dir / 'run.log')}"
+                    result.failed[run_dir] = f"exit code {rc}: {_last_line(run_dir / 'run.log')}"
             return
         try:
             metrics = analyse_run(run_dir / "run.mcap", band_m)
-        except Exception as exc:  # noqa: BLE001 - any analysis failure fails this run only
+        except Exception as exc:
             with lock:
-                result.failed[spec.run_id] = f"analysis failed: {exc}"
+                result.failed[run_dir] = f"analysis failed: {exc}"
             return
-        record = {"run_id": spec.run_id, "config_key": keys[spec.run_id], "seed": spec.seed,
+        record = {"run_id": spec.run_id, "config_key": keys[run_dir], "seed": spec.seed,
                   "coords": dict(spec.coords), "overrides": list(spec.overrides), "transport": transport,
                   "wall_s": time.monotonic() - started, "metrics": metrics}
         write_json_atomic(run_dir / METRICS_FILE, record)
         with lock:
-            result.finished[spec.run_id] = record
+            result.finished[run_dir] = record
         if on_finished is not None:
-            on_finished(spec.run_id, record)
+            on_finished(spec, record)
 
     def redraw() -> None:
         with lock:

@@ -25,9 +25,7 @@ from typing import Any
 
 from auvform.config.loader import load_mission
 from auvform.errors import AuvsimError, ConfigError
-from auvform.experiments.cli_options import DEFAULT_METRIC
 from auvform.experiments.grid import Axis, GridPoint, grid_points, parse_grid_option, run_id
-from auvform.experiments.runner import Execution, RunSpec, available_cores, execute_runs
 from auvform.experiments.results import (
     RUN_ITEMS,
     flatten_metrics,
@@ -36,7 +34,7 @@ from auvform.experiments.results import (
     summary_columns,
     write_csv_atomic,
 )
-
+from auvform.experiments.runner import Execution, RunSpec, available_cores, execute_runs
 
 
 @dataclass(frozen=True)
@@ -92,13 +90,15 @@ def validate(sweep: Sweep) -> tuple[list[str], int]:
     return [v.id for v in base.followers], base.seed
 
 
-def plan(sweep: Sweep, base_seed: int) -> list[PlannedRun]:
-    """Every run of the sweep in a stable order (points as the grid orders them, then seeds)."""
+def plan(sweep: Sweep, base_seed: int, out: Path) -> list[PlannedRun]:
+    """Every run of the sweep in a stable order (points as the grid orders them, then seeds), each in
+    `out/runs/<run id>`."""
     runs = []
     for point in grid_points(sweep.axes):
         for k in range(sweep.n_seeds):
             seed = base_seed + k
-            spec = RunSpec(run_id(point, sweep.axes, seed), sweep.mission,
+            rid = run_id(point, sweep.axes, seed)
+            spec = RunSpec(rid, out / "runs" / rid, sweep.mission,
                            (*sweep.base_overrides, *point.overrides), seed, tuple(point.coords.items()))
             runs.append(PlannedRun(point, seed, spec))
     return runs
@@ -119,7 +119,7 @@ def result_rows(sweep: Sweep, runs: Sequence[PlannedRun], execution: Execution) 
     """One row per finished run of the plan, in plan order."""
     rows = []
     for r in runs:
-        record = execution.finished.get(r.spec.run_id)
+        record = execution.finished.get(r.spec.run_dir)
         if record is None:
             continue
         rows.append({**r.point.coords, "seed": r.seed, "run_id": r.spec.run_id, **flatten_metrics(record)})
@@ -128,16 +128,15 @@ def result_rows(sweep: Sweep, runs: Sequence[PlannedRun], execution: Execution) 
 
 @dataclass(frozen=True)
 class SweepOutcome:
-    """What `run_sweep` wrote and measured."""
+    """What a sweep wrote: its finished rows, the per-point summary and the files."""
 
-    execution: Execution
     rows: list[dict[str, Any]]
     summary: list[dict[str, Any]]
     files: list[Path]
-    total_runs: int
 
 
-def write_tables(sweep: Sweep, out: Path, rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[Path]]:
+def write_tables(sweep: Sweep, out: Path,
+                 rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[Path]]:
     """results.csv and summary.csv from the finished rows."""
     params = sweep.param_columns
     metrics = metric_columns(rows, params)
@@ -165,56 +164,55 @@ def write_plots(sweep: Sweep, out: Path, summary: list[dict[str, Any]], metric: 
     return files
 
 
-def run_sweep(sweep: Sweep, out: Path, *, jobs: int, transport: str = "inproc", metric: str = DEFAULT_METRIC,
-              plots: bool = True, log_y: bool = False, validated: tuple[list[str], int] | None = None) -> SweepOutcome:
-    """Validate, run what has not finished, write the tables (always, even when interrupted) and plots."""
-    followers, base_seed = validated or validate(sweep)
-    check_metric(metric, followers)
-    runs = plan(sweep, base_seed)
-    _prepare_fmus(sweep.mission, sweep.base_overrides)
+def finish(sweep: Sweep, out: Path, runs: Sequence[PlannedRun], execution: Execution, *, metric: str,
+           plots: bool = True, log_y: bool = False) -> SweepOutcome:
+    """Tables from every finished run (also after an interrupt), and plots unless interrupted."""
     out.mkdir(parents=True, exist_ok=True)
-    execution = execute_runs([r.spec for r in runs], out / "runs", jobs=jobs, transport=transport,
-                             band_m=sweep.band_m, label=sweep.name)
     rows = result_rows(sweep, runs, execution)
     summary, files = write_tables(sweep, out, rows)
     if plots and not execution.interrupted:
         files += write_plots(sweep, out, summary, metric, log_y)
-    return SweepOutcome(execution, rows, summary, files, len(runs))
+    return SweepOutcome(rows, summary, files)
 
 
-def _prepare_fmus(mission: Path, overrides: Sequence[str]) -> None:
-    # Build the FMUs once here: parallel runs would otherwise all build them at the same time.
+def prepare_fmus(missions: Sequence[Path], overrides: Sequence[str] = ()) -> None:
+    """Build the missions' FMUs once, here: parallel runs would otherwise all build them at once."""
     from auvform.vehicle import fmu_path
 
-    for model in sorted({v.model for v in load_mission(mission, overrides).vehicles}):
+    models = {v.model for m in missions for v in load_mission(m, overrides).vehicles}
+    for model in sorted(models):
         fmu_path(model)
 
 
-def report(outcome: SweepOutcome, label: str, out: Path) -> None:
-    """The summary line and the list of files on stderr; failures raise AuvsimError (exit 1)."""
-    ex = outcome.execution
-    print(ex.summary(label, outcome.total_runs), file=sys.stderr)
-    for path in outcome.files:
-        print(f"{label}: wrote {path}", file=sys.stderr)
-    if ex.interrupted:
+def raise_for(execution: Execution, total: int) -> None:
+    """KeyboardInterrupt if interrupted (exit 130), AuvsimError (exit 1) if runs failed."""
+    if execution.interrupted:
         raise KeyboardInterrupt
-    if ex.failed:
-        first = next(iter(ex.failed.items()))
-        raise AuvsimError(f"{len(ex.failed)} of {outcome.total_runs} runs failed (first: {first[0]}: {first[1]}; "
-                          f"logs in {out / 'runs'}/<run id>/run.log); rerun the same command to retry them")
+    if execution.failed:
+        run_dir, why = next(iter(execution.failed.items()))
+        raise AuvsimError(f"{len(execution.failed)} of {total} runs failed; first {run_dir.name}: {why} "
+                          f"(log: {run_dir / 'run.log'}); repeat the command to retry them")
 
 
 def sweep_command(args: argparse.Namespace) -> int:
-    """`auvsim sweep`."""
+    """`auvsim sweep`: validate every point, run, write tables and plots, print a summary line."""
     if not args.grid:
         raise ConfigError("--grid", "give at least one --grid PATH=V1,V2,...")
-    axes = tuple(parse_grid_option(g) for g in args.grid)
-    sweep = Sweep(args.mission, axes, n_seeds=args.seeds, base_overrides=tuple(args.overrides),
-                  band_m=args.band, name="sweep")
     jobs = args.jobs or available_cores()
     if jobs < 1:
         raise ConfigError("--jobs", f"must be >= 1 (got {jobs})")
-    outcome = run_sweep(sweep, args.out, jobs=jobs, transport=args.transport, metric=args.metric,
-                        log_y=args.log_y)
-    report(outcome, "sweep", args.out)
+    axes = tuple(parse_grid_option(g) for g in args.grid)
+    sweep = Sweep(args.mission, axes, n_seeds=args.seeds, base_overrides=tuple(args.overrides),
+                  band_m=args.band)
+    followers, base_seed = validate(sweep)
+    check_metric(args.metric, followers)
+    runs = plan(sweep, base_seed, args.out)
+    prepare_fmus([sweep.mission], sweep.base_overrides)
+    execution = execute_runs([r.spec for r in runs], jobs=jobs, transport=args.transport,
+                             band_m=sweep.band_m, label="sweep")
+    outcome = finish(sweep, args.out, runs, execution, metric=args.metric, log_y=args.log_y)
+    print(execution.summary("sweep", len(runs)), file=sys.stderr)
+    for path in outcome.files:
+        print(f"sweep: wrote {path}", file=sys.stderr)
+    raise_for(execution, len(runs))
     return 0

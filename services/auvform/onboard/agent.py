@@ -34,7 +34,6 @@ from auvform.messages import (
 from auvform.onboard import factory
 from auvform.state import Pose
 
-
 REALTIME_LATE_BOUND_S = 2.0
 
 

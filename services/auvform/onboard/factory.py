@@ -4,9 +4,9 @@ typed mission: the single place where mission specs meet the control library."""
 from __future__ import annotations
 
 from auvform.config.schema import Mission, TrajectorySpec, VehicleSpec
+from auvform.control import FormationParams, Gains, VehicleLimits, make_follower_controller
 from auvform.control.estimators import make_estimator
 from auvform.control.guidance import IdealTrajectoryFollower, LineOfSightGuidance
-from auvform.control import FormationParams, Gains, VehicleLimits, make_follower_controller
 from auvform.control.trajectory import (
     BlendedPath,
     QuinticTrajectory,

@@ -21,6 +21,7 @@ from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.messages import (
     AcousticFrame,
+    DropReason,
     FormationCommand,
     Grant,
     MessageError,
@@ -57,9 +58,9 @@ class AgentLink:
         self.commands: queue.Queue[FormationCommand] = queue.Queue()
         self._addresses = {vid: mission.address(vid) for vid in mission.ids}
         self.epoch: queue.Queue[float] = queue.Queue()
-        self.pub_medium = reliable_publisher(session, keys.medium(agent.id))
+        self.pub_medium = reliable_publisher(session, keys.medium(agent.id), express=True)
         self.pub_telemetry = reliable_publisher(session, keys.telemetry(agent.id))
-        self.pub_report = reliable_publisher(session, keys.report(agent.id))
+        self.pub_report = reliable_publisher(session, keys.report(agent.id), express=True)
         self._subs = [
             session.declare_subscriber(keys.medium_all(), self._on_frame),
             session.declare_subscriber(keys.grant(), lambda s: self.grants.put(s.payload.to_bytes())),
@@ -211,6 +212,12 @@ def run_realtime(link: AgentLink, stop: StopFlag, rtf: float) -> None:
             link.pub_report.put(encode_json(agent.report(k)))
     if misses:
         log(agent.id, f"{misses} control deadline(s) missed at rtf {rtf:g}")
+    # Late frames leave no mark of their own in the log (a late delivery's row is an ordinary one), so
+    # say how many there were; LATE drops are also in the modem events.
+    stats = agent.modem.stats
+    late_drops = stats.dropped[DropReason.LATE]
+    if stats.late or late_drops:
+        log(agent.id, f"{stats.late} frame(s) delivered late, {late_drops} dropped as late")
 
 
 def main(args: argparse.Namespace) -> int:

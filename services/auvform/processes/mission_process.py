@@ -48,7 +48,7 @@ class MissionLink:
         self._gone_since: dict[str, float] = {}
         self.recorder_up = threading.Event()
         self._changed = threading.Condition()
-        self.pub_grant = reliable_publisher(session, keys.grant())
+        self.pub_grant = reliable_publisher(session, keys.grant(), express=True)
         self.pub_events = reliable_publisher(session, keys.events())
         self.pub_start = reliable_publisher(session, keys.start())
         self._formation_pubs = {f.id: reliable_publisher(session, keys.formation(f.id))

@@ -7,6 +7,7 @@ agent has sent its final report (so nothing in flight is lost).
 from __future__ import annotations
 
 import argparse
+import os
 import queue
 import time
 
@@ -25,12 +26,16 @@ from auvform.recording.run_recording import RunRecording
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session
 
+RECORDER_NICENESS = 10
 # After the stop, how long to wait for final reports of agents that went silent.
 FINISH_GRACE_S = 10.0
 
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim recorder`."""
+    # The agents' stepping comes first: the recorder queues what arrives and catches up when the
+    # cores are free (it finishes the file after the mission's end either way).
+    os.nice(RECORDER_NICENESS)
     stop = StopFlag()
     mission, keys = service_mission(args)
     inbox: queue.Queue[tuple[str, str, bytes]] = queue.Queue()
@@ -55,10 +60,13 @@ def main(args: argparse.Namespace) -> int:
     stopped_at: float | None = None
     # The mission service says how the run ended; an interrupted run is one even if this process was not.
     mission_interrupted = False
+    mission_ended = False
     try:
         while not stop.is_set:
             if stopped_at is not None:
-                if set(mission.ids) - lost <= finals or time.monotonic() - stopped_at > FINISH_GRACE_S:
+                # Done when every live agent sent its final report and the mission its end event.
+                everyone_done = set(mission.ids) - lost <= finals and mission_ended
+                if everyone_done or time.monotonic() - stopped_at > FINISH_GRACE_S:
                     break
             try:
                 topic, key, data = inbox.get(timeout=0.1)
@@ -79,6 +87,7 @@ def main(args: argparse.Namespace) -> int:
                     if ev.kind == "vehicle_lost":
                         lost.add(ev.vehicle)
                     if ev.kind == "mission_end":
+                        mission_ended = True
                         mission_interrupted = ev.detail.startswith("interrupted")
                         if stopped_at is None:
                             stopped_at = time.monotonic()

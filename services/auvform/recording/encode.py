@@ -1,10 +1,8 @@
 """Telemetry rows to JSON messages, fast enough for every control tick of every vehicle.
 
-Each row becomes one JSON object whose keys follow the dtype's field order. The common case (all
-floats finite) fills a precompiled `%`-template, which is about 1.5x faster than `json.dumps` of a
-dict; `%r` of a float is its shortest round-trip repr, so values are recorded losslessly. Rows with a
-non-finite value (e.g. the latency of a transmission) take the `json.dumps` path with null in place
-of NaN/inf (JSON has no NaN).
+Each row becomes one JSON object whose keys follow the dtype's field order, written by orjson: floats
+in their shortest round-trip form (values are recorded losslessly), NaN/inf as null (JSON has no
+NaN), several times faster than the standard library on this hot path.
 """
 
 from __future__ import annotations
@@ -15,6 +13,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+import orjson
 
 from auvform.messages import (
     CONTROLLER_DTYPE,
@@ -82,22 +81,16 @@ class RowEncoder:
         """One JSON message per row."""
         if rows.dtype != self.dtype:
             raise ValueError(f"rows have dtype {rows.dtype}, expected {self.dtype}")
-        finite = np.ones(len(rows), dtype=bool)
-        for name in self._float_names:
-            finite &= np.isfinite(rows[name])
+        names = self.names
+        convert = self._convert
         out: list[bytes] = []
-        template = self._template
-        for values, ok in zip(rows.tolist(), finite.tolist(), strict=True):
-            if self._convert:
+        for values in rows.tolist():
+            if convert:
                 values = list(values)
-                for index, names in self._convert:
-                    values[index] = names.get(values[index], f"unknown_{values[index]}")
-            if ok:
-                out.append((template % tuple(values)).encode())
-            else:
-                clean = [None if isinstance(v, float) and not math.isfinite(v) else v for v in values]
-                obj = dict(zip(self.names, clean, strict=True))
-                out.append(json.dumps(obj, separators=(",", ":")).encode())
+                for index, table in convert:
+                    values[index] = table.get(values[index], f"unknown_{values[index]}")
+            # orjson writes floats in their shortest round-trip form and NaN/inf as null.
+            out.append(orjson.dumps(dict(zip(names, values, strict=True))))
         return out
 
 

@@ -57,7 +57,10 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
             for a in agents:
                 a.hear(frames)
             for a in agents:
-                a.advance(grant.tick_end, lambda data, address=a.address: heard.append((address, data)))
+                def send(data: bytes, address: int = a.address, sink: list = heard) -> None:
+                    sink.append((address, data))
+
+                a.advance(grant.tick_end, send)
                 if a.pending_telemetry() >= batch:
                     for kind, rows in a.take_telemetry():
                         recording.add_batch(kind, a.id, rows)
