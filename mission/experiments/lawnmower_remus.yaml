@@ -1,11 +1,16 @@
-# Base mission of the link-degradation study: a leader and two REMUS 100 followers line abreast fly two
-# legs of a lawnmower survey (two 180 degree turns of 30 m radius, one to port, one to starboard) over a
-# TDMA acoustic link of Micro-Modem PSK modems. The study overrides the cycle, the loss and the
-# followers' estimator or controller.
+# Base mission of the link-degradation study (link_degradation.yaml): a leader and two REMUS 100
+# followers line abreast fly lawnmower survey legs (two 180 degree turns of 40 m radius, one to port, one
+# to starboard) over a TDMA acoustic link of Micro-Modem PSK modems. The study overrides the cycle, the
+# loss and the followers' estimator or controller.
+#
+# Why these numbers: with l_d = 8 m the inner follower turns on a 32 m radius (1.2 m/s), well above the
+# REMUS 100's ~20 m minimum turning radius, and the outer one on 48 m (1.8 m/s, below its 2.55 m/s top
+# speed), so the errors measured come from what the followers know of the leader, not from the vehicle's
+# limits. At a 1 s cycle each of the 3 slots (0.33 s) holds the 0.2 s guard + 42 ms of airtime.
 name: lawnmower-remus
 description: >
   Lawnmower survey legs (line, 180 degree turn to port, line, 180 degree turn to starboard, line) at
-  1.5 m/s and 10 m depth, 300 s. Two followers hold line abreast 10 m either side of the leader
+  1.5 m/s and 10 m depth, 300 s. Two followers hold line abreast 8 m either side of the leader
   (l-alpha controller, paper gains Kv = 1, Kw = 10, 5 s horizon, paper estimator). The link: 5 kbit/s
   PSK modems (42 ms airtime), TDMA with a 2 s cycle for the three vehicles, 0.2 s guard, 0.1 s jitter,
   no loss.

@@ -21,7 +21,7 @@ description: >
   loss 0-30 % and Gilbert-Elliott bursts of equal mean loss at a 2 s cycle. Compared: the paper's
   estimator, hold, Kalman (all with the l-alpha controller) and the Desai controller.
 mission: lawnmower_remus.yaml
-seeds: 4
+seeds: 5
 metric: mean.rms_position_error_m
 labels:
   channel.tdma.cycle_s: TDMA cycle (s)

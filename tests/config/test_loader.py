@@ -11,7 +11,9 @@ import yaml
 from auvform.config.loader import apply_overrides, load_mission, mission_from_data, parse_angle
 from auvform.errors import ConfigError
 
-MISSIONS = sorted((Path(__file__).parents[2] / "mission").rglob("*.yaml"))
+# Every shipped mission file (study files, which list sweeps over a mission, are tested with the studies).
+MISSIONS = sorted(p for p in (Path(__file__).parents[2] / "mission").rglob("*.yaml")
+                  if "sweeps" not in (yaml.safe_load(p.read_text()) or {}))
 
 
 def _raw() -> dict:

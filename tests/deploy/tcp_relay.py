@@ -17,6 +17,7 @@ totals ("connections=N chunks=N stalls=N").
 from __future__ import annotations
 
 import argparse
+import contextlib
 import queue
 import signal
 import socket
@@ -78,10 +79,8 @@ class Pipe:
         except OSError:
             pass
         for s in (self.dst, self.src):
-            try:
+            with contextlib.suppress(OSError):
                 s.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
 
 
 def serve(listen: tuple[str, int], upstream: tuple[str, int], delay_s: float, stall_p: float,

@@ -33,7 +33,8 @@ ZENOHD_FLAGS = {"--config", "--listen", "--no-multicast-scouting"}
 
 
 def _compose_for() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("compose_for", ROOT / "services" / "deploy" / "compose_for.py")
+    path = ROOT / "services" / "deploy" / "compose_for.py"
+    spec = importlib.util.spec_from_file_location("compose_for", path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -89,7 +90,7 @@ def _check_run(config: dict[str, Any], mission_ids: list[str], protocol: str, ze
     assert list(load_mission(mission_file, services["mission"].overrides).ids) == mission_ids
     recorder = services["recorder"]
     assert str(recorder.out).startswith("/runs/")
-    assert any(v.endswith(":/runs:rw") or v.endswith(":/runs") for v in config["services"]["recorder"]["volumes"])
+    assert f"{ROOT}/runs:/runs:rw" in config["services"]["recorder"]["volumes"]
     router = config["services"]["router"]
     assert router["image"].startswith("eclipse/zenoh:")
     flags = {a for a in router["command"] if a.startswith("-")}
@@ -147,7 +148,8 @@ def test_compose_for_writes_one_service_per_vehicle_of_a_bigger_fleet(tmp_path: 
     mission = yaml.safe_load((ROOT / SHIPPED_MISSION).read_text())
     template = mission["vehicles"][2]
     for i in (4, 5):
-        mission["vehicles"].append({**template, "id": f"f{i}", "initial": {**template["initial"], "y": -8 * i}})
+        initial = {**template["initial"], "y": -8 * i}
+        mission["vehicles"].append({**template, "id": f"f{i}", "initial": initial})
     path = tmp_path / "six.yaml"
     path.write_text(yaml.safe_dump(mission))
     files = _compose_for().render(str(path))
@@ -171,7 +173,8 @@ def test_the_dockerfile_builds_the_fmus_into_the_cache_and_copies_what_compose_u
     assert "RUN auvsim build-fmus" in text
     # Both stages share the cache location, so the final image finds the FMUs it was built with.
     assert text.count("AUVFORM_CACHE_DIR=/opt/auvform/fmus") == 2
-    copies = [line.split()[1:-1] for line in text.splitlines() if line.startswith("COPY ") and "--from" not in line]
+    copies = [line.split()[1:-1] for line in text.splitlines()
+              if line.startswith("COPY ") and "--from" not in line]
     assert len(copies) == 5
     for sources in copies:
         for source in sources:

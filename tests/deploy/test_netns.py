@@ -185,7 +185,8 @@ def test_a_run_across_namespaces_over_degraded_links_completes(
     out = tmp_path / "run.mcap"
     recorder = network.start(hosts["recorder"].ns, service("recorder", "recorder", "--out", str(out)),
                              tmp_path / "recorder.log")
-    agents = [network.start(hosts[v].ns, service("agent", v, "--id", v), tmp_path / f"{v}.log") for v in VEHICLES]
+    agents = [network.start(hosts[v].ns, service("agent", v, "--id", v), tmp_path / f"{v}.log")
+              for v in VEHICLES]
     mission_proc = network.start(hosts["mission"].ns, service("mission", "mission"), tmp_path / "mission.log")
     time.sleep(1.0)
     network.start(network.hub, [sys.executable, "-m", "auvform.cli", "router", "--listen",
@@ -199,7 +200,8 @@ def test_a_run_across_namespaces_over_degraded_links_completes(
     def log(name: str) -> str:
         return (tmp_path / f"{name}.log").read_text()
 
-    for name, proc in [("mission", mission_proc), *zip(VEHICLES, agents), ("recorder", recorder)]:
+    everyone = [("mission", mission_proc), *zip(VEHICLES, agents, strict=True), ("recorder", recorder)]
+    for name, proc in everyone:
         assert proc.wait(timeout=120) == 0, log(name)
 
     run = load_run(out)

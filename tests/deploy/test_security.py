@@ -78,9 +78,9 @@ def router(certs: dict[str, Path], tmp_path: Path) -> Iterator[str]:
     port = _free_port()
     endpoint = f"tls/127.0.0.1:{port}"  # an address the router's certificate names (gen_certs.sh ROUTER_IPS)
     config = _config("router-tls-acl.json5", certs["router"], tmp_path)
-    proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "router", "--listen", f"tls/127.0.0.1:{port}",
-                             "--zenoh-config", str(config)], stdin=subprocess.DEVNULL,
-                            stderr=(tmp_path / "router.log").open("w"))
+    argv = [sys.executable, "-m", "auvform.cli", "router", "--listen", f"tls/127.0.0.1:{port}",
+            "--zenoh-config", str(config)]
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stderr=(tmp_path / "router.log").open("w"))
     try:
         _wait_listening(port, proc)
         yield endpoint
@@ -188,8 +188,8 @@ def test_the_legitimate_services_run_a_mission_through_the_access_controlled_rou
     mission = tmp_path / "mission.yaml"
     shutil.copy(missions_dir / "formation_change_acoustic.yaml", mission)
     run_id = f"sec-{tmp_path.name[-12:]}"
-    common = ["--mission", str(mission), "--run-id", run_id, "--connect", router, "--set", "timing.duration_s=30",
-              "--set", "inflection_points=[]"]
+    common = ["--mission", str(mission), "--run-id", run_id, "--connect", router,
+              "--set", "timing.duration_s=30", "--set", "inflection_points=[]"]
     out = tmp_path / "run.mcap"
     procs: dict[str, subprocess.Popen] = {}
     try:

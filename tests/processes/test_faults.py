@@ -2,7 +2,9 @@
 
 Each test runs the real command on its own copy of a mission file, so the orphan scan (every process
 whose command line names that file) sees only this test's processes. Ports are free ones; the
-routers listen on loopback only.
+routers listen on loopback only. A fault is injected once the run is under way, which the test sees
+for itself: a Zenoh client of the run's router watches the vehicles' telemetry (sleeping for a fixed
+time instead would inject it during start-up on a loaded machine).
 """
 
 from __future__ import annotations
@@ -13,16 +15,22 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+import zenoh
 
 from auvform.analysis.load import load_run
+from auvform.transport.keys import RunKeys
+from auvform.transport.zenoh_session import open_session
 
 ACOUSTIC = "formation_change_acoustic.yaml"
+IDS = ["leader", "f1", "f2", "f3"]
 # No inflection points: the runs here are shorter than the shipped mission and about faults only.
 NO_CHANGES = ["--set", "inflection_points=[]"]
 
@@ -46,7 +54,7 @@ def _cmdline(pid: int) -> list[str]:
         return []
 
 
-def _wait_for(what: str, predicate: Callable[[], object], timeout: float = 60.0) -> object:
+def _wait_for(what: str, predicate: Callable[[], object], timeout: float = 90.0) -> object:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = predicate()
@@ -70,15 +78,15 @@ class Run:
     """An `auvsim run` in the background, its output in files (a pipe could fill and block it)."""
 
     def __init__(self, mission: Path, out: Path, *args: str) -> None:
+        self.mission = mission
         self.out = out
         out.mkdir(parents=True)
         self._stdout = (out / "stdout.txt").open("w")
         self._stderr = (out / "stderr.txt").open("w")
-        self.proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
-                                      "--quiet", *args], stdout=self._stdout, stderr=self._stderr,
-                                     stdin=subprocess.DEVNULL)
+        argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet", *args]
+        self.proc = subprocess.Popen(argv, stdout=self._stdout, stderr=self._stderr, stdin=subprocess.DEVNULL)
 
-    def wait(self, timeout: float = 120.0) -> int:
+    def wait(self, timeout: float = 180.0) -> int:
         try:
             return self.proc.wait(timeout=timeout)
         finally:
@@ -95,8 +103,36 @@ class Run:
             self.proc.wait()
 
 
+class Watch:
+    """A Zenoh client of a run's router that counts each vehicle's telemetry messages."""
+
+    def __init__(self, endpoint: str, run_id: str) -> None:
+        self.counts: Counter[str] = Counter()
+        self._lock = threading.Lock()
+        self.session = open_session("client", connect=[endpoint])
+        key = RunKeys("auvsim", run_id).telemetry_all()
+        self._sub = self.session.declare_subscriber(key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        with self._lock:
+            self.counts[RunKeys.last_segment(str(sample.key_expr))] += 1
+
+    def snapshot(self) -> Counter[str]:
+        with self._lock:
+            return Counter(self.counts)
+
+    def wait_for_more(self, than: Counter[str], n: int = 3) -> None:
+        """Until every vehicle has sent `n` more telemetry messages than `than` (one flush is ~3)."""
+        _wait_for(f"{n} more telemetry messages from every vehicle",
+                  lambda: all(self.snapshot()[v] >= than[v] + n for v in IDS))
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        self.session.close()
+
+
 @pytest.fixture
-def runs():
+def runs() -> Iterator[Callable[..., Run]]:
     """Started runs, killed at the end if a test failed half-way (the children end with their router)."""
     started: list[Run] = []
     yield lambda *a: started.append(Run(*a)) or started[-1]
@@ -104,22 +140,31 @@ def runs():
         run.kill()
 
 
-def _all_started(processes_with, mission: Path, ids: list[str]) -> bool:
-    return all(_service_pid(processes_with, mission, "--id", vid) for vid in ids) and bool(
-        _service_pid(processes_with, mission, "mission"))
+@pytest.fixture
+def watch(processes_with) -> Iterator[Callable[[Run], Watch]]:
+    """Watches of runs under way: found through the mission service's command line, closed at the end."""
+    opened: list[Watch] = []
+
+    def open_watch(run: Run) -> Watch:
+        pid = _wait_for("the mission service", lambda: _service_pid(processes_with, run.mission, "mission"))
+        argv = _cmdline(pid)
+        opened.append(Watch(argv[argv.index("--connect") + 1], argv[argv.index("--run-id") + 1]))
+        return opened[-1]
+
+    yield open_watch
+    for w in opened:
+        w.close()
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_kill_9_of_the_leader_followers_switch_to_the_fallback_leader(
-        mode: str, missions_dir: Path, tmp_path: Path, runs, processes_with) -> None:
+        mode: str, missions_dir: Path, tmp_path: Path, runs, watch, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     end = 200.0 if mode == "realtime" else 450.0
     timing = ["--realtime", "--rtf", "20"] if mode == "realtime" else []
     run = runs(mission, tmp_path / "run", *timing, "--set", f"timing.duration_s={end:g}", *NO_CHANGES,
                "--set", "timing.liveliness_timeout_s=1")
-    ids = ["leader", "f1", "f2", "f3"]
-    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ids))
-    time.sleep(3.0)  # start-up, then some formation flight
+    watch(run).wait_for_more(Counter(), n=6)  # some formation flight first
     os.kill(_service_pid(processes_with, mission, "--id", "leader"), signal.SIGKILL)
     assert run.wait() == 0, run.stderr
     rec = load_run(run.out / "run.mcap")
@@ -146,35 +191,40 @@ def test_kill_9_of_the_recorder_leaves_a_recoverable_log_and_no_orphans(
         missions_dir: Path, tmp_path: Path, runs, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
-    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ["leader", "f3"]))
-    time.sleep(4.0)
+    log = run.out / "run.mcap"
+
+    def every_vehicle_on_disk() -> bool:
+        # The recorder flushes a chunk every few seconds; kill it once one holds everybody's truth.
+        return log.exists() and set(load_run(log).truth) == set(IDS)
+
+    _wait_for("a chunk with every vehicle's truth", every_vehicle_on_disk)
     os.kill(_service_pid(processes_with, mission, "recorder"), signal.SIGKILL)
     run.wait()
     # The agents and the mission service went on to the end and left; so did the router.
     assert processes_with(str(mission)) == []
-    rec = load_run(run.out / "run.mcap")
+    rec = load_run(log)
     assert rec.truncated
     assert any("not finished" in w for w in rec.warnings)
     # Complete chunks survive: some of every vehicle's ground truth, but not the whole mission.
-    assert set(rec.truth) == {"leader", "f1", "f2", "f3"}
+    assert set(rec.truth) == set(IDS)
     assert 0 < rec.t_end < 449.0
     assert "warning" in run.stderr and "not finished" in run.stderr
 
 
 def _router(port: int, log: Path) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "router", "--listen", f"tcp/127.0.0.1:{port}"],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log.open("a"))
+    argv = [sys.executable, "-m", "auvform.cli", "router", "--listen", f"tcp/127.0.0.1:{port}"]
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=log.open("a"))
 
     def listening() -> bool:
         with socket.socket() as s:
             return s.connect_ex(("127.0.0.1", port)) == 0
 
-    _wait_for(f"the router on port {port}", listening, timeout=20.0)
+    _wait_for(f"the router on port {port}", listening, timeout=30.0)
     return proc
 
 
 @pytest.fixture
-def routers():
+def routers() -> Iterator[Callable[[int, Path], subprocess.Popen]]:
     """Routers started by a test, stopped at its end."""
     started: list[subprocess.Popen] = []
     yield lambda port, log: started.append(_router(port, log)) or started[-1]
@@ -185,18 +235,19 @@ def routers():
 
 
 def test_router_restart_mid_run_in_realtime_agents_reconnect_and_the_run_completes(
-        missions_dir: Path, tmp_path: Path, runs, routers, processes_with) -> None:
+        missions_dir: Path, tmp_path: Path, runs, watch, routers, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     port = _free_port()
     router = routers(port, tmp_path / "router.log")
     run = runs(mission, tmp_path / "run", "--connect", f"tcp/127.0.0.1:{port}", "--realtime", "--rtf", "10",
-               "--set", "timing.duration_s=150", "--set", "timing.liveliness_timeout_s=5", *NO_CHANGES)
-    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ["leader", "f3"]))
-    time.sleep(4.0)
+               "--set", "timing.duration_s=200", "--set", "timing.liveliness_timeout_s=5", *NO_CHANGES)
+    w = watch(run)
+    w.wait_for_more(Counter())  # everyone is connected and flying
     router.kill()
     router.wait()
     time.sleep(1.0)  # everyone notices the loss and starts retrying
     routers(port, tmp_path / "router.log")
+    w.wait_for_more(w.snapshot())  # telemetry flows again from every vehicle: they reconnected
     assert run.wait() == 0, run.stderr
     rec = load_run(run.out / "run.mcap")
     assert not rec.truncated
@@ -204,17 +255,16 @@ def test_router_restart_mid_run_in_realtime_agents_reconnect_and_the_run_complet
     assert [e.kind for e in rec.mission_events if e.kind == "vehicle_lost"] == []
     end = [e for e in rec.mission_events if e.kind == "mission_end"]
     assert len(end) == 1 and end[0].detail.startswith("completed")
-    for vid in ("leader", "f1", "f2", "f3"):
-        assert rec.truth[vid]["t"][-1] == pytest.approx(149.9, abs=0.5)
+    for vid in IDS:
+        assert rec.truth[vid]["t"][-1] == pytest.approx(199.9, abs=0.5)
     assert processes_with(str(mission)) == []
 
 
 def test_sigint_to_auvsim_run_stops_everything_and_finishes_the_log(
-        missions_dir: Path, tmp_path: Path, runs, processes_with) -> None:
+        missions_dir: Path, tmp_path: Path, runs, watch, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
-    _wait_for("every process of the run", lambda: _all_started(processes_with, mission, ["leader", "f3"]))
-    time.sleep(3.0)
+    watch(run).wait_for_more(Counter())
     run.proc.send_signal(signal.SIGINT)
     assert run.wait(timeout=60) == 130
     assert "interrupted" in run.stderr

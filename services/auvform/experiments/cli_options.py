@@ -42,7 +42,8 @@ def add_sweep_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_study_arguments(p: argparse.ArgumentParser) -> None:
     """Options of `auvsim study`."""
-    p.add_argument("study", type=Path, help="study file (YAML), e.g. mission/experiments/link_degradation.yaml")
+    p.add_argument("study", type=Path,
+                   help="study file (YAML), e.g. mission/experiments/link_degradation.yaml")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output directory (one sweep folder each, study.md, figures/); rerun to resume")
     p.add_argument("--only", action="append", default=[], metavar="SWEEP",
@@ -61,7 +62,8 @@ def add_tune_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
                    help="override a field in every scenario (repeatable)")
     p.add_argument("--metric", default=DEFAULT_METRIC,
-                   help=f"results column to minimise, averaged over scenarios and seeds (default {DEFAULT_METRIC})")
+                   help="results column to minimise, averaged over scenarios and seeds "
+                   f"(default {DEFAULT_METRIC})")
     p.add_argument("--budget", type=int, default=30, metavar="N",
                    help="most candidate points to evaluate (default 30)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",

@@ -101,9 +101,9 @@ def _value(row: Mapping[str, Any], key: str, scale: float) -> float:
     return float(v) * scale if _is_number(v) else math.nan
 
 
-def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metric: str, hue: str | None = None,
-                 panel: str | None = None, labels: Mapping[str, str] | None = None, title: str = "",
-                 log_y: bool = False) -> Path:
+def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metric: str,
+                 hue: str | None = None, panel: str | None = None, labels: Mapping[str, str] | None = None,
+                 title: str = "", log_y: bool = False) -> Path:
     """`metric` against parameter `x` with 95 % confidence bands; one line per `hue` value, one panel
     per `panel` value. A non-numeric `x` is spread evenly with its values as tick labels."""
     plt = _pyplot()
@@ -111,11 +111,19 @@ def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metri
     numeric_x = all(_is_number(v) for v in xs)
     pos = {v: (float(v) if numeric_x else float(i)) for i, v in enumerate(xs)}
     scale = metric_scale(metric)
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels) + 1.0, 4.2), sharey=True, squeeze=False)
-    for ax, pv in zip(axes[0], panels, strict=True):
+    ncols = len(panels) if len(panels) <= 3 else math.ceil(math.sqrt(len(panels)))
+    nrows = math.ceil(len(panels) / ncols)
+    fig, grid = plt.subplots(nrows, ncols, figsize=(5.2 * ncols + 1.0, 4.0 * nrows), sharey=True,
+                             squeeze=False, layout="constrained")
+    axes = grid.ravel()
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    for ax, pv in zip(axes, panels, strict=False):
         for i, hv in enumerate(hues):
-            pts = sorted((pos[r.get(x)], _value(r, f"{metric}.mean", scale), _value(r, f"{metric}.ci95", scale))
-                         for r in rows if (panel is None or r.get(panel) == pv) and (hue is None or r.get(hue) == hv))
+            members = [r for r in rows if (panel is None or r.get(panel) == pv)
+                       and (hue is None or r.get(hue) == hv)]
+            pts = sorted((pos[r.get(x)], _value(r, f"{metric}.mean", scale),
+                          _value(r, f"{metric}.ci95", scale)) for r in members)
             if not pts:
                 continue
             px, mean, ci = zip(*pts, strict=True)
@@ -128,20 +136,34 @@ def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metri
         if not numeric_x:
             ax.set_xticks(list(pos.values()), [str(v) for v in xs])
         ax.set_xlabel(column_label(x, labels))
-        if log_y:
-            ax.set_yscale("log")
         if panel is not None:
             ax.set_title(f"{column_label(panel, labels)}: {pv}", fontsize=10)
         ax.grid(True, alpha=0.3, which="both")
-    axes[0][0].set_ylabel(metric_label(metric))
+    if log_y:
+        for ax in axes[:len(panels)]:
+            _log_axis(ax)
+    for row in grid:
+        row[0].set_ylabel(metric_label(metric))
     if hue is not None:
-        axes[0][-1].legend(title=column_label(hue, labels), fontsize=8, title_fontsize=8, loc="best")
+        axes[len(panels) - 1].legend(title=column_label(hue, labels), fontsize=8, title_fontsize=8,
+                                     loc="best")
     fig.suptitle(title or "Mean and 95 % confidence interval over seeds", fontsize=11)
     return _save(fig, path)
 
 
+def _log_axis(ax: Any) -> None:
+    # Plain numbers at 1-2-5 steps on a log axis ("0.5", "1", "2", "5", "10") rather than powers of ten.
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def heatmap_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, y: str, metric: str,
-                   panel: str | None = None, labels: Mapping[str, str] | None = None, title: str = "") -> Path:
+                   panel: str | None = None, labels: Mapping[str, str] | None = None,
+                   title: str = "") -> Path:
     """Mean of `metric` over the grid of parameters `x` (columns) and `y` (rows), one panel per
     `panel` value, each cell annotated with its value."""
     plt = _pyplot()
@@ -158,7 +180,8 @@ def heatmap_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, y: 
         grids.append(grid)
     finite = np.concatenate([g[np.isfinite(g)] for g in grids]) if grids else np.zeros(0)
     vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.8 * len(panels) + 1.5, 4.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.8 * len(panels) + 1.5, 4.2), squeeze=False,
+                             layout="constrained")
     image = None
     for ax, pv, grid in zip(axes[0], panels, grids, strict=True):
         image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)

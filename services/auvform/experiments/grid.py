@@ -182,14 +182,13 @@ def check_columns(axes: Sequence[Axis]) -> None:
             seen[col] = a.name
 
 
-def short_names(axes: Sequence[Axis]) -> dict[str, str]:
-    """Short axis names for run ids: the last path part, or as many parts as keep them distinct."""
-    names = {a.name: a.name for a in axes}
-    for depth in range(1, 1 + max((len(a.name.split(".")) for a in axes), default=1)):
-        candidate = {a.name: ".".join(a.name.split(".")[-depth:]) for a in axes}
+def short_names(names: Sequence[str]) -> dict[str, str]:
+    """Short forms of dotted names for run ids: the last part, or as many parts as keep them distinct."""
+    for depth in range(1, 1 + max((len(n.split(".")) for n in names), default=1)):
+        candidate = {n: ".".join(n.split(".")[-depth:]) for n in names}
         if len(set(candidate.values())) == len(candidate):
             return candidate
-    return names
+    return {n: n for n in names}
 
 
 def run_id(point: GridPoint, axes: Sequence[Axis], seed: int, prefix: str = "") -> str:
@@ -198,11 +197,14 @@ def run_id(point: GridPoint, axes: Sequence[Axis], seed: int, prefix: str = "") 
     Stable: it depends only on the axis names, level labels and seed. Ids too long for a file name
     are cut and made unique again with a hash of the full text.
     """
-    short = short_names(axes)
-    parts = [prefix] if prefix else []
-    parts += [f"{short[a.name]}={lv.label}" for a, lv in zip(axes, point.levels, strict=True)]
-    parts.append(f"seed={seed}")
-    text = ",".join(parts)
+    short = short_names([a.name for a in axes])
+    return safe_run_id([prefix] if prefix else [], [(short[a.name], lv.label) for a, lv in
+                                                     zip(axes, point.levels, strict=True)], seed)
+
+
+def safe_run_id(head: Sequence[str], pairs: Sequence[tuple[str, str]], seed: int) -> str:
+    """`head,name=value,...,seed=N` made file-safe (unsafe characters -> '-', plus a hash if changed)."""
+    text = ",".join([*head, *(f"{k}={v}" for k, v in pairs), f"seed={seed}"])
     safe = _UNSAFE.sub("-", text)
     if safe != text or len(safe) > MAX_RUN_ID:
         digest = hashlib.sha256(text.encode()).hexdigest()[:8]

@@ -37,9 +37,10 @@ def flatten_metrics(record: Mapping[str, Any]) -> dict[str, float | None]:
         for key in METRIC_KEYS:
             out[f"{fid}.{key}"] = f.get(key)
     frames = m.get("frames", {})
-    run = {"packet_delivery_ratio": m.get("packet_delivery_ratio"), "frames_transmitted": frames.get("transmitted"),
-           "frames_delivered": frames.get("delivered"), "frames_dropped": frames.get("dropped"),
-           "duration_s": m.get("duration_s"), "wall_s": record.get("wall_s")}
+    run = {"packet_delivery_ratio": m.get("packet_delivery_ratio"),
+           "frames_transmitted": frames.get("transmitted"), "frames_delivered": frames.get("delivered"),
+           "frames_dropped": frames.get("dropped"), "duration_s": m.get("duration_s"),
+           "wall_s": record.get("wall_s")}
     out.update({f"run.{k}": run[k] for k in RUN_ITEMS})
     return out
 

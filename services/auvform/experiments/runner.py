@@ -138,7 +138,7 @@ class CpuMeter:
 
 
 def _clock(seconds: float) -> str:
-    seconds = max(0, int(round(seconds)))
+    seconds = max(0, round(seconds))
     h, rest = divmod(seconds, 3600)
     return f"{h}:{rest // 60:02d}:{rest % 60:02d}" if h else f"{rest // 60}:{rest % 60:02d}"
 
@@ -338,7 +338,7 @@ def execute_runs(specs: Sequence[RunSpec], *, jobs: int, transport: str = "inpro
             return
         try:
             metrics = analyse_run(run_dir / "run.mcap", band_m)
-        except Exception as exc:
+        except Exception as exc:  # any analysis failure fails this run only
             with lock:
                 result.failed[run_dir] = f"analysis failed: {exc}"
             return
@@ -373,7 +373,8 @@ def execute_runs(specs: Sequence[RunSpec], *, jobs: int, transport: str = "inpro
                 raise
             except KeyboardInterrupt:
                 result.interrupted = True
-                previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not orphan runs
+                # A second Ctrl-C must not cut the clean-up short and orphan runs.
+                previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
                 try:
                     sup.stop_all()
                     pool.shutdown(wait=True, cancel_futures=True)

@@ -28,6 +28,7 @@ sweep boundaries). Output: `OUT/<sweep>/` (a sweep directory: runs/, results.csv
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from collections.abc import Mapping, Sequence
@@ -166,7 +167,8 @@ def _load_study(path: Path, seeds: int | None) -> Study:
     n_seeds = seeds if seeds is not None else raw.get("seeds", 1)
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
         raise ConfigError("seeds", f"must be an integer >= 1 (got {n_seeds!r})")
-    labels = {str(k): str(v) for k, v in _mapping(raw.get("labels", {}), "labels", set(raw.get("labels") or {})).items()}
+    labels_raw = raw.get("labels") or {}
+    labels = {str(k): str(v) for k, v in _mapping(labels_raw, "labels", set(labels_raw)).items()}
     metric = str(raw.get("metric", "mean.rms_position_error_m"))
     sweeps_raw = raw.get("sweeps")
     if not isinstance(sweeps_raw, list) or not sweeps_raw:
@@ -189,7 +191,8 @@ def _load_study(path: Path, seeds: int | None) -> Study:
         sweep = Sweep((path.parent / mission).resolve(), axes, n_seeds=n_seeds,
                       base_overrides=tuple(f"{k}={format_value(v)}" for k, v in overrides.items()),
                       name=name, labels=labels)
-        figures = tuple(_figure(f, f"{where}.figures[{j}]", j, name) for j, f in enumerate(s.get("figures", [])))
+        figures = tuple(_figure(f, f"{where}.figures[{j}]", j, name)
+                        for j, f in enumerate(s.get("figures", [])))
         table = _table(s["table"], f"{where}.table") if "table" in s else None
         columns = set(sweep.param_columns)
         for spec_where, col in [(f"{where}.figures", c) for f in figures for c in (f.x, f.hue, f.panel)] + \
@@ -209,7 +212,7 @@ def _fmt(value: float | None, scale: float = 1.0) -> str:
     if value is None or not math.isfinite(value):
         return "-"
     v = value * scale
-    return f"{v:.3g}" if abs(v) >= 1000 or abs(v) < 0.01 and v != 0 else f"{v:.2f}"
+    return f"{v:.3g}" if abs(v) >= 1000 or (abs(v) < 0.01 and v != 0) else f"{v:.2f}"
 
 
 def _cell(entry: Mapping[str, Any] | None, metric: str) -> str:
@@ -230,7 +233,8 @@ def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric
     columns = list(dict.fromkeys(r.get(spec.columns) for r in summary)) if spec.columns else [None]
     header = [column_label(c, labels) for c in spec.rows] + [metric_label(a) for a in spec.also]
     header += [str(c) for c in columns] if spec.columns else [metric_label(metric)]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(spec.rows) + "---:|" * (len(header) - len(spec.rows))]
+    rule = "|" + "---|" * len(spec.rows) + "---:|" * (len(header) - len(spec.rows))
+    lines = ["| " + " | ".join(header) + " |", rule]
     for key in keys:
         members = [r for r in summary if tuple(r.get(c) for c in spec.rows) == key]
         cells = [format_value(k) for k in key]
@@ -266,7 +270,8 @@ def run_study(study: Study, out: Path, *, jobs: int, transport: str = "inproc",
     plans: dict[str, list[PlannedRun]] = {}
     for s in chosen:
         followers, base_seed = validate(s.sweep)
-        for m in [study.metric, *(f.metric for f in s.figures), *((s.table.metric, *s.table.also) if s.table else ())]:
+        table_metrics = (s.table.metric, *s.table.also) if s.table else ()
+        for m in [study.metric, *(f.metric for f in s.figures), *table_metrics]:
             if m is not None:
                 check_metric(m, followers)
         plans[s.name] = plan(s.sweep, base_seed, out / s.name)
@@ -319,7 +324,9 @@ def study_command(args: argparse.Namespace) -> int:
         raise ConfigError("--jobs", f"must be >= 1 (got {jobs})")
     study = load_study(args.study, args.seeds)
     if args.band is not None:
-        raise ConfigError("--band", "a study uses the default settling band (5 % of l_d)")
+        sweeps = tuple(dataclasses.replace(s, sweep=dataclasses.replace(s.sweep, band_m=args.band))
+                       for s in study.sweeps)
+        study = dataclasses.replace(study, sweeps=sweeps)
     outcome = run_study(study, args.out, jobs=jobs, transport=args.transport, only=args.only)
     for path in [*outcome.figures, outcome.report]:
         print(f"study: wrote {path}", file=sys.stderr)

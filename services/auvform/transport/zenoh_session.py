@@ -12,7 +12,6 @@ lost simulation data in a realtime run. A configuration file that sets `connect/
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -45,18 +44,9 @@ def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str]
     return conf
 
 
-# Zenoh starts several async runtimes with a worker per core by default. A run puts many of our
-# processes on a few cores, where those idle workers cost more in scheduling than they give: one
-# worker per runtime is plenty for our message rates. A user's own ZENOH_RUNTIME wins.
-SMALL_RUNTIME = ("(app: (worker_threads: 1), acc: (worker_threads: 1), tx: (max_blocking_threads: 1), "
-                 "rx: (worker_threads: 1), net: (worker_threads: 1))")
-
-
 def open_session(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str] = (),
                  config_file: Path | None = None) -> zenoh.Session:
     """Open a session; a failure to reach the endpoints is a user error naming them."""
-    if not os.environ.get("ZENOH_RUNTIME"):
-        os.environ["ZENOH_RUNTIME"] = SMALL_RUNTIME
     conf = make_config(mode, connect=connect, listen=listen, config_file=config_file)
     try:
         return zenoh.open(conf)
