@@ -126,3 +126,17 @@ def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(
         assert run.truth[vid]["t"][-1] == pytest.approx(449.9, abs=0.5)
     assert run.truth["f2"]["t"][-1] < 440
     assert processes_with(str(mission)) == []
+
+
+def test_run_from_a_log_repeats_the_run(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
+    mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
+    first = auvsim("run", str(mission), "--out", str(tmp_path / "first"), "--transport", "inproc", "--seed", "5",
+                   "--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=10",
+                   "--set", "inflection_points.1.at.t=20")
+    assert first.returncode == 0, first.stderr
+    mission.unlink()  # the log must be enough
+    again = auvsim("run", "--from", str(tmp_path / "first" / "run.mcap"), "--out", str(tmp_path / "again"),
+                   "--transport", "inproc")
+    assert again.returncode == 0, again.stderr
+    assert _payloads(tmp_path / "first" / "run.mcap") == _payloads(tmp_path / "again" / "run.mcap")
+    assert load_run(tmp_path / "again" / "run.mcap").metadata["auvsim"]["seed"] == "5"

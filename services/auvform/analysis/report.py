@@ -83,9 +83,13 @@ def summarize(run: Run) -> dict[str, Any]:
         "duration_s": metrics["duration_s"],
         "packet_delivery_ratio": metrics["packet_delivery_ratio"],
         "truncated": metrics["truncated"],
+        "settling_band": metrics["settling_band"],
         "followers": {fid: {"final_position_error_m": m["final_position_error_m"],
                             "rms_position_error_m": m["rms_position_error_m"],
-                            "packet_delivery_ratio": m["packet_delivery_ratio"]}
+                            "packet_delivery_ratio": m["packet_delivery_ratio"],
+                            "phases": [{key: p[key] for key in ("start_s", "end_s", "final_position_error_m",
+                                                                 "settling_time_s")}
+                                       for p in m["phases"]]}
                       for fid, m in metrics["followers"].items()},
         "warnings": metrics["warnings"],
     }
@@ -104,6 +108,14 @@ def print_run_summary(path: Path, *, wall_s: float | None = None) -> dict[str, A
     for fid, m in summary["followers"].items():
         print(f"  {fid}: formation error final {_num(m['final_position_error_m'])} m, "
               f"RMS {_num(m['rms_position_error_m'])} m; PDR {_num(m['packet_delivery_ratio'])}")
+        if len(m["phases"]) > 1:  # convergence after each formation change
+            for p in m["phases"]:
+                settled = p["settling_time_s"]
+                print(f"      {p['start_s']:7.1f}-{p['end_s']:<7.1f} s: "
+                      + (f"settled {settled:.1f} s after the change, " if settled is not None
+                         else "not settled, ")
+                      + f"error at the end {_num(p['final_position_error_m'])} m")
+    print(f"  (settled: inside {summary['settling_band']})")
     return summary
 
 
