@@ -34,7 +34,9 @@ GARBAGE = [
 ]
 
 
-def test_garbage_everywhere_is_dropped_and_counted(missions_dir: Path, tmp_path: Path, processes_with) -> None:
+def test_garbage_everywhere_is_dropped_and_counted(
+    missions_dir: Path, tmp_path: Path, processes_with
+) -> None:
     mission = tmp_path / f"garbage-{tmp_path.name}.yaml"
     shutil.copy(missions_dir / "formation_change.yaml", mission)
     port = _free_port()

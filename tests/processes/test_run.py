@@ -130,8 +130,8 @@ def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(
 
 def test_run_from_a_log_repeats_the_run(missions_dir: Path, tmp_path: Path, auvsim, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
-    first = auvsim("run", str(mission), "--out", str(tmp_path / "first"), "--transport", "inproc", "--seed", "5",
-                   "--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=10",
+    first = auvsim("run", str(mission), "--out", str(tmp_path / "first"), "--transport", "inproc",
+                   "--seed", "5", "--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=10",
                    "--set", "inflection_points.1.at.t=20")
     assert first.returncode == 0, first.stderr
     mission.unlink()  # the log must be enough
