@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from auvform.config.loader import load_mission
+from auvform.config.loader import load_mission, load_mission_data, mission_from_data
 from auvform.errors import AuvsimError, ConfigError
 from auvform.experiments.grid import Axis, GridPoint, grid_points, parse_grid_option, run_id
 from auvform.experiments.results import (
@@ -81,9 +81,10 @@ def validate(sweep: Sweep) -> tuple[list[str], int]:
     Returns the follower ids and the base seed (the mission's, after the base overrides).
     """
     base = load_mission(sweep.mission, sweep.base_overrides)
+    raw = load_mission_data(sweep.mission.read_text(), str(sweep.mission))  # parse the YAML once
     for point in grid_points(sweep.axes):
         try:
-            load_mission(sweep.mission, [*sweep.base_overrides, *point.overrides])
+            mission_from_data(raw, [*sweep.base_overrides, *point.overrides], source=str(sweep.mission))
         except ConfigError as exc:
             raise ConfigError(exc.field, f"{exc.detail} [grid point {_describe(point)}]",
                               source=exc.source) from None

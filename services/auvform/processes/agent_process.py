@@ -40,6 +40,10 @@ from auvform.transport.zenoh_session import open_session, reliable_publisher
 GRANT_TIMEOUT_S = 60.0
 # How long it waits for frames that a grant says were sent (they normally arrive before the grant).
 FRAME_WAIT_S = 5.0
+# How long it lingers after its last message before closing the session. Zenoh sends the session's
+# close ahead of data still queued (control priority), so a loaded agent that closed at once lost the
+# tail of its telemetry: seen with 32 agents on 2 cores, where most logs missed their last batch.
+CLOSE_LINGER_S = 0.5
 
 
 class AgentLink:
@@ -239,6 +243,7 @@ def main(args: argparse.Namespace) -> int:
             run_lockstep(link, stop)
         link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
+        time.sleep(CLOSE_LINGER_S)
         if os.environ.get("AUVSIM_REPORT_RSS"):
             peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
             log(spec.id, f"peak RSS {peak_mb:.1f} MB")

@@ -29,9 +29,6 @@ from auvform.transport.zenoh_session import open_session
 RECORDER_NICENESS = 10
 # After the stop, how long to wait for final reports of agents that went silent.
 FINISH_GRACE_S = 10.0
-# Reports are express and can overtake an agent's last (batched, large) telemetry on a loaded router:
-# once every final report is in, the file is finished only after this long without telemetry.
-TELEMETRY_QUIET_S = 0.5
 
 
 def main(args: argparse.Namespace) -> int:
@@ -64,15 +61,12 @@ def main(args: argparse.Namespace) -> int:
     # The mission service says how the run ended; an interrupted run is one even if this process was not.
     mission_interrupted = False
     mission_ended = False
-    last_telemetry = time.monotonic()
     try:
         while not stop.is_set:
             if stopped_at is not None:
                 # Done when every live agent sent its final report and the mission its end event.
-                now = time.monotonic()
-                everyone_done = (set(mission.ids) - lost <= finals and mission_ended
-                                 and now - last_telemetry > TELEMETRY_QUIET_S)
-                if everyone_done or now - stopped_at > FINISH_GRACE_S:
+                everyone_done = set(mission.ids) - lost <= finals and mission_ended
+                if everyone_done or time.monotonic() - stopped_at > FINISH_GRACE_S:
                     break
             try:
                 topic, key, data = inbox.get(timeout=0.1)
@@ -85,7 +79,6 @@ def main(args: argparse.Namespace) -> int:
                     if vid is None or vid != RunKeys.last_segment(key):
                         raise MessageError(f"telemetry for address {address} on {key}")
                     recording.add_batch(kind, vid, rows)
-                    last_telemetry = time.monotonic()
                 elif topic == "formation":
                     recording.add_formation(decode_formation_command(data))
                 elif topic == "events":

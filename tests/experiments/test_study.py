@@ -1,0 +1,128 @@
+"""`auvsim study`: study files, the shipped link-degradation study, and a small study end to end."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from auvform.config.loader import load_mission
+from auvform.errors import ConfigError
+from auvform.experiments.grid import grid_points
+from auvform.experiments.study import load_study, markdown_table
+from auvform.experiments.sweep import validate
+
+STUDY = """
+name: small
+description: Two tiny sweeps.
+mission: mission.yaml
+seeds: 2
+labels: {channel.tdma.cycle_s: TDMA cycle (s), method: estimator}
+sweeps:
+  - name: cycle
+    title: Error against the cycle
+    set: {timing.duration_s: 20, inflection_points.0.at.t: 8, inflection_points.1.at.t: 14,
+          channel: micromodem_psk, channel.jitter_s: 0.1}
+    grid:
+      channel.tdma.cycle_s: [1, 2]
+      method: {levels: {paper: {vehicles.*.estimator.kind: paper}, hold: {vehicles.*.estimator.kind: hold}}}
+    figures:
+      - {name: error_vs_cycle, x: channel.tdma.cycle_s, hue: method}
+    table: {rows: [channel.tdma.cycle_s], columns: method, also: [mean.mean_age_of_information_s]}
+  - name: loss
+    title: Error against loss
+    set: {timing.duration_s: 20, inflection_points.0.at.t: 8, inflection_points.1.at.t: 14,
+          channel: micromodem_psk, channel.loss.model: bernoulli}
+    grid:
+      channel.loss.p: [0.0, 0.3]
+    table: {rows: channel.loss.p}
+"""
+
+
+def _write_study(tmp_path: Path, missions_dir: Path, text: str = STUDY) -> Path:
+    shutil.copy(missions_dir / "formation_change.yaml", tmp_path / "mission.yaml")
+    path = tmp_path / "study.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_a_small_study_runs_its_sweeps_and_writes_tables_and_figures(missions_dir: Path, tmp_path: Path) -> None:
+    study = _write_study(tmp_path, missions_dir)
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "auvform.cli", "study", str(study), "--out", str(out), "--jobs", "2"]
+    res = subprocess.run(argv, capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stderr
+    assert "12/12 runs finished (12 started" in res.stderr
+    report = (out / "study.md").read_text()
+    assert res.stdout.strip() == report.strip()
+    assert "## Error against the cycle" in report and "## Error against loss" in report
+    assert "| TDMA cycle (s) | mean age of information (s), mean of followers | paper | hold |" in report
+    assert "![" in report and "figures/error_vs_cycle.png" in report
+    assert (out / "figures" / "error_vs_cycle.png").read_bytes()[:4] == b"\x89PNG"
+    for sweep, rows in (("cycle", 8), ("loss", 4)):
+        assert (out / sweep / "results.csv").read_text().count("\n") == rows + 1
+    # The loss sweep's override reaches the runs: 30 % loss delivers far fewer frames than none.
+    with open(out / "loss" / "results.csv", newline="") as f:
+        pdr = {r["channel.loss.p"]: float(r["run.packet_delivery_ratio"]) for r in csv.DictReader(f)}
+    assert pdr["0.3"] < pdr["0.0"] - 0.05
+    again = subprocess.run([*argv, "--seeds", "2"], capture_output=True, text=True, timeout=180)
+    assert again.returncode == 0, again.stderr
+    assert "(0 started, 12 already done)" in again.stderr
+    only = subprocess.run([*argv, "--only", "loss", "--seeds", "3"], capture_output=True, text=True, timeout=180)
+    assert only.returncode == 0, only.stderr
+    assert "6/6 runs finished (2 started, 4 already done)" in only.stderr
+
+
+def test_study_file_errors_name_the_key(missions_dir: Path, tmp_path: Path) -> None:
+    cases = {
+        "nonsense: 1\n" + STUDY: "nonsense",
+        STUDY.replace("hue: method", "hue: methd"): "methd",
+        STUDY.replace("seeds: 2", "seeds: 0"): "seeds",
+        STUDY.replace("grid:\n      channel.loss.p: [0.0, 0.3]", "grid: {}"): "sweeps[1].grid",
+        STUDY.replace("name: loss", "name: cycle"): "unique",
+    }
+    for text, needle in cases.items():
+        path = _write_study(tmp_path, missions_dir, text)
+        with pytest.raises(ConfigError) as exc:
+            load_study(path)
+        assert needle in str(exc.value), (needle, str(exc.value))
+        assert str(path) in str(exc.value)
+
+
+def test_the_shipped_study_is_valid_and_its_loss_levels_have_the_mean_loss_they_claim(missions_dir: Path) -> None:
+    study = load_study(missions_dir / "experiments" / "link_degradation.yaml")
+    assert [s.name for s in study.sweeps] == ["cycle", "loss"]
+    total = 0
+    for s in study.sweeps:
+        followers, seed = validate(s.sweep)
+        assert followers == ["f1", "f2"] and seed == 100
+        total += len(grid_points(s.sweep.axes)) * study.seeds
+    assert total <= 300  # keeps the study to minutes on two cores
+    loss = study.sweeps[1].sweep
+    for point in grid_points(loss.axes):
+        mission = load_mission(loss.mission, [*loss.base_overrides, *point.overrides])
+        coords = point.coords
+        assert mission.channel.loss.model == coords["loss_model"]
+        assert mission.channel.loss.mean_loss == pytest.approx(coords["mean_loss"], abs=2e-4)
+        assert mission.channel.tdma is not None and mission.channel.tdma.slot_s == pytest.approx(2.0 / 3)
+    cycle = study.sweeps[0].sweep
+    first = grid_points(cycle.axes)[0]  # the 1 s cycle must fit 3 slots of guard + airtime
+    assert load_mission(cycle.mission, [*cycle.base_overrides, *first.overrides]).channel.tdma.slot_s == \
+        pytest.approx(1.0 / 3)
+
+
+def test_markdown_table_cells_are_mean_and_interval() -> None:
+    from auvform.experiments.study import TableSpec
+
+    summary = [{"c": 1, "m": "a", "x.mean": 1.234, "x.ci95": 0.1, "y.mean": 0.5},
+               {"c": 1, "m": "b", "x.mean": 2.0, "x.ci95": None, "y.mean": 0.7},
+               {"c": 2, "m": "a", "x.mean": None, "x.ci95": None, "y.mean": None}]
+    table = markdown_table(summary, TableSpec(("c",), "m", ("y",)), "x", {"c": "C (s)"})
+    lines = table.splitlines()
+    assert lines[0] == "| C (s) | y | a | b |"
+    assert lines[2] == "| 1 | 0.60 | 1.23 ± 0.10 | 2.00 |"
+    assert lines[3] == "| 2 | - | - | - |"
