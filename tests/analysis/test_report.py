@@ -91,7 +91,9 @@ def test_analyze_writes_plots_and_csv(run_path: Path, tmp_path: Path,
 def test_summary_for_the_launcher(run_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     s = summarize(load_run(run_path))
     assert set(s["followers"]["f1"]) == {"final_position_error_m", "rms_position_error_m",
-                                         "packet_delivery_ratio"}
+                                         "packet_delivery_ratio", "phases"}
+    assert all(set(p) == {"start_s", "end_s", "final_position_error_m", "settling_time_s"}
+               for p in s["followers"]["f1"]["phases"])
     assert s["followers"]["f1"]["final_position_error_m"] == pytest.approx(1.0, abs=1e-9)
     assert s["duration_s"] == pytest.approx(60.0)
     print_run_summary(run_path, wall_s=2.0)

@@ -7,6 +7,9 @@ Delay and loss come from a TCP relay (tcp_relay.py) in the router's namespace th
 connects through: each chunk waits a fixed delay, and a few are stalled the way a retransmitted
 segment stalls a TCP stream. Nothing leaves the namespaces: the router listens on its namespace's
 loopback, the relay on its veth addresses. The namespaces are removed at the end, pass or fail.
+
+The services use the client configuration that docker-compose.yml ships and start before the router,
+as containers may: they wait for it. The test skips only where `ip netns add` really fails.
 """
 
 from __future__ import annotations

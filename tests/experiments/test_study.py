@@ -50,7 +50,8 @@ def _write_study(tmp_path: Path, missions_dir: Path, text: str = STUDY) -> Path:
     return path
 
 
-def test_a_small_study_runs_its_sweeps_and_writes_tables_and_figures(missions_dir: Path, tmp_path: Path) -> None:
+def test_a_small_study_runs_its_sweeps_and_writes_tables_and_figures(missions_dir: Path,
+                                                                     tmp_path: Path) -> None:
     study = _write_study(tmp_path, missions_dir)
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "auvform.cli", "study", str(study), "--out", str(out), "--jobs", "2"]
@@ -72,7 +73,8 @@ def test_a_small_study_runs_its_sweeps_and_writes_tables_and_figures(missions_di
     again = subprocess.run([*argv, "--seeds", "2"], capture_output=True, text=True, timeout=180)
     assert again.returncode == 0, again.stderr
     assert "(0 started, 12 already done)" in again.stderr
-    only = subprocess.run([*argv, "--only", "loss", "--seeds", "3"], capture_output=True, text=True, timeout=180)
+    only = subprocess.run([*argv, "--only", "loss", "--seeds", "3"], capture_output=True, text=True,
+                          timeout=180)
     assert only.returncode == 0, only.stderr
     assert "6/6 runs finished (2 started, 4 already done)" in only.stderr
 
@@ -93,7 +95,8 @@ def test_study_file_errors_name_the_key(missions_dir: Path, tmp_path: Path) -> N
         assert str(path) in str(exc.value)
 
 
-def test_the_shipped_study_is_valid_and_its_loss_levels_have_the_mean_loss_they_claim(missions_dir: Path) -> None:
+def test_the_shipped_study_is_valid_and_its_loss_levels_have_the_mean_loss_they_claim(
+        missions_dir: Path) -> None:
     study = load_study(missions_dir / "experiments" / "link_degradation.yaml")
     assert [s.name for s in study.sweeps] == ["cycle", "loss"]
     total = 0
@@ -119,10 +122,12 @@ def test_markdown_table_cells_are_mean_and_interval() -> None:
     from auvform.experiments.study import TableSpec
 
     summary = [{"c": 1, "m": "a", "x.mean": 1.234, "x.ci95": 0.1, "y.mean": 0.5},
+               {"c": 3, "m": "a", "x.mean": 8.4123, "x.ci95": 0.004737, "y.mean": 0.5},
                {"c": 1, "m": "b", "x.mean": 2.0, "x.ci95": None, "y.mean": 0.7},
                {"c": 2, "m": "a", "x.mean": None, "x.ci95": None, "y.mean": None}]
     table = markdown_table(summary, TableSpec(("c",), "m", ("y",)), "x", {"c": "C (s)"})
     lines = table.splitlines()
     assert lines[0] == "| C (s) | y | a | b |"
-    assert lines[2] == "| 1 | 0.60 | 1.23 ± 0.10 | 2.00 |"
-    assert lines[3] == "| 2 | - | - | - |"
+    assert lines[2] == "| 1 | 0.60 | 1.23 ± 0.1 | 2.00 |"
+    assert lines[3] == "| 3 | 0.50 | 8.41 ± 0.0047 | - |"
+    assert lines[4] == "| 2 | - | - | - |"

@@ -1,4 +1,4 @@
-"""`auvsim sweep`: grid, parallel runs, resumption, tables, plots, interruption; the statistics behind them."""
+"""`auvsim sweep`: grid, parallel runs, resumption, tables, plots, interruption; the statistics behind."""
 
 from __future__ import annotations
 
@@ -112,7 +112,8 @@ def test_summary_has_one_row_per_point_with_mean_and_interval(small_sweep) -> No
     assert len(summary) == 4
     kind = "vehicles.*.estimator.kind"
     for s in summary:
-        members = [r for r in rows if r["channel.tdma.cycle_s"] == s["channel.tdma.cycle_s"] and r[kind] == s[kind]]
+        members = [r for r in rows
+                   if r["channel.tdma.cycle_s"] == s["channel.tdma.cycle_s"] and r[kind] == s[kind]]
         assert s["runs"] == "2" and len(members) == 2
         ci = mean_ci([float(r["mean.rms_position_error_m"]) for r in members])
         assert float(s["mean.rms_position_error_m.mean"]) == pytest.approx(ci.mean)
@@ -140,7 +141,7 @@ def test_a_rerun_starts_no_run(small_sweep) -> None:
 
 
 def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep, tmp_path: Path) -> None:
-    out, mission, _ = small_sweep
+    _, mission, _ = small_sweep
     copy = tmp_path / "copy"
     res = auvsim("sweep", str(mission), "--grid", "channel.tdma.cycle_s=1", "--out", str(copy), *SHORT)
     assert res.returncode == 0, res.stderr
@@ -152,7 +153,8 @@ def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep,
 
 def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: Path, tmp_path: Path) -> None:
     mission = str(missions_dir / "formation_change.yaml")
-    res = auvsim("sweep", mission, "--grid", "channel.tdma.cycle_s=1,0.9", "--out", str(tmp_path / "a"), *SHORT)
+    res = auvsim("sweep", mission, "--grid", "channel.tdma.cycle_s=1,0.9", "--out", str(tmp_path / "a"),
+                 *SHORT)
     assert res.returncode == 2
     assert "channel.tdma.slot_s" in res.stderr and "channel.tdma.cycle_s=0.9" in res.stderr
     res = auvsim("sweep", mission, "--grid", "channel.tdma.cycle_z=1,2", "--out", str(tmp_path / "b"), *SHORT)
@@ -225,7 +227,8 @@ def test_mean_ci_of_known_samples() -> None:
 def test_grid_axes_points_and_run_ids() -> None:
     cycle = parse_grid_option("channel.tdma.cycle_s=1,2.5")
     kind = parse_grid_option("vehicles.*.estimator.kind=paper,hold")
-    assert [lv.overrides for lv in cycle.levels] == [("channel.tdma.cycle_s=1",), ("channel.tdma.cycle_s=2.5",)]
+    assert [lv.overrides for lv in cycle.levels] == [("channel.tdma.cycle_s=1",),
+                                                     ("channel.tdma.cycle_s=2.5",)]
     points = grid_points([cycle, kind])
     assert len(points) == 4
     assert points[1].coords == {"channel.tdma.cycle_s": 1, "vehicles.*.estimator.kind": "hold"}

@@ -93,7 +93,8 @@ def test_tune_end_to_end_on_a_short_mission(missions_dir: Path, tmp_path: Path) 
         assert p["lower"] <= p["optimum"] <= p["upper"]
     # The reference is inside the bounds and evaluated first, so the optimum cannot be worse.
     assert d["optimum_metric"] <= d["reference_metric"]
-    assert d["relative_gain"] == pytest.approx((d["reference_metric"] - d["optimum_metric"]) / d["reference_metric"])
+    ref, opt = d["reference_metric"], d["optimum_metric"]
+    assert d["relative_gain"] == pytest.approx((ref - opt) / ref)
     assert (tmp_path / "tune" / "evaluations.csv").read_text().count("\n") == d["evaluations"] + 1
     # A second call finds every run in the cache.
     again = subprocess.run(argv, capture_output=True, text=True, timeout=120)

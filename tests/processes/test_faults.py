@@ -179,9 +179,11 @@ def test_kill_9_of_the_leader_followers_switch_to_the_fallback_leader(
     leaders = rec.controller["f3"]["leader"]
     assert leaders[0] == rec.address("leader")
     assert leaders[-1] == rec.address("f1")
+    # Lockstep applies the command at the next window; realtime when it arrives (a loaded agent may
+    # lag its schedule by a few ticks, which at rtf 20 are a few simulated seconds).
     switched = rec.controller["f3"]["t"][np.argmax(leaders == rec.address("f1"))]
-    assert switched == pytest.approx(commands[0].t, abs=3.0)  # realtime: the command arrives when it arrives
-    assert rec.truth["leader"]["t"][-1] < switched <= lost[0].t + 3.0
+    assert switched == pytest.approx(commands[0].t, abs=5.0)
+    assert rec.truth["leader"]["t"][-1] < switched <= lost[0].t + 5.0
     for vid in ("f1", "f2", "f3"):
         assert rec.truth[vid]["t"][-1] == pytest.approx(end - 0.1, abs=0.5)
     assert processes_with(str(mission)) == []

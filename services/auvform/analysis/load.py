@@ -175,8 +175,20 @@ def _code(name: str, table: Mapping[str, int], dtype: np.dtype) -> int:
     return int(np.iinfo(dtype).max)
 
 
+# Rows decoded per pass: the parsed JSON objects are large, so a long log is decoded in pieces.
+_DECODE_BATCH = 20_000
+
+
 def decode_rows(payloads: list[bytes], schema_name: str, warnings: list[str], topic: str = "") -> np.ndarray:
     """Rows of one of our row topics (truth, controller, modem) as a structured array, in message order."""
+    if len(payloads) > _DECODE_BATCH:
+        parts = [_decode_row_batch(payloads[i:i + _DECODE_BATCH], schema_name, warnings, topic)
+                 for i in range(0, len(payloads), _DECODE_BATCH)]
+        return np.concatenate(parts)
+    return _decode_row_batch(payloads, schema_name, warnings, topic)
+
+
+def _decode_row_batch(payloads: list[bytes], schema_name: str, warnings: list[str], topic: str) -> np.ndarray:
     dtype = _ROW_DTYPES[schema_name]
     codes = _CODES[schema_name]
     objs = _decode_objects(payloads, warnings, topic)

@@ -113,8 +113,8 @@ def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metri
     scale = metric_scale(metric)
     ncols = len(panels) if len(panels) <= 3 else math.ceil(math.sqrt(len(panels)))
     nrows = math.ceil(len(panels) / ncols)
-    fig, grid = plt.subplots(nrows, ncols, figsize=(5.2 * ncols + 1.0, 4.0 * nrows), sharey=True,
-                             squeeze=False, layout="constrained")
+    fig, grid = plt.subplots(nrows, ncols, figsize=(5.2 * ncols + 1.0, 4.0 * nrows), sharex=numeric_x,
+                             sharey=True, squeeze=False, layout="constrained")
     axes = grid.ravel()
     for ax in axes[len(panels):]:
         ax.set_visible(False)
@@ -142,6 +142,9 @@ def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metri
     if log_y:
         for ax in axes[:len(panels)]:
             _log_axis(ax)
+    if nrows > 1 and numeric_x:
+        for ax in axes[: len(panels) - ncols]:
+            ax.set_xlabel("")  # the bottom row's label serves the column
     for row in grid:
         row[0].set_ylabel(metric_label(metric))
     if hue is not None:

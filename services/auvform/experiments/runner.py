@@ -23,7 +23,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -287,8 +287,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 
 def execute_runs(specs: Sequence[RunSpec], *, jobs: int, transport: str = "inproc",
-                 band_m: float | None = None, label: str = "sweep",
-                 on_finished: Callable[[RunSpec, dict[str, Any]], None] | None = None) -> Execution:
+                 band_m: float | None = None, label: str = "sweep") -> Execution:
     """Make every run of `specs` that has not finished yet, `jobs` at a time.
 
     Returns what happened; on Ctrl-C or SIGTERM the running runs are stopped and the Execution
@@ -348,8 +347,6 @@ def execute_runs(specs: Sequence[RunSpec], *, jobs: int, transport: str = "inpro
         write_json_atomic(run_dir / METRICS_FILE, record)
         with lock:
             result.finished[run_dir] = record
-        if on_finished is not None:
-            on_finished(spec, record)
 
     def redraw() -> None:
         with lock:
@@ -357,12 +354,10 @@ def execute_runs(specs: Sequence[RunSpec], *, jobs: int, transport: str = "inpro
         progress.update(done + failed, result.skipped, sup.running, failed)
 
     pool = ThreadPoolExecutor(max_workers=max(1, min(jobs, len(todo) or 1)), thread_name_prefix="run")
-    futures: set[Future] = set()
     try:
         with _sigterm_as_interrupt():
             try:
-                futures = {pool.submit(one, s) for s in todo}
-                pending = set(futures)
+                pending: set[Future] = {pool.submit(one, s) for s in todo}
                 while pending:
                     done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
                     for f in done:

@@ -173,39 +173,44 @@ def _load_study(path: Path, seeds: int | None) -> Study:
     sweeps_raw = raw.get("sweeps")
     if not isinstance(sweeps_raw, list) or not sweeps_raw:
         raise ConfigError("sweeps", "a study needs a non-empty list of sweeps")
-    sweeps = []
-    for i, s in enumerate(sweeps_raw):
-        where = f"sweeps[{i}]"
-        s = _mapping(s, where, _SWEEP_KEYS)
-        name = str(s.get("name", f"sweep{i + 1}"))
-        if not name.replace("-", "").replace("_", "").isalnum():
-            raise ConfigError(f"{where}.name", f"must be letters, digits, '-' or '_' (got {name!r})")
-        mission = s.get("mission", raw.get("mission"))
-        if not isinstance(mission, str):
-            raise ConfigError(f"{where}.mission", "give the sweep's mission file (or a study-level mission)")
-        grid = _mapping(s.get("grid"), f"{where}.grid", set(s.get("grid") or {}))
-        if not grid:
-            raise ConfigError(f"{where}.grid", "a sweep needs at least one axis")
-        axes = tuple(axis_from_data(str(k), v, f"{where}.grid.{k}") for k, v in grid.items())
-        overrides = _mapping(s.get("set", {}), f"{where}.set", set(s.get("set") or {}))
-        sweep = Sweep((path.parent / mission).resolve(), axes, n_seeds=n_seeds,
-                      base_overrides=tuple(f"{k}={format_value(v)}" for k, v in overrides.items()),
-                      name=name, labels=labels)
-        figures = tuple(_figure(f, f"{where}.figures[{j}]", j, name)
-                        for j, f in enumerate(s.get("figures", [])))
-        table = _table(s["table"], f"{where}.table") if "table" in s else None
-        columns = set(sweep.param_columns)
-        for spec_where, col in [(f"{where}.figures", c) for f in figures for c in (f.x, f.hue, f.panel)] + \
-                [(f"{where}.table", c) for c in ((*table.rows, table.columns) if table else ())]:
-            if col is not None and col not in columns:
-                raise ConfigError(spec_where, f"{col!r} is not a parameter column of the sweep "
-                                  f"(have {', '.join(sorted(columns))})")
-        sweeps.append(StudySweep(name, str(s.get("title", name)), sweep, figures, table))
+    sweeps = [_sweep_from_data(raw_sweep, f"sweeps[{i}]", i, raw.get("mission"), path, n_seeds, labels)
+              for i, raw_sweep in enumerate(sweeps_raw)]
     names = [s.name for s in sweeps]
     if len(set(names)) != len(names):
         raise ConfigError("sweeps", f"sweep names must be unique (got {names})")
     return Study(str(raw.get("name", path.stem)), str(raw.get("description", "")).strip(), path, n_seeds,
                  metric, labels, tuple(sweeps))
+
+
+def _sweep_from_data(raw: Any, where: str, index: int, default_mission: Any, path: Path, n_seeds: int,
+                     labels: dict[str, str]) -> StudySweep:
+    """One entry of `sweeps:` (mission paths relative to the study file)."""
+    raw = _mapping(raw, where, _SWEEP_KEYS)
+    name = str(raw.get("name", f"sweep{index + 1}"))
+    if not name.replace("-", "").replace("_", "").isalnum():
+        raise ConfigError(f"{where}.name", f"must be letters, digits, '-' or '_' (got {name!r})")
+    mission = raw.get("mission", default_mission)
+    if not isinstance(mission, str):
+        raise ConfigError(f"{where}.mission", "give the sweep's mission file (or a study-level mission)")
+    grid = _mapping(raw.get("grid"), f"{where}.grid", set(raw.get("grid") or {}))
+    if not grid:
+        raise ConfigError(f"{where}.grid", "a sweep needs at least one axis")
+    axes = tuple(axis_from_data(str(k), v, f"{where}.grid.{k}") for k, v in grid.items())
+    overrides = _mapping(raw.get("set", {}), f"{where}.set", set(raw.get("set") or {}))
+    sweep = Sweep((path.parent / mission).resolve(), axes, n_seeds=n_seeds,
+                  base_overrides=tuple(f"{k}={format_value(v)}" for k, v in overrides.items()),
+                  name=name, labels=labels)
+    figures = tuple(_figure(f, f"{where}.figures[{j}]", j, name)
+                    for j, f in enumerate(raw.get("figures", [])))
+    table = _table(raw["table"], f"{where}.table") if "table" in raw else None
+    columns = set(sweep.param_columns)
+    used = [(f"{where}.figures", c) for f in figures for c in (f.x, f.hue, f.panel)]
+    used += [(f"{where}.table", c) for c in ((*table.rows, table.columns) if table else ())]
+    for spec_where, col in used:
+        if col is not None and col not in columns:
+            raise ConfigError(spec_where, f"{col!r} is not a parameter column of the sweep "
+                              f"(have {', '.join(sorted(columns))})")
+    return StudySweep(name, str(raw.get("title", name)), sweep, figures, table)
 
 
 def _fmt(value: float | None, scale: float = 1.0) -> str:
@@ -222,7 +227,8 @@ def _cell(entry: Mapping[str, Any] | None, metric: str) -> str:
     mean, ci = entry.get(f"{metric}.mean"), entry.get(f"{metric}.ci95")
     if mean is None:
         return "-"
-    return _fmt(mean, scale) if ci is None else f"{_fmt(mean, scale)} ± {_fmt(ci, scale)}"
+    # The interval to two significant digits: its own precision, whatever the mean's magnitude.
+    return _fmt(mean, scale) if ci is None else f"{_fmt(mean, scale)} ± {ci * scale:.2g}"
 
 
 def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric: str,
