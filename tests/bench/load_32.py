@@ -13,7 +13,8 @@ mission service, the recorder), and reports whether the agents kept their schedu
   them, delivered anyway ("delivered late", counted by each modem and logged on stderr; a late
   delivery's row in the MCAP looks like any other) or dropped as LATE when more than 2 s stale
   (DropReason.LATE, in the modem events of the MCAP);
-- the log's completeness (truth rows per vehicle against the mission's ticks), CPU use and wall time.
+- the log's completeness (truth rows per vehicle against the mission's ticks), CPU use (all child
+  processes, the launcher's closing summary included) and wall time (start-up and shutdown included).
 
 `--channel perfect` (default) has every vehicle broadcast its pose every tick (10 Hz), each frame
 due at the next tick: the most transport load and the tightest deadline. `--channel psk` is the
@@ -49,8 +50,9 @@ LATE = re.compile(r"^\[(\S+)\] (\d+) frame\(s\) delivered late, (\d+) dropped as
 
 def fleet_mission(n: int, duration_s: float, channel: str) -> dict[str, Any]:
     """A mission of `n` REMUS 100 vehicles: a leader on a straight line, followers abreast of it."""
-    vehicles: list[dict[str, Any]] = [{"id": "leader", "role": "leader", "model": "Remus100", "guidance": "los",
-                                       "initial": {"x": 0, "y": 0, "z": 10, "psi": 0, "u": 1.5}}]
+    leader = {"id": "leader", "role": "leader", "model": "Remus100", "guidance": "los",
+              "initial": {"x": 0, "y": 0, "z": 10, "psi": 0, "u": 1.5}}
+    vehicles: list[dict[str, Any]] = [leader]
     for i in range(1, n):
         side = 1 if i % 2 else -1
         rank = (i + 1) // 2
@@ -85,7 +87,8 @@ def summarize(mcap: Path, stderr: str, n_ticks: int, wall_s: float, cpu_s: float
     events = run.modem_events()
     delivered = events[events["kind"] == ModemEventKind.DELIVERY]
     drops = events[events["kind"] == ModemEventKind.DROP]
-    by_reason = {DropReason.NAMES[int(r)]: int((drops["reason"] == r).sum()) for r in np.unique(drops["reason"])}
+    reasons, counts = np.unique(drops["reason"], return_counts=True)
+    by_reason = {DropReason.NAMES[int(r)]: int(c) for r, c in zip(reasons, counts, strict=True)}
     rows = {vid: len(run.truth[vid]) for vid in run.ids if vid in run.truth}
     n = len(run.ids)
     return {
@@ -100,6 +103,7 @@ def summarize(mcap: Path, stderr: str, n_ticks: int, wall_s: float, cpu_s: float
         "frames_sent": int((events["kind"] == ModemEventKind.TX).sum()),
         "deliveries": len(delivered),
         "late_deliveries": sum(a for a, _ in late.values()),
+        "late_delivery_share": round(sum(a for a, _ in late.values()) / max(len(delivered), 1), 4),
         "late_drops_logged": sum(b for _, b in late.values()),
         "drops_by_reason": by_reason,
         "late_drops_in_mcap": by_reason.get("late", 0),
@@ -125,7 +129,8 @@ def main() -> int:
     out = args.out or Path(tempfile.mkdtemp(prefix="auvsim-load-"))
     out.mkdir(parents=True, exist_ok=True)
     mission = out / "mission.yaml"
-    mission.write_text(yaml.safe_dump(fleet_mission(args.vehicles, args.duration, args.channel), sort_keys=False))
+    plan = fleet_mission(args.vehicles, args.duration, args.channel)
+    mission.write_text(yaml.safe_dump(plan, sort_keys=False))
     print(f"{args.vehicles} agents, realtime at rtf {args.rtf:g}, {args.duration:g} s simulated, "
           f"channel {args.channel}: {out}", file=sys.stderr)
     started = time.monotonic()

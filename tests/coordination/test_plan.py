@@ -58,15 +58,26 @@ def _report(vid: str, window: int, tick: int, sent: int) -> WindowReport:
     return WindowReport(window=window, vehicle=vid, tick=tick, frames_sent=sent, x=0, y=0, z=0, psi=0)
 
 
-def test_perfect_channel_windows_are_one_tick_and_cut_at_triggers() -> None:
+def test_windows_are_cut_at_triggers_and_capped() -> None:
     coord = LockstepCoordinator(_mission())
     g = coord.first_grant()
-    assert (g.tick_start, g.tick_end) == (0, 1) and len(g.commands) == 3
-    for _ in range(999):
+    assert coord.frame_sync  # a perfect channel: every vehicle sends every tick, so receivers know
+    assert (g.tick_start, g.tick_end) == (0, 50) and len(g.commands) == 3  # max_window_s = 5 s
+    while g.tick_end < 1000:
         g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
-    assert g.tick_start == 999 and g.commands == []
+        assert g.commands == []
+    assert g.tick_end == 1000
     g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
     assert g.tick_start == 1000 and len(g.commands) == 3
+
+
+def test_without_a_predictable_schedule_windows_are_the_lookahead() -> None:
+    # No TDMA and frames longer than a tick: when a modem sends depends on its own past, so the
+    # coordinator falls back to one-tick windows.
+    coord = LockstepCoordinator(_mission("channel.bit_rate=1000", "channel.sound_speed=1500"))
+    assert not coord.frame_sync
+    g = coord.first_grant()
+    assert (g.tick_start, g.tick_end) == (0, 1)
 
 
 def test_acoustic_windows_are_long_and_never_cross_a_trigger() -> None:

@@ -44,3 +44,56 @@ def window_end_tick(tick_start: int, dt: float, params: ChannelParams, tdma: Tdm
     if max_ticks < 1:
         raise ValueError(f"max_ticks must be >= 1 (got {max_ticks!r})")
     return min(first_tx_tick(tick_start, dt, tdma) + 1, tick_start + max_ticks)
+
+
+# --------------------------------------------------------------------------------------------------
+# Windows longer than the lookahead: agents synchronise on the frames themselves
+# --------------------------------------------------------------------------------------------------
+#
+# The schedule says, for every sender, how many frames it has sent before any tick: with TDMA one per
+# slot, without TDMA one per tick (when a frame's airtime is shorter than a tick). A receiver that
+# knows this needs no barrier to respect the lookahead: at each tick where the lookahead would end a
+# window (`sync_ticks`), it waits until it holds every frame sent before that tick
+# (`frames_sent_before`), ingests them, and goes on. The coordinator's windows can then span many
+# slots, and the result is the same as with one window per slot.
+
+
+def schedule_predictable(params: ChannelParams, tdma: TdmaSchedule | None, dt: float) -> bool:
+    """Whether `frames_sent_before` can tell every sender's transmissions from the schedule alone.
+
+    Without TDMA a modem skips ticks while its previous frame is still in the air, which depends on
+    when it started: predictable only if a frame takes less than a tick.
+    """
+    return tdma is not None or params.airtime_s < dt
+
+
+def frames_sent_before(tick: int, address: int, dt: float, tdma: TdmaSchedule | None) -> int:
+    """How many frames the modem `address` has sent at ticks < `tick` (see `schedule_predictable`)."""
+    if tick <= 0:
+        return 0
+    if tdma is None:
+        return tick
+    base = tdma.tx_offset_s(address)
+    if base is None:
+        return 0
+    cycle = tdma.cycle_s
+    last = (tick - 1) * dt
+    # Slots n = 0, 1, ... are sent at tick_at_or_after(base + n * cycle); count those before `tick`.
+    n = max(-1, int((last - base) // cycle) + 1)
+    while n >= 0 and tick_at_or_after(base + n * cycle, dt) >= tick:
+        n -= 1
+    while tick_at_or_after(base + (n + 1) * cycle, dt) < tick:
+        n += 1
+    return n + 1
+
+
+def sync_ticks(tick_start: int, tick_end: int, dt: float, tdma: TdmaSchedule | None) -> list[int]:
+    """The ticks in (tick_start, tick_end) at which a window starting at tick_start would have to end:
+    one tick after each transmission of anyone (every tick without TDMA)."""
+    out = []
+    k = tick_start
+    while True:
+        k = first_tx_tick(k, dt, tdma) + 1
+        if k >= tick_end:
+            return out
+        out.append(k)

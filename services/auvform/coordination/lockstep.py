@@ -1,17 +1,22 @@
 """Deterministic lockstep time: the coordinator grants windows of control ticks.
 
-Agents step through a granted window without waiting for each other and synchronise once per
-window. A window never extends past the channel's conservative lookahead (a frame sent inside it
-cannot be consumed inside it, see `auvform.comms.lookahead`), past a time-triggered inflection point
-(so the command takes effect at its exact tick), past `timing.max_window_s`, or past the mission's
-end. With acoustic latencies the windows are about a second long; with a perfect channel, one tick.
+Agents step through a granted window without waiting for the coordinator and synchronise with it
+once per window. Inside a window the channel's conservative lookahead still holds (a frame sent
+inside a lookahead window cannot be consumed inside it, see `auvform.comms.lookahead`): at each tick
+where the lookahead ends (one tick after any transmission: about once a second with acoustic TDMA
+slots, every tick with a perfect channel) an agent waits for exactly the frames the schedule says
+were sent before it, and ingests them. So the coordinator's windows need only stop at time-triggered
+inflection points (a command takes effect at its exact tick), at `timing.max_window_s` (reports of
+the leader's position for place triggers, liveliness) and at the mission's end. When the schedule
+cannot say which frames to expect (no TDMA and frames longer than a tick), the windows fall back to
+the lookahead itself.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 
-from auvform.comms.lookahead import window_end_tick
+from auvform.comms.lookahead import schedule_predictable, window_end_tick
 from auvform.config.schema import Mission
 from auvform.coordination.plan import MissionPlan
 from auvform.messages import FormationCommand, Grant, WindowReport
@@ -28,6 +33,9 @@ class LockstepCoordinator:
         self.n_ticks = mission.timing.n_ticks
         self.max_ticks = max(1, int(mission.timing.max_window_s / self.dt + 1e-9))
         self.tdma = make_tdma(mission)
+        # When the schedule tells every receiver which frames to expect by when, agents keep the
+        # lookahead themselves inside a window (see auvform.comms.lookahead): windows can be long.
+        self.frame_sync = schedule_predictable(mission.channel, self.tdma, self.dt)
         self.window = 0
         self.tick = 0
         self.active: list[str] = list(mission.ids)
@@ -37,7 +45,10 @@ class LockstepCoordinator:
         self.leader_xy: tuple[float, float] | None = None
 
     def _window_end(self, tick_start: int) -> int:
-        end = window_end_tick(tick_start, self.dt, self.mission.channel, self.tdma, self.max_ticks)
+        if self.frame_sync:
+            end = tick_start + self.max_ticks
+        else:
+            end = window_end_tick(tick_start, self.dt, self.mission.channel, self.tdma, self.max_ticks)
         trigger = self.plan.next_time_trigger_tick(tick_start)
         if trigger is not None:
             end = min(end, trigger)

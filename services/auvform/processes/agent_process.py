@@ -9,14 +9,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import queue
+import resource
 import threading
 import time
 from collections import defaultdict
 
 import zenoh
 
+from auvform.comms.lookahead import frames_sent_before, schedule_predictable, sync_ticks
+from auvform.comms.tdma import TdmaSchedule
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.messages import (
@@ -31,7 +33,7 @@ from auvform.messages import (
     encode_json,
 )
 from auvform.onboard import factory
-from auvform.onboard.agent import Agent
+from auvform.onboard.agent import Agent, make_tdma
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session, reliable_publisher
@@ -71,6 +73,9 @@ class AgentLink:
             session.declare_subscriber(keys.formation(agent.id), self._on_command),
             session.declare_subscriber(keys.start(), self._on_start),
         ]
+        self._dead: set[int] = set()
+        self._subs.append(session.liveliness().declare_subscriber(keys.alive_all("agent"), self._on_alive,
+                                                                   history=True))
         self.token = session.liveliness().declare_token(keys.alive("agent", agent.id))
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
@@ -106,6 +111,42 @@ class AgentLink:
             self.rejected += 1
             return
         self.epoch.put(epoch)
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        address = self._addresses.get(RunKeys.last_segment(str(sample.key_expr)))
+        if address is not None and sample.kind == zenoh.SampleKind.DELETE:
+            self.mark_dead(address)
+
+    def mark_dead(self, address: int) -> None:
+        """A sender is gone: stop waiting for frames it will never send."""
+        with self._lock:
+            self._dead.add(address)
+            self._frames_arrived.notify_all()
+
+    def admit_scheduled(self, tick: int, tdma: TdmaSchedule | None) -> list[bytes]:
+        """Every frame the schedule says was sent before `tick`, in (sender, seq) order.
+
+        Waits for frames still on their way (their senders may be behind): this wait is how agents
+        keep the channel's lookahead inside a long window. A dead sender is not waited for.
+        """
+        out: list[bytes] = []
+        dt = self.agent.dt
+        deadline = time.monotonic() + FRAME_WAIT_S
+        with self._lock:
+            for address in range(len(self.mission.vehicles)):
+                if address == self.agent.address:
+                    continue
+                want = frames_sent_before(tick, address, dt, tdma)
+                have = self._frames[address]
+                while len(have) < want and address not in self._dead and time.monotonic() < deadline:
+                    self._frames_arrived.wait(timeout=0.05)
+                start = self._admitted[address]
+                stop = min(want, len(have))
+                if stop < want and address not in self._dead:
+                    log(self.agent.id, f"warning: {want - stop} frame(s) of address {address} never arrived")
+                out.extend(have[start:stop])
+                self._admitted[address] = max(start, stop)
+        return out
 
     def admit(self, frames_sent: dict[str, int]) -> list[bytes]:
         """The frames a lockstep grant says were sent, in (sender, seq) order; waits for stragglers."""
@@ -155,7 +196,8 @@ def _next_grant(link: AgentLink, stop: StopFlag) -> Grant | None:
             data = link.grants.get(timeout=0.1)
         except queue.Empty:
             if time.monotonic() > deadline:
-                raise AuvsimError(f"no time grant for {GRANT_TIMEOUT_S:.0f} s: is the mission service running?")
+                raise AuvsimError(f"no time grant for {GRANT_TIMEOUT_S:.0f} s: "
+                                  "is the mission service running?") from None
             continue
         try:
             return decode_grant(data)
@@ -168,6 +210,8 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
     """Advance window by window as the coordinator grants them."""
     agent = link.agent
     batch = agent.mission.timing.telemetry_batch_ticks
+    tdma = make_tdma(agent.mission)
+    frame_sync = schedule_predictable(agent.mission.channel, tdma, agent.dt)
     expected = 0
     while not stop.is_set:
         grant = _next_grant(link, stop)
@@ -180,7 +224,15 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
         expected = grant.window + 1
         for cmd in grant.commands:
             agent.apply(cmd)
-        agent.hear(link.admit(grant.frames_sent))
+        for vid in grant.dropped:
+            link.mark_dead(agent.mission.address(vid))
+        if frame_sync:
+            # Keep the lookahead inside the window: at each of its ends, hear what was sent before.
+            for tick in (grant.tick_start, *sync_ticks(grant.tick_start, grant.tick_end, agent.dt, tdma)):
+                agent.advance(tick, link.pub_medium.put)
+                agent.hear(link.admit_scheduled(tick, tdma))
+        else:
+            agent.hear(link.admit(grant.frames_sent))
         agent.advance(grant.tick_end, link.pub_medium.put)
         if agent.pending_telemetry() >= batch:
             link.flush_telemetry()

@@ -10,11 +10,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from auvform.comms.lookahead import sync_ticks
 from auvform.config.schema import Mission
 from auvform.coordination.lockstep import LockstepCoordinator
 from auvform.messages import MissionEvent
 from auvform.onboard import factory
-from auvform.onboard.agent import Agent
+from auvform.onboard.agent import Agent, make_tdma
 from auvform.recording.run_recording import RunRecording
 
 
@@ -37,6 +38,8 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
             recording.add_event(MissionEvent(t=0.0, kind="joined", vehicle=a.id))
         coord = LockstepCoordinator(mission)
         batch = mission.timing.telemetry_batch_ticks
+        dt = mission.timing.control_dt_s
+        tdma = make_tdma(mission)
         heard: list[tuple[int, bytes]] = []
         grant = coord.first_grant()
         while not grant.stop:
@@ -50,17 +53,21 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
                                                      detail=cmd.label))
                 for a in agents:
                     a.apply(cmd)
-            # Frames of the previous window, in (sender, seq) order: the sort is stable.
-            heard.sort(key=lambda item: item[0])
-            frames = [data for _, data in heard]
-            heard = []
-            for a in agents:
-                a.hear(frames)
-            for a in agents:
-                def send(data: bytes, address: int = a.address, sink: list = heard) -> None:
-                    sink.append((address, data))
+            # Inside the window, the lookahead's own ends (as the Zenoh agents keep them, frame by frame).
+            inner = sync_ticks(grant.tick_start, grant.tick_end, dt, tdma) if coord.frame_sync else []
+            for end in (*inner, grant.tick_end):
+                # Frames sent so far, in (sender, seq) order: the sort is stable.
+                heard.sort(key=lambda item: item[0])
+                frames = [data for _, data in heard]
+                heard = []
+                for a in agents:
+                    a.hear(frames)
+                for a in agents:
+                    def send(data: bytes, address: int = a.address, sink: list = heard) -> None:
+                        sink.append((address, data))
 
-                a.advance(grant.tick_end, send)
+                    a.advance(end, send)
+            for a in agents:
                 if a.pending_telemetry() >= batch:
                     for kind, rows in a.take_telemetry():
                         recording.add_batch(kind, a.id, rows)
