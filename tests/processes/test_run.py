@@ -140,3 +140,22 @@ def test_run_from_a_log_repeats_the_run(missions_dir: Path, tmp_path: Path, auvs
     assert again.returncode == 0, again.stderr
     assert _payloads(tmp_path / "first" / "run.mcap") == _payloads(tmp_path / "again" / "run.mcap")
     assert load_run(tmp_path / "again" / "run.mcap").metadata["auvsim"]["seed"] == "5"
+
+
+def test_sigterm_of_an_inproc_run_still_leaves_a_finished_log(missions_dir: Path, tmp_path: Path) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    out = tmp_path / "term"
+    proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
+                             "--transport", "inproc", "--set", "timing.duration_s=3000"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (out / "run.mcap").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    run = load_run(out / "run.mcap")
+    assert not run.truncated
+    assert run.summary["interrupted"] is True
+    assert 0 < run.t_end < 2999

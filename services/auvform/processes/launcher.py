@@ -9,6 +9,7 @@ the recorder still finishes the MCAP file.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import socket
@@ -56,10 +57,8 @@ class ProcessGroup:
     def signal_all(self, sig: int, names: list[str] | None = None) -> None:
         for name, proc in self.procs.items():
             if (names is None or name in names) and proc.poll() is None:
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.killpg(proc.pid, sig)
-                except ProcessLookupError:
-                    pass
 
     def wait(self, names: list[str], timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -106,6 +105,17 @@ def _service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_i
     return argv
 
 
+def _sigterm_as_interrupt() -> dict[int, object]:
+    """Make SIGTERM stop a run like Ctrl-C does (so the log is finished); returns the old handlers."""
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def on_signal(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_signal)
+    return previous
+
+
 def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace) -> None:
     """Start and supervise every process of a Zenoh run."""
     from auvform.vehicle import fmu_path
@@ -115,28 +125,25 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
     run_id = new_run_id(mission)
     group = ProcessGroup()
     interrupted = False
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def on_signal(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, on_signal)
+    previous = _sigterm_as_interrupt()
     try:
         if args.connect:
             connect = args.connect
         else:
             port = free_port()
             connect = f"tcp/127.0.0.1:{port}"
-            router = group.start("router", [sys.executable, "-m", "auvform.cli", "router", "--listen", connect],
-                                 stderr=subprocess.DEVNULL)
+            router_argv = [sys.executable, "-m", "auvform.cli", "router", "--listen", connect]
+            router = group.start("router", router_argv, stderr=subprocess.DEVNULL)
             _wait_for_port(port, router)
-        rec = _service_argv("recorder", mission_path, args, run_id, connect) + ["--out", str(out / "run.mcap")]
+        rec = [*_service_argv("recorder", mission_path, args, run_id, connect),
+               "--out", str(out / "run.mcap")]
         if args.live is not None:
             rec += ["--live", str(args.live)]
         group.start("recorder", rec)
         agents = [f"agent:{v.id}" for v in mission.vehicles]
         for v in mission.vehicles:
-            group.start(f"agent:{v.id}", _service_argv("agent", mission_path, args, run_id, connect) + ["--id", v.id])
+            argv = [*_service_argv("agent", mission_path, args, run_id, connect), "--id", v.id]
+            group.start(f"agent:{v.id}", argv)
         mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
         mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
         while mission_proc.poll() is None:
@@ -196,7 +203,12 @@ def run_command(args: argparse.Namespace) -> int:
     if args.transport == "inproc":
         from auvform.transport.inproc import run_inproc
 
-        run_inproc(mission, out / "run.mcap", mission_path=mission_path, overrides=tuple(args.overrides))
+        previous = _sigterm_as_interrupt()
+        try:  # run_inproc finishes the log when interrupted
+            run_inproc(mission, out / "run.mcap", mission_path=mission_path, overrides=tuple(args.overrides))
+        finally:
+            for s, h in previous.items():
+                signal.signal(s, h)
     else:
         run_zenoh(mission, mission_path, out, args)
     wall = time.monotonic() - started

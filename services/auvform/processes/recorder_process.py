@@ -11,8 +11,6 @@ import os
 import queue
 import time
 
-import zenoh
-
 from auvform.messages import (
     MessageError,
     decode_batch,

@@ -26,10 +26,10 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
     from auvform.vehicle import FmuVehicle, fmu_path
 
     vehicles = []
+    agents: list[Agent] = []
     recording = RunRecording.open(out_path, mission, mission_path=mission_path, overrides=overrides)
     interrupted = False
     try:
-        agents = []
         for spec in mission.vehicles:
             vehicle = FmuVehicle(fmu_path(spec.model), factory.fmu_parameters(spec), instance_name=spec.id)
             vehicles.append(vehicle)
@@ -74,12 +74,17 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
             if progress is not None:
                 progress(grant.tick_end * mission.timing.control_dt_s)
             grant = coord.next_grant(grant, {a.id: a.report(grant.window) for a in agents})
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (see the launcher): keep what was simulated
+        interrupted = True
+        raise
+    finally:
         for a in agents:
             for kind, rows in a.take_telemetry():
                 recording.add_batch(kind, a.id, rows)
-        recording.add_event(MissionEvent(t=mission.timing.duration_s, kind="mission_end",
+        end = max((a.tick for a in agents), default=0) * mission.timing.control_dt_s
+        recording.add_event(MissionEvent(t=mission.timing.duration_s if not interrupted else end,
+                                         kind="mission_end",
                                          detail="interrupted" if interrupted else "completed"))
-    finally:
         recording.close(interrupted=interrupted)
         for v in vehicles:
             v.close()
