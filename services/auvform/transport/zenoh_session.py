@@ -35,6 +35,9 @@ def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str]
         conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", "false")
+    # Our messages are small and go through a router: a shared-memory segment (16 MB per process)
+    # would buy nothing and costs every agent that much resident memory.
+    conf.insert_json5("transport/shared_memory/enabled", "false")
     if mode == "client" and conf.get_json("connect/retry") == "null":
         conf.insert_json5("connect/retry", json.dumps(CLIENT_RETRY))
     if connect:
