@@ -1,7 +1,8 @@
 """`auvsim recorder`: subscribes to every key of a run and writes the MCAP log.
 
-It finishes the file on SIGTERM/SIGINT, and on its own once the mission has stopped and every live
-agent has sent its final report (so nothing in flight is lost).
+It finishes the file on SIGTERM/SIGINT, and on its own once the mission has stopped, every live
+agent has sent its final report and nothing more has come for a moment (Zenoh does not keep the order
+of messages across keys, so what was sent before the end can arrive after it).
 """
 
 from __future__ import annotations
@@ -27,6 +28,41 @@ from auvform.transport.zenoh_session import open_session
 RECORDER_NICENESS = 10
 # After the stop, how long to wait for final reports of agents that went silent.
 FINISH_GRACE_S = 10.0
+# Once the run is over, how long the subscriptions must stay silent before the file is finished.
+QUIET_S = 0.3
+
+
+class _RunEnd:
+    """When the recorder may finish: the mission has stopped, and every live agent has sent its final
+    report and the mission its end event (or FINISH_GRACE_S has passed since the stop)."""
+
+    def __init__(self, ids: set[str]) -> None:
+        self.ids = ids
+        self.finals: set[str] = set()
+        self.lost: set[str] = set()
+        self.stopped_at: float | None = None
+        self.mission_ended = False
+        # How the mission service says the run ended: an interrupted run is one even if the
+        # recorder itself was not signalled.
+        self.mission_interrupted = False
+
+    def on_stop(self) -> None:
+        if self.stopped_at is None:
+            self.stopped_at = time.monotonic()
+
+    def on_event(self, kind: str, vehicle: str, detail: str) -> None:
+        if kind == "vehicle_lost":
+            self.lost.add(vehicle)
+        elif kind == "mission_end":
+            self.mission_ended = True
+            self.mission_interrupted = detail.startswith("interrupted")
+            self.on_stop()
+
+    def done(self) -> bool:
+        if self.stopped_at is None:
+            return False
+        everyone = self.ids - self.lost <= self.finals and self.mission_ended
+        return everyone or time.monotonic() - self.stopped_at > FINISH_GRACE_S
 
 
 def main(args: argparse.Namespace) -> int:
@@ -53,51 +89,47 @@ def main(args: argparse.Namespace) -> int:
     ]
     token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
     ids_by_address = dict(enumerate(mission.ids))
-    finals: set[str] = set()
-    lost: set[str] = set()
-    stopped_at: float | None = None
-    # The mission service says how the run ended; an interrupted run is one even if this process was not.
-    mission_interrupted = False
-    mission_ended = False
+    end = _RunEnd(set(mission.ids))
+
+    def handle(topic: str, key: str, data: bytes) -> None:
+        try:
+            if topic == "telemetry":
+                kind, address, rows = decode_batch(data)
+                vid = ids_by_address.get(address)
+                if vid is None or vid != RunKeys.last_segment(key):
+                    raise MessageError(f"telemetry for address {address} on {key}")
+                recording.add_batch(kind, vid, rows)
+            elif topic == "formation":
+                recording.add_formation(decode_formation_command(data))
+            elif topic == "events":
+                ev = decode_mission_event(data)
+                recording.add_event(ev)
+                end.on_event(ev.kind, ev.vehicle, ev.detail)
+            elif topic == "grant":
+                if decode_grant(data).stop:
+                    end.on_stop()
+            elif topic == "report":
+                rep = decode_report(data)
+                if rep.window == -1:
+                    end.finals.add(rep.vehicle)
+        except MessageError:
+            recording.rejected += 1
+
     try:
-        while not stop.is_set:
-            if stopped_at is not None:
-                # Done when every live agent sent its final report and the mission its end event.
-                everyone_done = set(mission.ids) - lost <= finals and mission_ended
-                if everyone_done or time.monotonic() - stopped_at > FINISH_GRACE_S:
-                    break
+        while not stop.is_set and not end.done():
             try:
-                topic, key, data = inbox.get(timeout=0.1)
+                handle(*inbox.get(timeout=0.1))
             except queue.Empty:
                 continue
+        # Zenoh keeps the order of messages on one key, not across keys: something published before
+        # the end (a formation command, the last telemetry) can come after the end event. Take what
+        # still comes until the subscriptions have been quiet for a moment.
+        deadline = time.monotonic() + FINISH_GRACE_S
+        while not stop.is_set and time.monotonic() < deadline:
             try:
-                if topic == "telemetry":
-                    kind, address, rows = decode_batch(data)
-                    vid = ids_by_address.get(address)
-                    if vid is None or vid != RunKeys.last_segment(key):
-                        raise MessageError(f"telemetry for address {address} on {key}")
-                    recording.add_batch(kind, vid, rows)
-                elif topic == "formation":
-                    recording.add_formation(decode_formation_command(data))
-                elif topic == "events":
-                    ev = decode_mission_event(data)
-                    recording.add_event(ev)
-                    if ev.kind == "vehicle_lost":
-                        lost.add(ev.vehicle)
-                    if ev.kind == "mission_end":
-                        mission_ended = True
-                        mission_interrupted = ev.detail.startswith("interrupted")
-                        if stopped_at is None:
-                            stopped_at = time.monotonic()
-                elif topic == "grant":
-                    if decode_grant(data).stop and stopped_at is None:
-                        stopped_at = time.monotonic()
-                elif topic == "report":
-                    rep = decode_report(data)
-                    if rep.window == -1:
-                        finals.add(rep.vehicle)
-            except MessageError:
-                recording.rejected += 1
+                handle(*inbox.get(timeout=QUIET_S))
+            except queue.Empty:
+                break
     finally:
         token.undeclare()
         for sub in subs:
@@ -105,17 +137,10 @@ def main(args: argparse.Namespace) -> int:
         # Drain what already arrived, then finish the file.
         while True:
             try:
-                topic, key, data = inbox.get_nowait()
+                handle(*inbox.get_nowait())
             except queue.Empty:
                 break
-            if topic == "telemetry":
-                try:
-                    kind, address, rows = decode_batch(data)
-                    if address in ids_by_address:
-                        recording.add_batch(kind, ids_by_address[address], rows)
-                except MessageError:
-                    recording.rejected += 1
-        recording.close(interrupted=stop.is_set or mission_interrupted)
+        recording.close(interrupted=stop.is_set or end.mission_interrupted)
         session.close()
         if recording.rejected:
             log("recorder", f"dropped {recording.rejected} malformed message(s)")
