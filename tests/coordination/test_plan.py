@@ -101,3 +101,11 @@ def test_dropped_agent_leaves_the_barrier_and_is_announced() -> None:
     g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 1) for v in coord.active})
     assert "leader" not in coord.active and g.dropped == ["leader"]
     assert any(c.follower == "f3" and c.leader == "f1" for c in g.commands)
+
+
+def test_a_shape_after_the_leader_is_lost_keeps_the_fallback_leader() -> None:
+    plan = MissionPlan(_mission("vehicles.f3.fallback_leader=f1"))
+    plan.on_vehicle_lost("leader", 50.0)
+    cmds = plan.due(1000, None)  # the column of t = 100 s
+    f3 = next(c for c in cmds if c.follower == "f3")
+    assert f3.leader == "f1" and f3.alpha_d == pytest.approx(math.pi)

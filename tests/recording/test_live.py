@@ -116,8 +116,15 @@ def test_a_client_receives_live_poses(tmp_path: Path) -> None:
     finally:
         client.close()
         writer.close()  # closes the sink too
-    with pytest.raises(OSError):
-        socket.create_connection(("127.0.0.1", sink.port), timeout=2).close()
+    # The server stops on its own thread: give it a moment, then the port must refuse connections.
+    deadline = time.monotonic() + 10.0
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", sink.port), timeout=2).close()
+        except OSError:
+            break
+        assert time.monotonic() < deadline, "the live server still accepts connections after close()"
+        time.sleep(0.1)
 
 
 def test_a_busy_port_is_a_clear_error() -> None:

@@ -91,7 +91,8 @@ class MissionPlan:
             active = [f.id for f in self.mission.followers if f.id not in self._lost]
             for fid, slot in zip(active, shape_slots(ip.shape, len(active), ip.spacing), strict=True):
                 h = self._holding[fid]
-                h.leader = fleet_leader
+                if fleet_leader not in self._lost:  # else keep the fallback leader they follow now
+                    h.leader = fleet_leader
                 h.l_d, h.alpha_d, h.depth_offset = slot.l_d, slot.alpha_d, slot.depth_offset
                 changed.append(fid)
         for fid, spec in ip.formations.items():

@@ -30,6 +30,8 @@ from auvform.processes.common import StopFlag, log, service_mission
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session, reliable_publisher
 
+# How long the service lingers after its last message before closing (see the agent's CLOSE_LINGER_S).
+CLOSE_LINGER_S = 0.5
 # Wall-clock time to wait for every agent and the recorder to come up.
 JOIN_TIMEOUT_S = 120.0
 
@@ -264,6 +266,8 @@ def main(args: argparse.Namespace) -> int:
         link.event(mission.timing.duration_s, "mission_end", "", f"{outcome}; stepping {stepping:.3f} s wall")
         if link.rejected:
             log("mission", f"dropped {link.rejected} malformed message(s)")
+        # Zenoh's close can overtake messages still queued: let the last event and grant go first.
+        time.sleep(CLOSE_LINGER_S)
     finally:
         link.close()
         session.close()

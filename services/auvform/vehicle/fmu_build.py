@@ -191,6 +191,7 @@ def _write_fmu(model: str, sources: dict[str, Path], description: Path, library:
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.external_attr = 0o644 << 16
                 archive.writestr(info, path.read_bytes())
+        os.chmod(tmp_name, 0o644)  # mkstemp makes it private; a shared cache must be readable by all
         os.replace(tmp_name, dest)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
