@@ -234,8 +234,10 @@ class FormationCommand:
 class Grant:
     """Lockstep: agents may advance through control ticks [tick_start, tick_end).
 
-    `frames_sent` gives, per sender address, how many frames it has sent in total before tick_start:
-    a receiver admits exactly those before starting the window (determinism). `commands` are the
+    `frames_sent` gives, per sender address, how many frames it had reported sent before tick_start.
+    When the schedule cannot tell receivers which frames to expect (see
+    auvform.comms.lookahead.schedule_predictable), a receiver admits exactly those before starting
+    the window (determinism); otherwise it counts them from the schedule itself. `commands` are the
     formation changes that take effect at tick_start. `stop` ends the run.
     """
 
