@@ -84,11 +84,18 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from auvform.config.loader import load_mission
+    from auvform.errors import ConfigError
 
+    failed = 0
     for path in args.missions:
-        mission = load_mission(path)
+        try:
+            mission = load_mission(path, args.overrides)
+        except ConfigError as exc:
+            print(f"auvsim validate: error: {exc}", file=sys.stderr)
+            failed += 1
+            continue
         print(f"{path}: ok ({len(mission.vehicles)} vehicles, {mission.timing.duration_s:g} s)")
-    return 0
+    return ConfigError.exit_code if failed else 0
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -161,8 +168,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_options(p)
     p.set_defaults(func=_cmd_run)
 
-    p = sub.add_parser("validate", help="check mission files and report every problem")
+    p = sub.add_parser("validate", help="check mission files (each file's problem, with its field)")
     p.add_argument("missions", type=Path, nargs="+")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.set_defaults(func=_cmd_validate)
 
     p = sub.add_parser("agent", help="run one AUV (for distributed deployment)")

@@ -1,0 +1,40 @@
+"""The `auvsim` command itself: help, validate, errors without tracebacks."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _auvsim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "auvform.cli", *args], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT)
+
+
+def test_help_lists_the_verbs() -> None:
+    res = _auvsim("--help")
+    assert res.returncode == 0
+    for verb in ("build-fmus", "run", "agent", "mission", "recorder", "router", "analyze", "sweep", "tune",
+                 "bench", "paper", "validate"):
+        assert verb in res.stdout
+
+
+def test_validate_checks_every_file_and_names_the_field(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((ROOT / "mission" / "formation_change.yaml").read_text().replace("l_d: 4,", "l_d: -4,", 1))
+    res = _auvsim("validate", str(bad), "mission/formation_change.yaml")
+    assert res.returncode == 2
+    assert "vehicles[f1].formation.l_d: must be > 0" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert "mission/formation_change.yaml: ok" in res.stdout
+
+
+def test_analyze_of_a_file_that_is_not_mcap_is_a_clear_error(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"this is not an mcap file")
+    res = _auvsim("analyze", str(junk))
+    assert res.returncode != 0
+    assert "junk.mcap" in res.stderr and "Traceback" not in res.stderr
