@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from auvform.errors import ConfigError
 from auvform.state import AutopilotCommand, Pose
@@ -137,6 +137,35 @@ class FollowerController(Protocol):
     def reset_leader(self) -> None: ...
 
     def step(self, own: Pose, t: float) -> ControlOutput: ...
+
+
+class LeaderTracking:
+    """What every follower controller does with its leader: feed received poses to its estimator,
+    hold a formation, and forget the samples when the leader changes.
+
+    Subclasses set `self.estimator` (a LeaderEstimator) and `self.formation` (FormationParams).
+    """
+
+    estimator: Any
+    formation: FormationParams
+
+    def observe_leader(self, sample: Pose) -> None:
+        """A leader pose received over the link (late, irregular or missing ones are fine)."""
+        self.estimator.observe(sample)
+
+    def set_formation(self, params: FormationParams) -> None:
+        """Hold a new slot from the next tick on."""
+        self.formation = params
+
+    def set_leader(self, formation: FormationParams | None = None) -> None:
+        """Switch to a new leader: forget its predecessor's samples (and optionally change the slot)."""
+        self.reset_leader()
+        if formation is not None:
+            self.formation = formation
+
+    def reset_leader(self) -> None:
+        """Forget all leader samples."""
+        self.estimator.reset()
 
 
 def clamp(value: float, lo: float, hi: float) -> float:

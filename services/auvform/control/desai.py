@@ -32,6 +32,7 @@ from auvform.control.base import (
     ControllerInternals,
     ControlOutput,
     FormationParams,
+    LeaderTracking,
     VehicleLimits,
     clamp,
 )
@@ -57,7 +58,7 @@ class DesaiGains:
                 raise ConfigError(name, f"must be a finite number >= 0 (got {value})")
 
 
-class DesaiController:
+class DesaiController(LeaderTracking):
     """l-psi follower controller with the same interface as LAlphaController.
 
     `d` is the distance (m) of the steered off-axis point ahead of the follower's centre; `dt` is the
@@ -79,23 +80,6 @@ class DesaiController:
         self._u_cmd = limits.u_cruise
         self._z_cmd: float | None = None
 
-    def observe_leader(self, sample: Pose) -> None:
-        """A leader pose received over the link."""
-        self.estimator.observe(sample)
-
-    def set_formation(self, params: FormationParams) -> None:
-        """Hold a new slot from the next tick on."""
-        self.formation = params
-
-    def set_leader(self, formation: FormationParams | None = None) -> None:
-        """Switch to a new leader: forget the samples (and optionally change the slot)."""
-        self.reset_leader()
-        if formation is not None:
-            self.formation = formation
-
-    def reset_leader(self) -> None:
-        """Forget all leader samples."""
-        self.estimator.reset()
 
     def step(self, own: Pose, t: float) -> ControlOutput:
         """One control tick at time t: the command and the internals."""

@@ -65,6 +65,7 @@ from auvform.control.base import (
     ControlOutput,
     FormationParams,
     Gains,
+    LeaderTracking,
     VehicleLimits,
     clamp,
 )
@@ -124,7 +125,7 @@ def rate_correction(psi_driven: float, psi_desired: float, kw: float, horizon: f
     return kw * wrap_angle(psi_desired - psi_driven) / horizon
 
 
-class LAlphaController:
+class LAlphaController(LeaderTracking):
     """The improved l-alpha follower controller; `step` is called once per control tick.
 
     `dt` is the nominal control period (the horizon must be at least one period). `memory` selects
@@ -151,23 +152,6 @@ class LAlphaController:
         self._r_cmd = 0.0
         self._z_cmd: float | None = None
 
-    def observe_leader(self, sample: Pose) -> None:
-        """A leader pose received over the link (late, irregular or missing ones are fine)."""
-        self.estimator.observe(sample)
-
-    def set_formation(self, params: FormationParams) -> None:
-        """Hold a new slot from the next tick on."""
-        self.formation = params
-
-    def set_leader(self, formation: FormationParams | None = None) -> None:
-        """Switch to a new leader: forget its predecessor's samples (and optionally change the slot)."""
-        self.reset_leader()
-        if formation is not None:
-            self.formation = formation
-
-    def reset_leader(self) -> None:
-        """Forget all leader samples."""
-        self.estimator.reset()
 
     def _remember_own(self, own: Pose) -> None:
         cur = self._cur
