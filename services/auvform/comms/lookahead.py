@@ -97,3 +97,31 @@ def sync_ticks(tick_start: int, tick_end: int, dt: float, tdma: TdmaSchedule | N
         if k >= tick_end:
             return out
         out.append(k)
+
+
+class SentCounter:
+    """`frames_sent_before` for one sender, cached between its transmissions (asked every tick)."""
+
+    def __init__(self, address: int, dt: float, tdma: TdmaSchedule | None) -> None:
+        self.address = address
+        self.dt = dt
+        self.tdma = tdma
+        self._count = 0
+        self._from = 0       # the cached count holds for ticks in [_from, _until]
+        self._until = -1
+
+    def before(self, tick: int) -> int:
+        """How many frames the sender has sent at ticks < `tick`."""
+        if self._from <= tick <= self._until:
+            return self._count
+        self._count = frames_sent_before(tick, self.address, self.dt, self.tdma)
+        self._from = tick
+        if self.tdma is None:
+            self._until = tick
+        elif self.tdma.tx_offset_s(self.address) is None:
+            self._until = 1 << 62
+        else:
+            # Unchanged up to and including its next transmission tick at or after `tick`.
+            self._until = tick_at_or_after(self.tdma.next_tx_time_after(self.address, (tick - 1) * self.dt),
+                                           self.dt)
+        return self._count

@@ -190,21 +190,31 @@ class Modem:
     # -- receiving -------------------------------------------------------------------------------
 
     def ingest(self, frame_bytes: bytes, now: float, own_x: float, own_y: float, own_z: float) -> None:
-        """Take a frame heard on the medium at time `now`, the receiver being at (own_x, own_y, own_z).
+        """Decode a frame heard on the medium and take it like `ingest_frame`.
 
-        Its arrival and delivery times and its link's random draws are fixed now, so the caller must
-        ingest in a deterministic order (sorted by sender, then seq). The receiver's position at
-        ingestion stands in for its position at arrival (it moves millimetres in the meantime).
-        Own echoes are ignored. Raises MessageError for a malformed frame or an unknown sender.
+        Raises MessageError for a malformed frame or an unknown sender (counted in the stats).
         """
         try:
             frame = AcousticFrame.decode(frame_bytes)
         except MessageError:
             self.stats.rejected_malformed += 1
             raise
+        self.ingest_frame(frame, now, own_x, own_y, own_z)
+
+    def ingest_frame(self, frame: AcousticFrame, now: float, own_x: float, own_y: float,
+                     own_z: float) -> float | None:
+        """Take a frame heard on the medium at time `now`, the receiver being at (own_x, own_y, own_z).
+
+        Its arrival and delivery times and its link's random draws are fixed now, so the caller must
+        ingest each sender's frames in seq order (draws come from one stream per link, so the order
+        across senders does not matter). The caller also picks the receiver's position: the agent
+        uses its position one tick after the frame was sent, whenever it ingests it. Returns the
+        delivery time (None for an own echo, which is ignored). Raises MessageError for an unknown
+        sender.
+        """
         sender = frame.sender
         if sender == self.address:
-            return
+            return None
         link = self._links.get(sender)
         if link is None:
             self.stats.rejected_malformed += 1
@@ -219,14 +229,16 @@ class Modem:
         loss = link.loss.draw()
         delivery = arrival + self._airtime
         heard = params.max_range is None or distance <= params.max_range
-        # Late: an earlier deliver_due call would already have resolved it (realtime transport lag).
-        late = delivery <= self._last_now + TIME_EPS_S and frame.t_tx < self._last_now - TIME_EPS_S
+        # Late: an earlier deliver_due call promised to know it (it was sent before that call's
+        # horizon) and would already have resolved it (realtime transport lag).
+        late = delivery <= self._last_now + TIME_EPS_S and frame.t_tx < self._horizon - TIME_EPS_S
         late_drop = late and self.late_bound_s is not None and now - delivery > self.late_bound_s
         if late and not late_drop:
             self.stats.late += 1
         self._pending.append(_Reception(frame, arrival, delivery, heard, loss, late_drop))
         if delivery < self._next_due:
             self._next_due = delivery
+        return delivery
 
     def deliver_due(self, now: float, heard_until: float | None = None) -> list[Delivery]:
         """Resolve every ingested frame due at `now`: delivery time <= now and sent before now.
@@ -306,6 +318,10 @@ class Modem:
         self._recent = [rec for rec in self._recent if rec.delivery > cutoff]
 
     # -- telemetry -------------------------------------------------------------------------------
+
+    def pending_from(self, sender: int) -> list[float]:
+        """Delivery times of the frames from `sender` ingested but not resolved yet."""
+        return [rec.delivery for rec in self._pending if rec.frame.sender == sender]
 
     @property
     def in_flight(self) -> int:

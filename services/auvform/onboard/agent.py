@@ -7,34 +7,51 @@ same class, which is what makes their results identical.
 
 Order of one control tick at time t_k (documented because results depend on it):
 1. read the vehicle's pose at t_k;
-2. the modem resolves frames due by t_k (sent strictly before t_k); frames from the current leader
-   go to the follower controller;
+2. hear what the tick needs (see below), then the modem resolves frames due by t_k (sent strictly
+   before t_k); frames from the current leader go to the follower controller;
 3. guidance (leader) or the formation controller (follower) computes the autopilot command;
 4. if the modem's TDMA slot (or, without TDMA, every tick) is due, it broadcasts the pose of t_k;
 5. the command is applied and the vehicle is stepped to t_k+1; the truth row for t_k is recorded.
+
+What a tick needs to hear (lockstep with a predictable schedule, `advance(..., medium)`): the
+controller consumes only its leader's frames, so at every tick the agent first takes every frame its
+leader sent before t_k. Other senders matter only for collisions with a leader frame, so only at a
+tick where a leader frame is due does it also take everyone else's frames sent before t_k. Frames
+of the others that are due at other ticks are resolved later, at the next such point or window
+start, with the same outcome and the same event times (the modem decides from reception intervals,
+not from when it is asked). So a leader never waits inside a window and a follower waits only for
+its leader, plus about once per TDMA cycle for the rest: agents run in parallel instead of meeting
+at every slot. A frame is ingested with the receiver's position one tick after it was sent, however
+late it is taken, so when a frame is taken changes nothing in the result.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol
 
 import numpy as np
 
-from auvform.comms.modem import Modem
+from auvform.comms.lookahead import SentCounter
+from auvform.comms.modem import Delivery, Modem
 from auvform.comms.tdma import TdmaSchedule
+from auvform.comms.timebase import tick_at_or_after
 from auvform.config.schema import Mission
 from auvform.messages import (
     CONTROLLER_DTYPE,
     TRUTH_DTYPE,
+    AcousticFrame,
     BatchKind,
     FormationCommand,
+    MessageError,
     WindowReport,
 )
 from auvform.onboard import factory
 from auvform.state import Pose
 
 REALTIME_LATE_BOUND_S = 2.0
+# How far back a realtime agent keeps its own positions (frames older than this use the oldest).
+REALTIME_TRACK_TICKS = 100
 
 
 class Vehicle(Protocol):
@@ -44,6 +61,46 @@ class Vehicle(Protocol):
     def step(self, dt: float) -> None: ...
     def state_tuple(self) -> tuple[float, ...]: ...
     def pose(self) -> Pose: ...
+
+
+class Medium(Protocol):
+    """Where an agent takes the frames other modems sent (the Zenoh link, or the in-process store)."""
+
+    def frames(self, address: int, start: int, stop: int) -> Sequence[bytes] | None:
+        """The frames `start` to `stop - 1` (in send order) of the modem `address`.
+
+        None if they are not all there yet and the caller should come back (in-process runs);
+        a transport that waits instead may return fewer when the sender is gone.
+        """
+        ...
+
+
+class _Track:
+    """The vehicle's own recent positions by control tick, for ingesting frames taken late."""
+
+    def __init__(self) -> None:
+        self._first = 0
+        self._rows: list[tuple[float, ...]] = []
+
+    def record(self, tick: int, state: tuple[float, ...]) -> None:
+        i = tick - self._first
+        if i == len(self._rows):
+            self._rows.append(state)
+        elif 0 <= i < len(self._rows):
+            self._rows[i] = state
+        else:  # a gap (never in normal stepping): start over from here
+            self._first, self._rows = tick, [state]
+
+    def at(self, tick: int) -> tuple[float, ...]:
+        """The state at `tick`, clamped to the ticks still held."""
+        i = min(max(tick - self._first, 0), len(self._rows) - 1)
+        return self._rows[i]
+
+    def forget_before(self, tick: int) -> None:
+        n = min(tick - self._first, len(self._rows) - 1)
+        if n > 0:
+            del self._rows[:n]
+            self._first += n
 
 
 def make_tdma(mission: Mission) -> TdmaSchedule | None:
@@ -85,6 +142,17 @@ class Agent:
             self.controller = factory.make_follower(mission, self.spec)
             self.leader_address = mission.address(self.spec.leader)
         self._last_pose = vehicle.pose()
+        self._track = _Track()
+        self._track.record(0, vehicle.state_tuple())
+        self._others = [mission.address(v) for v in mission.ids if v != vehicle_id]
+        self._counters = {a: SentCounter(a, self.dt, make_tdma(mission)) for a in self._others}
+        self._heard = dict.fromkeys(self._others, 0)  # frames taken so far, per sender
+        self._heard_all_tick = 0  # every frame sent before this tick has been taken
+        self._collisions_possible = self.modem.params.airtime_s > 0.0
+        self._leader_due: list[float] = []  # delivery times of leader frames taken, not yet resolved
+        # Reference mode for tests: take every sender's frames at every tick (the simple schedule the
+        # lazy one must reproduce).
+        self.hear_everything = False
 
     # -- inputs from the transport ---------------------------------------------------------------
 
@@ -99,38 +167,125 @@ class Agent:
             if address != self.leader_address:
                 self.leader_address = address
                 self.controller.reset_leader()
+                if self._collisions_possible:
+                    self._leader_due = self.modem.pending_from(address)
 
     def hear(self, frames: Iterable[bytes]) -> None:
-        """Frames heard on the medium since the last call, in a deterministic order (sender, seq).
+        """Frames heard on the medium since the last call, each sender's in seq order.
 
         Malformed frames are counted in `rejected_frames` and dropped.
         """
-        from auvform.messages import MessageError
-
-        p = self._last_pose
-        now = self.tick * self.dt
         for data in frames:
-            try:
-                self.modem.ingest(data, now, p.x, p.y, p.z)
-            except MessageError:
-                self.rejected_frames += 1
+            self._ingest(data)
+        self._track.forget_before(self.tick - REALTIME_TRACK_TICKS)
+
+    def _ingest(self, data: bytes) -> AcousticFrame | None:
+        try:
+            frame = AcousticFrame.decode(data)
+        except MessageError:
+            self.modem.stats.rejected_malformed += 1
+            self.rejected_frames += 1
+            return None
+        # The receiver's position one tick after the frame was sent: what it was when lockstep took
+        # frames eagerly, and the same whenever the frame is actually taken.
+        pos = self._track.at(min(round(frame.t_tx / self.dt) + 1, self.tick))
+        try:
+            delivery = self.modem.ingest_frame(frame, self.tick * self.dt, pos[0], pos[1], pos[2])
+        except MessageError:
+            self.rejected_frames += 1
+            return None
+        if delivery is not None and frame.sender == self.leader_address and self._collisions_possible:
+            self._leader_due.append(delivery)
+        return frame
+
+    def catch_up(self, frames_sent: dict[int, int], medium: Medium) -> bool:
+        """At a window start: take every frame the senders have sent so far (`frames_sent` by address).
+
+        False if the medium does not hold them all yet (in-process: cannot happen at a window start).
+        """
+        for address in self._others:
+            want = frames_sent.get(address, 0)
+            have = self._heard[address]
+            if want > have and not self._take(address, have, want, medium):
+                return False
+        self._heard_all_tick = max(self._heard_all_tick, self.tick)
+        self._track.forget_before(self._heard_all_tick)
+        return True
+
+    def finish(self, frames_sent: dict[int, int], medium: Medium) -> None:
+        """At the end of the run: take the frames still unheard and resolve those due by the last tick,
+        as taking every frame at every tick would have (their events belong in the log)."""
+        if self.tick > 0 and self.catch_up(frames_sent, medium):
+            self.modem.deliver_due((self.tick - 1) * self.dt)
+
+    def _take(self, address: int, have: int, want: int, medium: Medium) -> bool:
+        frames = medium.frames(address, have, want)
+        if frames is None:
+            return False
+        for data in frames:
+            self._ingest(data)
+        self._heard[address] = have + len(frames)
+        return True
+
+    def _hear_for_tick(self, k: int, medium: Medium) -> bool:
+        """Take what tick `k` needs (see the module docstring); False if the medium must be asked again."""
+        heard = self._heard
+        counters = self._counters
+        if self.hear_everything:
+            for address in self._others:
+                want = counters[address].before(k)
+                if heard[address] < want and not self._take(address, heard[address], want, medium):
+                    return False
+            self._heard_all_tick = k
+            return True
+        leader = self.leader_address
+        if leader >= 0:
+            want = counters[leader].before(k)
+            if heard[leader] < want and not self._take(leader, heard[leader], want, medium):
+                return False
+        if self._leader_due and self._heard_all_tick < k and min(self._leader_due) <= k * self.dt + 1e-9:
+            for address in self._others:
+                want = counters[address].before(k)
+                if heard[address] < want and not self._take(address, heard[address], want, medium):
+                    return False
+            self._heard_all_tick = k
+        return True
 
     # -- stepping ----------------------------------------------------------------------------------
 
-    def advance(self, tick_end: int, send: Callable[[bytes], None]) -> None:
-        """Run control ticks from the current tick up to (not including) `tick_end`."""
+    def advance(self, tick_end: int, send: Callable[[bytes], None], medium: Medium | None = None) -> bool:
+        """Run control ticks from the current tick up to (not including) `tick_end`.
+
+        Without `medium`, the caller has already handed over (`hear`) every frame the window needs
+        (lookahead-bounded windows, realtime). With it, each tick takes what it needs from the medium
+        (module docstring); if the medium says to come back, stepping stops before that tick and
+        False is returned. True once `tick_end` is reached.
+        """
         dt = self.dt
         vehicle = self.vehicle
         modem = self.modem
         controller = self.controller
         truth = self._truth
         rows = self._controller_rows
+        track = self._track
         for k in range(self.tick, tick_end):
             t = k * dt
             st = vehicle.state_tuple()  # x y z phi theta psi u v w p q r rudder stern rpm
+            track.record(k, st)
+            if medium is None:
+                deliveries = modem.deliver_due(t)
+            else:
+                self.tick = k
+                if not self._hear_for_tick(k, medium):
+                    self._last_pose = vehicle.pose()
+                    return False
+                deliveries = modem.deliver_due(t, self._heard_all_tick * dt)
+                if self._leader_due:
+                    self._leader_due = [d for d in self._leader_due if d > t + 1e-9]
             pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4])
-            for delivery in modem.deliver_due(t):
-                if controller is not None and delivery.frame.sender == self.leader_address:
+            for delivery in deliveries:
+                if (controller is not None and delivery.frame.sender == self.leader_address
+                        and (medium is None or self._resolution_tick(delivery) == k)):
                     controller.observe_leader(delivery.frame.pose())
             if controller is not None:
                 out = controller.step(pose, t)
@@ -146,6 +301,15 @@ class Agent:
             vehicle.step(dt)
         self.tick = max(self.tick, tick_end)
         self._last_pose = vehicle.pose()
+        track.record(self.tick, vehicle.state_tuple())
+        return True
+
+    def _resolution_tick(self, delivery: Delivery) -> int:
+        """The tick at which taking every frame at every tick resolves `delivery`: the first one it
+        is due at and was sent before. A frame of a sender that was not the leader then, resolved
+        lazily after a leader change, must not reach the controller."""
+        sent = round(delivery.frame.t_tx / self.dt)
+        return max(tick_at_or_after(delivery.t_delivery, self.dt), sent + 1)
 
     def report(self, window: int) -> WindowReport:
         """This agent's end-of-window report for the lockstep coordinator."""

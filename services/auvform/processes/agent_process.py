@@ -17,8 +17,7 @@ from collections import defaultdict
 
 import zenoh
 
-from auvform.comms.lookahead import frames_sent_before, schedule_predictable, sync_ticks
-from auvform.comms.tdma import TdmaSchedule
+from auvform.comms.lookahead import schedule_predictable
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.messages import (
@@ -59,7 +58,7 @@ class AgentLink:
         self._lock = threading.Lock()
         self._frames_arrived = threading.Condition(self._lock)
         self._frames: dict[int, list[bytes]] = defaultdict(list)
-        self._admitted: dict[int, int] = defaultdict(int)
+        self._admitted: dict[int, int] = defaultdict(int)  # realtime: frames taken so far
         self.grants: queue.Queue[bytes] = queue.Queue()
         self.commands: queue.Queue[FormationCommand] = queue.Queue()
         self._addresses = {vid: mission.address(vid) for vid in mission.ids}
@@ -123,51 +122,24 @@ class AgentLink:
             self._dead.add(address)
             self._frames_arrived.notify_all()
 
-    def admit_scheduled(self, tick: int, tdma: TdmaSchedule | None) -> list[bytes]:
-        """Every frame the schedule says was sent before `tick`, in (sender, seq) order.
+    def frames(self, address: int, start: int, stop: int) -> list[bytes]:
+        """Frames `start` to `stop - 1` of `address` (the agent's Medium), waiting for those on their way.
 
-        Waits for frames still on their way (their senders may be behind): this wait is how agents
-        keep the channel's lookahead inside a long window. A dead sender is not waited for.
+        The sender may be behind: this wait is how agents keep the channel's lookahead inside a long
+        window. A dead sender is not waited for, nor one silent for FRAME_WAIT_S (warned about).
         """
-        out: list[bytes] = []
-        dt = self.agent.dt
-        deadline = time.monotonic() + FRAME_WAIT_S
         with self._lock:
-            for address in range(len(self.mission.vehicles)):
-                if address == self.agent.address:
-                    continue
-                want = frames_sent_before(tick, address, dt, tdma)
-                have = self._frames[address]
-                while len(have) < want and address not in self._dead and time.monotonic() < deadline:
-                    self._frames_arrived.wait(timeout=0.05)
-                start = self._admitted[address]
-                stop = min(want, len(have))
-                if stop < want and address not in self._dead:
-                    log(self.agent.id, f"warning: {want - stop} frame(s) of address {address} never arrived")
-                out.extend(have[start:stop])
-                self._admitted[address] = max(start, stop)
-        return out
-
-    def admit(self, frames_sent: dict[str, int]) -> list[bytes]:
-        """The frames a lockstep grant says were sent, in (sender, seq) order; waits for stragglers."""
-        out: list[bytes] = []
-        deadline = time.monotonic() + FRAME_WAIT_S
-        with self._lock:
-            for key in sorted(frames_sent, key=int):
-                address = int(key)
-                if address == self.agent.address:
-                    continue
-                want = frames_sent[key]
-                while len(self._frames[address]) < want and time.monotonic() < deadline:
-                    self._frames_arrived.wait(timeout=0.05)
-                have = self._frames[address]
-                start = self._admitted[address]
-                stop = min(want, len(have))
-                if stop < want:
-                    log(self.agent.id, f"warning: {want - stop} frame(s) of address {address} never arrived")
-                out.extend(have[start:stop])
-                self._admitted[address] = max(start, stop)
-        return out
+            have = self._frames[address]
+            if len(have) < stop and address not in self._dead:
+                deadline = time.monotonic() + FRAME_WAIT_S
+                while len(have) < stop and address not in self._dead:
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0.0:
+                        log(self.agent.id, f"warning: {stop - len(have)} frame(s) of address {address} "
+                                           "never arrived")
+                        break
+                    self._frames_arrived.wait(timeout=min(remaining, 0.05))
+            return have[start:min(stop, len(have))]
 
     def take_arrived(self) -> list[bytes]:
         """Realtime: every frame that arrived since the last call, in (sender, arrival) order."""
@@ -210,12 +182,15 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
     """Advance window by window as the coordinator grants them."""
     agent = link.agent
     batch = agent.mission.timing.telemetry_batch_ticks
-    tdma = make_tdma(agent.mission)
-    frame_sync = schedule_predictable(agent.mission.channel, tdma, agent.dt)
+    frame_sync = schedule_predictable(agent.mission.channel, make_tdma(agent.mission), agent.dt)
     expected = 0
     while not stop.is_set:
         grant = _next_grant(link, stop)
-        if grant is None or grant.stop:
+        if grant is None:
+            break
+        sent = {int(address): n for address, n in grant.frames_sent.items()}
+        if grant.stop:
+            agent.finish(sent, link)
             break
         if grant.window < expected:  # a duplicate or stale grant
             continue
@@ -226,14 +201,8 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
             agent.apply(cmd)
         for vid in grant.dropped:
             link.mark_dead(agent.mission.address(vid))
-        if frame_sync:
-            # Keep the lookahead inside the window: at each of its ends, hear what was sent before.
-            for tick in (grant.tick_start, *sync_ticks(grant.tick_start, grant.tick_end, agent.dt, tdma)):
-                agent.advance(tick, link.pub_medium.put)
-                agent.hear(link.admit_scheduled(tick, tdma))
-        else:
-            agent.hear(link.admit(grant.frames_sent))
-        agent.advance(grant.tick_end, link.pub_medium.put)
+        agent.catch_up(sent, link)
+        agent.advance(grant.tick_end, link.pub_medium.put, link if frame_sync else None)
         if agent.pending_telemetry() >= batch:
             link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(grant.window)))
@@ -289,16 +258,18 @@ def main(args: argparse.Namespace) -> int:
     try:
         agent = Agent(mission, spec.id, vehicle)
         link = AgentLink(session, keys, mission, agent)
+        cpu_started = time.process_time()
         if mission.timing.mode == "realtime":
             run_realtime(link, stop, mission.timing.rtf)
         else:
             run_lockstep(link, stop)
+        stepping_cpu = time.process_time() - cpu_started
         link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
         time.sleep(CLOSE_LINGER_S)
         if os.environ.get("AUVSIM_REPORT_RSS"):
             peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-            log(spec.id, f"peak RSS {peak_mb:.1f} MB")
+            log(spec.id, f"peak RSS {peak_mb:.1f} MB; stepping CPU {stepping_cpu:.2f} s")
         if link.rejected or agent.rejected_frames:
             log(spec.id, f"dropped {link.rejected + agent.rejected_frames} malformed message(s)")
     finally:

@@ -7,22 +7,65 @@ recorded content is identical to a `zenoh` run with the same mission and seed.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from auvform.comms.lookahead import sync_ticks
 from auvform.config.schema import Mission
 from auvform.coordination.lockstep import LockstepCoordinator
 from auvform.messages import MissionEvent
 from auvform.onboard import factory
-from auvform.onboard.agent import Agent, make_tdma
+from auvform.onboard.agent import Agent
 from auvform.recording.run_recording import RunRecording
+
+
+class FrameStore:
+    """The medium of an in-process run: every frame sent so far, per sender address, in send order."""
+
+    def __init__(self, n_addresses: int) -> None:
+        self.sent: list[list[bytes]] = [[] for _ in range(n_addresses)]
+
+    def sender(self, address: int) -> Callable[[bytes], None]:
+        """The `send` callback of the agent with modem `address`."""
+        return self.sent[address].append
+
+    def frames(self, address: int, start: int, stop: int) -> Sequence[bytes] | None:
+        have = self.sent[address]
+        return have[start:stop] if len(have) >= stop else None
+
+    def counts(self) -> dict[int, int]:
+        return {address: len(frames) for address, frames in enumerate(self.sent)}
+
+
+def step_window(agents: list[Agent], store: FrameStore, tick_end: int, frame_sync: bool) -> None:
+    """Advance every agent to `tick_end`, each running until it needs a frame not sent yet.
+
+    Whoever is blocked waits for someone behind it, who is never blocked on it in turn (an agent at
+    tick k only needs frames sent before k), so every round moves someone on.
+    """
+    medium = store if frame_sync else None
+    waiting = list(agents)
+    while waiting:
+        moved = False
+        still = []
+        for a in waiting:
+            tick = a.tick
+            done = a.advance(tick_end, store.sender(a.address), medium)
+            moved = moved or done or a.tick > tick
+            if not done:
+                still.append(a)
+        if not moved:
+            raise RuntimeError(f"in-process lockstep made no progress towards tick {tick_end}")
+        waiting = still
 
 
 def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = None,
                overrides: tuple[str, ...] = (), progress: Callable[[float], None] | None = None,
-               stop: Callable[[], bool] | None = None) -> None:
-    """Run a whole mission in this process and write its MCAP log to `out_path`."""
+               stop: Callable[[], bool] | None = None, hear_everything: bool = False) -> None:
+    """Run a whole mission in this process and write its MCAP log to `out_path`.
+
+    `hear_everything` makes every agent take every frame at every tick, the simple schedule that
+    the lazy one (`auvform.onboard.agent`) must reproduce: for tests.
+    """
     from auvform.vehicle import FmuVehicle, fmu_path
 
     vehicles = []
@@ -34,13 +77,12 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
             vehicle = FmuVehicle(fmu_path(spec.model), factory.fmu_parameters(spec), instance_name=spec.id)
             vehicles.append(vehicle)
             agents.append(Agent(mission, spec.id, vehicle))
+            agents[-1].hear_everything = hear_everything
         for a in agents:
             recording.add_event(MissionEvent(t=0.0, kind="joined", vehicle=a.id))
         coord = LockstepCoordinator(mission)
         batch = mission.timing.telemetry_batch_ticks
-        dt = mission.timing.control_dt_s
-        tdma = make_tdma(mission)
-        heard: list[tuple[int, bytes]] = []
+        store = FrameStore(len(mission.vehicles))
         grant = coord.first_grant()
         while not grant.stop:
             if stop is not None and stop():
@@ -53,20 +95,10 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
                                                      detail=cmd.label))
                 for a in agents:
                     a.apply(cmd)
-            # Inside the window, the lookahead's own ends (as the Zenoh agents keep them, frame by frame).
-            inner = sync_ticks(grant.tick_start, grant.tick_end, dt, tdma) if coord.frame_sync else []
-            for end in (*inner, grant.tick_end):
-                # Frames sent so far, in (sender, seq) order: the sort is stable.
-                heard.sort(key=lambda item: item[0])
-                frames = [data for _, data in heard]
-                heard = []
-                for a in agents:
-                    a.hear(frames)
-                for a in agents:
-                    def send(data: bytes, address: int = a.address, sink: list = heard) -> None:
-                        sink.append((address, data))
-
-                    a.advance(end, send)
+            counts = store.counts()
+            for a in agents:
+                a.catch_up(counts, store)
+            step_window(agents, store, grant.tick_end, coord.frame_sync)
             for a in agents:
                 if a.pending_telemetry() >= batch:
                     for kind, rows in a.take_telemetry():
@@ -74,6 +106,10 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
             if progress is not None:
                 progress(grant.tick_end * mission.timing.control_dt_s)
             grant = coord.next_grant(grant, {a.id: a.report(grant.window) for a in agents})
+        if grant.stop:
+            counts = store.counts()
+            for a in agents:
+                a.finish(counts, store)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM (see the launcher): keep what was simulated
         interrupted = True
         raise
