@@ -54,8 +54,8 @@ def test_fallback_leader_on_loss() -> None:
     assert [(c.follower, c.leader) for c in cmds] == [("f3", "f1")]
 
 
-def _report(vid: str, window: int, tick: int, sent: int) -> WindowReport:
-    return WindowReport(window=window, vehicle=vid, tick=tick, frames_sent=sent, x=0, y=0, z=0, psi=0)
+def _report(vid: str, window: int, tick: int, sent: int, x: float = 0.0) -> WindowReport:
+    return WindowReport(window=window, vehicle=vid, tick=tick, frames_sent=sent, x=x, y=0, z=0, psi=0)
 
 
 def test_windows_are_cut_at_triggers_and_capped() -> None:
@@ -109,3 +109,30 @@ def test_a_shape_after_the_leader_is_lost_keeps_the_fallback_leader() -> None:
     cmds = plan.due(1000, None)  # the column of t = 100 s
     f3 = next(c for c in cmds if c.follower == "f3")
     assert f3.leader == "f1" and f3.alpha_d == pytest.approx(math.pi)
+
+
+def test_with_frame_sync_agents_may_run_a_window_apart() -> None:
+    coord = LockstepCoordinator(_mission())
+    g0 = coord.first_grant()
+    assert coord.reports_needed(g0) == {}  # window 1 needs no report: agents run a window apart
+    g1 = coord.next_grant(g0, {})
+    assert coord.reports_needed(g1) == {v: 0 for v in coord.active}  # everyone's window 0
+    while g1.tick_end < coord.n_ticks:
+        g1 = coord.next_grant(g1, {})
+    assert coord.reports_needed(g1) == {v: g1.window for v in coord.active}  # the end waits for all
+
+
+def test_a_pending_place_trigger_waits_for_the_leaders_report_of_the_window() -> None:
+    coord = LockstepCoordinator(_mission("inflection_points.0.at={x: 30, y: 0, radius: 2}"))
+    g = coord.first_grant()
+    assert coord.reports_needed(g) == {"leader": 0}
+    g = coord.next_grant(g, {"leader": _report("leader", 0, g.tick_end, 0, x=30.5)})
+    assert [c.label for c in g.commands] == ["column"] * 3  # fired on the leader's position
+    g = coord.next_grant(g, {})
+    assert coord.reports_needed(g) == {v: g.window - 1 for v in coord.active}  # none pending now
+
+
+def test_without_frame_sync_every_window_is_a_barrier() -> None:
+    coord = LockstepCoordinator(_mission("channel.bit_rate=1000", "channel.sound_speed=1500"))
+    g = coord.first_grant()
+    assert coord.reports_needed(g) == {v: 0 for v in coord.active}

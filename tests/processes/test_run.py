@@ -55,8 +55,10 @@ def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(
     missions_dir: Path, tmp_path: Path, auvsim, processes_with
 ) -> None:
     mission = _copy_mission(missions_dir, tmp_path, "formation_change_acoustic.yaml")
+    # The second change fires on the leader's position (about x = 45 m at t = 30 s): with agents
+    # running a window apart, it must still fire at the same window in both transports.
     args = ["--set", "timing.duration_s=40", "--set", "inflection_points.0.at.t=15",
-            "--set", "inflection_points.1.at.t=30"]
+            "--set", "inflection_points.1.at={x: 45, y: 0, radius: 3}"]
     a = auvsim("run", str(mission), "--out", str(tmp_path / "a"), *args)
     b = auvsim("run", str(mission), "--out", str(tmp_path / "b"), *args)
     c = auvsim("run", str(mission), "--out", str(tmp_path / "c"), "--transport", "inproc", *args)
@@ -67,8 +69,9 @@ def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(
     assert pa == pb
     assert pa == pc
     # The acoustic run really used the modem: some frames delivered and some dropped or delayed.
-    modem = load_run(tmp_path / "a" / "run.mcap").modem
-    assert len(modem) > 0
+    run = load_run(tmp_path / "a" / "run.mcap")
+    assert len(run.modem) > 0
+    assert [c.t for c in run.formation_commands if c.label == "line abreast"][0] == pytest.approx(30, abs=3)
 
 
 def test_a_different_seed_changes_the_acoustic_run(

@@ -63,12 +63,30 @@ class LockstepCoordinator:
         return Grant(window=self.window, tick_start=self.tick, tick_end=self._window_end(self.tick),
                      frames_sent=dict(self.frames_sent), commands=[*extra, *commands], dropped=dropped)
 
+    def reports_needed(self, grant: Grant) -> dict[str, int]:
+        """What the grant after `grant` waits for: the window each active agent must have reported.
+
+        With frame sync agents keep the channel's lookahead among themselves, so the coordinator
+        lets them run up to a window apart: it needs everyone's report of the window before `grant`
+        (an agent begins a window by taking the frames sent before the previous one began, which
+        are then all out), and the leader's report of `grant` itself while a place trigger is
+        pending (it fires on the leader's position at the window's end). Without frame sync, and
+        before the run's end, it needs everyone's report of `grant`.
+        """
+        full = not self.frame_sync or grant.tick_end >= self.n_ticks
+        need = {vid: grant.window if full else grant.window - 1 for vid in self.active}
+        leader = self.mission.leader.id
+        if leader in need and self.plan.place_triggers_pending:
+            need[leader] = grant.window
+        return {vid: w for vid, w in need.items() if w >= 0}
+
     def first_grant(self) -> Grant:
         """Window 0, carrying every follower's initial formation."""
         return self._grant(self.plan.initial_commands() + self.plan.due(0, None))
 
     def next_grant(self, previous: Grant, reports: Mapping[str, WindowReport]) -> Grant:
-        """The window after `previous`, given the reports of the agents still active."""
+        """The window after `previous`, given the reports of `previous` that `reports_needed` asked
+        for (others may be there too; with frame sync their counts of frames sent are not used)."""
         for vid, rep in reports.items():
             self.frames_sent[str(self.mission.address(vid))] = rep.frames_sent
             if vid == self.mission.leader.id:

@@ -51,6 +51,11 @@ class MissionPlan:
         later = [k for k in ticks if k > after_tick]
         return min(later) if later else None
 
+    @property
+    def place_triggers_pending(self) -> bool:
+        """Whether an inflection point still waits for the leader to reach a place."""
+        return any(ip.at.t is None for _, ip in self._pending)
+
     def due(self, tick: int, leader_xy: tuple[float, float] | None) -> list[FormationCommand]:
         """Commands of the inflection points that fire at `tick` (time reached, or the leader's last
         known position within the trigger radius of its point)."""

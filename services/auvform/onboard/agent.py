@@ -27,12 +27,12 @@ late it is taken, so when a frame is taken changes nothing in the result.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Protocol
 
 import numpy as np
 
-from auvform.comms.lookahead import SentCounter
+from auvform.comms.lookahead import SentCounter, frames_sent_before, schedule_predictable
 from auvform.comms.modem import Delivery, Modem
 from auvform.comms.tdma import TdmaSchedule
 from auvform.comms.timebase import tick_at_or_after
@@ -145,7 +145,12 @@ class Agent:
         self._track = _Track()
         self._track.record(0, vehicle.state_tuple())
         self._others = [mission.address(v) for v in mission.ids if v != vehicle_id]
-        self._counters = {a: SentCounter(a, self.dt, make_tdma(mission)) for a in self._others}
+        self._tdma = make_tdma(mission)
+        # Whether the schedule tells which frames each sender has sent by when (lookahead module):
+        # then ticks take frames as they need them, else the coordinator's windows bound the lookahead.
+        self.frame_sync = schedule_predictable(mission.channel, self._tdma, self.dt)
+        self._window_start = 0
+        self._counters = {a: SentCounter(a, self.dt, self._tdma) for a in self._others}
         self._heard = dict.fromkeys(self._others, 0)  # frames taken so far, per sender
         self._heard_all_tick = 0  # every frame sent before this tick has been taken
         self._collisions_possible = self.modem.params.airtime_s > 0.0
@@ -198,25 +203,40 @@ class Agent:
             self._leader_due.append(delivery)
         return frame
 
-    def catch_up(self, frames_sent: dict[int, int], medium: Medium) -> bool:
-        """At a window start: take every frame the senders have sent so far (`frames_sent` by address).
+    def begin_window(self, tick_start: int, frames_sent: Mapping[int, int], medium: Medium) -> bool:
+        """At the start of a lockstep window: take the frames that must be in by now.
 
-        False if the medium does not hold them all yet (in-process: cannot happen at a window start).
+        With a predictable schedule, every frame sent before the previous window's start (what the
+        schedule says; agents may run up to a window apart, see `coordination.lockstep`); otherwise
+        every frame the senders had sent by this window's start (`frames_sent`, by address, from the
+        coordinator). False if the medium does not hold them all yet (cannot happen in-process).
         """
+        if self.frame_sync:
+            target, self._window_start = self._window_start, tick_start
+            counts = {a: frames_sent_before(target, a, self.dt, self._tdma) for a in self._others}
+            return self._catch_up(counts, target, medium)
+        return self._catch_up(frames_sent, tick_start, medium)
+
+    def finish(self, frames_sent: Mapping[int, int], medium: Medium) -> None:
+        """At the end of the run: take the frames still unheard and resolve those due by the last tick,
+        as taking every frame at every tick would have (their events belong in the log)."""
+        if self.tick == 0:
+            return
+        if self.frame_sync:
+            frames_sent = {a: frames_sent_before(self.tick, a, self.dt, self._tdma) for a in self._others}
+        if self._catch_up(frames_sent, self.tick, medium):
+            self.modem.deliver_due((self.tick - 1) * self.dt)
+
+    def _catch_up(self, frames_sent: Mapping[int, int], tick: int, medium: Medium) -> bool:
+        """Take every frame counted in `frames_sent`, which are all the frames sent before `tick`."""
         for address in self._others:
             want = frames_sent.get(address, 0)
             have = self._heard[address]
             if want > have and not self._take(address, have, want, medium):
                 return False
-        self._heard_all_tick = max(self._heard_all_tick, self.tick)
+        self._heard_all_tick = max(self._heard_all_tick, tick)
         self._track.forget_before(self._heard_all_tick)
         return True
-
-    def finish(self, frames_sent: dict[int, int], medium: Medium) -> None:
-        """At the end of the run: take the frames still unheard and resolve those due by the last tick,
-        as taking every frame at every tick would have (their events belong in the log)."""
-        if self.tick > 0 and self.catch_up(frames_sent, medium):
-            self.modem.deliver_due((self.tick - 1) * self.dt)
 
     def _take(self, address: int, have: int, want: int, medium: Medium) -> bool:
         frames = medium.frames(address, have, want)

@@ -13,11 +13,10 @@ import queue
 import resource
 import threading
 import time
-from collections import defaultdict
+from collections.abc import Callable
 
 import zenoh
 
-from auvform.comms.lookahead import schedule_predictable
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.messages import (
@@ -32,7 +31,7 @@ from auvform.messages import (
     encode_json,
 )
 from auvform.onboard import factory
-from auvform.onboard.agent import Agent, make_tdma
+from auvform.onboard.agent import Agent
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session, reliable_publisher
@@ -48,7 +47,14 @@ CLOSE_LINGER_S = 0.5
 
 
 class AgentLink:
-    """The agent's Zenoh side: medium, grants, formation commands, telemetry, reports, liveliness."""
+    """The agent's Zenoh side: medium, grants, formation commands, telemetry, reports, liveliness.
+
+    Frames are received by one subscriber per other vehicle whose callback only stores the bytes
+    (callbacks run on Zenoh's threads and must take the GIL: with 16 vehicles each agent hears
+    thousands of frames). They are checked on the agent's own thread when it takes them, in
+    arrival order, so a malformed payload on a vehicle's key is dropped without shifting the count
+    of that vehicle's frames.
+    """
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, mission: Mission, agent: Agent) -> None:
         self.keys = keys
@@ -57,8 +63,12 @@ class AgentLink:
         self.rejected = 0
         self._lock = threading.Lock()
         self._frames_arrived = threading.Condition(self._lock)
-        self._frames: dict[int, list[bytes]] = defaultdict(list)
-        self._admitted: dict[int, int] = defaultdict(int)  # realtime: frames taken so far
+        self._others = {mission.address(vid): vid for vid in mission.ids if vid != agent.id}
+        self._arrived: dict[int, list[bytes]] = {a: [] for a in self._others}  # appended by callbacks
+        self._checked = dict.fromkeys(self._others, 0)  # arrivals checked so far
+        self._frames: dict[int, list[bytes]] = {a: [] for a in self._others}  # the valid ones
+        self._waiting_for = -1  # the address whose frames the agent's thread is waiting for
+        self._taken = dict.fromkeys(self._others, 0)  # realtime: frames taken so far
         self.grants: queue.Queue[bytes] = queue.Queue()
         self.commands: queue.Queue[FormationCommand] = queue.Queue()
         self._addresses = {vid: mission.address(vid) for vid in mission.ids}
@@ -66,8 +76,9 @@ class AgentLink:
         self.pub_medium = reliable_publisher(session, keys.medium(agent.id), express=True)
         self.pub_telemetry = reliable_publisher(session, keys.telemetry(agent.id))
         self.pub_report = reliable_publisher(session, keys.report(agent.id), express=True)
-        self._subs = [
-            session.declare_subscriber(keys.medium_all(), self._on_frame),
+        self._subs = [session.declare_subscriber(keys.medium(vid), self._frame_callback(address))
+                      for address, vid in self._others.items()]
+        self._subs += [
             session.declare_subscriber(keys.grant(), lambda s: self.grants.put(s.payload.to_bytes())),
             session.declare_subscriber(keys.formation(agent.id), self._on_command),
             session.declare_subscriber(keys.start(), self._on_start),
@@ -77,25 +88,33 @@ class AgentLink:
                                                                    history=True))
         self.token = session.liveliness().declare_token(keys.alive("agent", agent.id))
 
-    def _on_frame(self, sample: zenoh.Sample) -> None:
-        sender_id = RunKeys.last_segment(str(sample.key_expr))
-        data = sample.payload.to_bytes()
-        address = self._addresses.get(sender_id)
-        if address is None or address == self.agent.address:
-            if address is None:
+    def _frame_callback(self, address: int) -> Callable[[zenoh.Sample], None]:
+        arrived = self._arrived[address]
+
+        def on_frame(sample: zenoh.Sample) -> None:
+            arrived.append(sample.payload.to_bytes())
+            if self._waiting_for == address:
+                with self._lock:
+                    self._frames_arrived.notify()
+
+        return on_frame
+
+    def _check_arrivals(self, address: int) -> list[bytes]:
+        """Move the new arrivals of `address` that are well-formed frames of it to its frames."""
+        arrived, frames = self._arrived[address], self._frames[address]
+        n = len(arrived)
+        for data in arrived[self._checked[address]:n]:
+            try:
+                frame = AcousticFrame.decode(data)
+            except MessageError:
                 self.rejected += 1
-            return
-        try:
-            frame = AcousticFrame.decode(data)
-        except MessageError:
-            self.rejected += 1
-            return
-        if frame.sender != address:  # a frame must come from the modem whose key it is on
-            self.rejected += 1
-            return
-        with self._lock:
-            self._frames[address].append(data)
-            self._frames_arrived.notify_all()
+                continue
+            if frame.sender != address:  # a frame must come from the modem whose key it is on
+                self.rejected += 1
+                continue
+            frames.append(data)
+        self._checked[address] = n
+        return frames
 
     def _on_command(self, sample: zenoh.Sample) -> None:
         try:
@@ -128,27 +147,31 @@ class AgentLink:
         The sender may be behind: this wait is how agents keep the channel's lookahead inside a long
         window. A dead sender is not waited for, nor one silent for FRAME_WAIT_S (warned about).
         """
-        with self._lock:
-            have = self._frames[address]
-            if len(have) < stop and address not in self._dead:
-                deadline = time.monotonic() + FRAME_WAIT_S
-                while len(have) < stop and address not in self._dead:
-                    remaining = deadline - time.monotonic()
-                    if remaining <= 0.0:
-                        log(self.agent.id, f"warning: {stop - len(have)} frame(s) of address {address} "
-                                           "never arrived")
-                        break
-                    self._frames_arrived.wait(timeout=min(remaining, 0.05))
-            return have[start:min(stop, len(have))]
+        frames = self._check_arrivals(address)
+        if len(frames) < stop and address not in self._dead:
+            deadline = time.monotonic() + FRAME_WAIT_S
+            with self._lock:
+                self._waiting_for = address
+                try:
+                    while len(self._check_arrivals(address)) < stop and address not in self._dead:
+                        remaining = deadline - time.monotonic()
+                        if remaining <= 0.0:
+                            log(self.agent.id, f"warning: {stop - len(frames)} frame(s) of address "
+                                               f"{address} never arrived")
+                            break
+                        if len(self._arrived[address]) == self._checked[address]:
+                            self._frames_arrived.wait(timeout=min(remaining, 0.05))
+                finally:
+                    self._waiting_for = -1
+        return frames[start:min(stop, len(frames))]
 
     def take_arrived(self) -> list[bytes]:
         """Realtime: every frame that arrived since the last call, in (sender, arrival) order."""
         out: list[bytes] = []
-        with self._lock:
-            for address in sorted(self._frames):
-                have = self._frames[address]
-                out.extend(have[self._admitted[address]:])
-                self._admitted[address] = len(have)
+        for address in sorted(self._others):
+            frames = self._check_arrivals(address)
+            out.extend(frames[self._taken[address]:])
+            self._taken[address] = len(frames)
         return out
 
     def flush_telemetry(self) -> None:
@@ -182,7 +205,6 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
     """Advance window by window as the coordinator grants them."""
     agent = link.agent
     batch = agent.mission.timing.telemetry_batch_ticks
-    frame_sync = schedule_predictable(agent.mission.channel, make_tdma(agent.mission), agent.dt)
     expected = 0
     while not stop.is_set:
         grant = _next_grant(link, stop)
@@ -201,8 +223,8 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
             agent.apply(cmd)
         for vid in grant.dropped:
             link.mark_dead(agent.mission.address(vid))
-        agent.catch_up(sent, link)
-        agent.advance(grant.tick_end, link.pub_medium.put, link if frame_sync else None)
+        agent.begin_window(grant.tick_start, sent, link)
+        agent.advance(grant.tick_end, link.pub_medium.put, link if agent.frame_sync else None)
         if agent.pending_telemetry() >= batch:
             link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(grant.window)))
@@ -259,17 +281,20 @@ def main(args: argparse.Namespace) -> int:
         agent = Agent(mission, spec.id, vehicle)
         link = AgentLink(session, keys, mission, agent)
         cpu_started = time.process_time()
+        thread_started = time.thread_time()
         if mission.timing.mode == "realtime":
             run_realtime(link, stop, mission.timing.rtf)
         else:
             run_lockstep(link, stop)
         stepping_cpu = time.process_time() - cpu_started
+        main_cpu = time.thread_time() - thread_started
         link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
         time.sleep(CLOSE_LINGER_S)
         if os.environ.get("AUVSIM_REPORT_RSS"):
             peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-            log(spec.id, f"peak RSS {peak_mb:.1f} MB; stepping CPU {stepping_cpu:.2f} s")
+            log(spec.id, f"peak RSS {peak_mb:.1f} MB; stepping CPU {stepping_cpu:.2f} s "
+                         f"(main thread {main_cpu:.2f} s)")
         if link.rejected or agent.rejected_frames:
             log(spec.id, f"dropped {link.rejected + agent.rejected_frames} malformed message(s)")
     finally:

@@ -158,6 +158,8 @@ def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress) -> None:
     coord = LockstepCoordinator(mission)
     timeout = mission.timing.liveliness_timeout_s
     grant = coord.first_grant()
+    reports: dict[int, dict[str, WindowReport]] = {}  # by window, of the windows still of interest
+    newest: dict[str, int] = {}  # the newest window each agent has reported
     while True:
         for cmd in grant.commands:
             link.formation(cmd)
@@ -167,9 +169,9 @@ def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress) -> None:
         if grant.stop:
             return
         progress.update(grant.tick_start * coord.dt)
-        reports: dict[str, WindowReport] = {}
+        need = coord.reports_needed(grant)
         deadline = time.monotonic() + timeout
-        while set(coord.active) - set(reports):
+        while missing := [v for v, w in need.items() if v in coord.active and newest.get(v, -1) < w]:
             if stop.is_set:
                 link.pub_grant.put(encode_json(_stop_grant(grant)))
                 return
@@ -181,12 +183,14 @@ def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress) -> None:
                 rep = link.reports.get(timeout=0.05)
             except queue.Empty:
                 if time.monotonic() > deadline:
-                    for vid in sorted(set(coord.active) - set(reports)):
+                    for vid in missing:
                         _drop(link, coord, vid, f"no report within {timeout:g} s")
                 continue
-            if rep.window == grant.window and rep.vehicle in coord.active:
-                reports[rep.vehicle] = rep
-        grant = coord.next_grant(grant, reports)
+            if rep.vehicle in coord.active and rep.window >= grant.window - 1:
+                reports.setdefault(rep.window, {})[rep.vehicle] = rep
+                newest[rep.vehicle] = max(newest.get(rep.vehicle, -1), rep.window)
+        grant = coord.next_grant(grant, reports.pop(grant.window, {}))
+        reports.pop(grant.window - 2, None)
 
 
 def _stop_grant(previous: Grant) -> Grant:

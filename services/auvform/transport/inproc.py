@@ -97,7 +97,8 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
                     a.apply(cmd)
             counts = store.counts()
             for a in agents:
-                a.catch_up(counts, store)
+                if not a.begin_window(grant.tick_start, counts, store):
+                    raise RuntimeError(f"{a.id} misses frames at the start of window {grant.window}")
             step_window(agents, store, grant.tick_end, coord.frame_sync)
             for a in agents:
                 if a.pending_telemetry() >= batch:
