@@ -8,11 +8,15 @@ yaw `psi` measured from north, positive clockwise seen from above (towards east)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class Pose:
-    """A timestamped pose in the NED frame (simulation time `t` in seconds)."""
+class Pose(NamedTuple):
+    """A timestamped pose in the NED frame (simulation time `t` in seconds).
+
+    A NamedTuple, as the other per-tick values: several are built every control tick, and a tuple
+    is built several times faster than a frozen dataclass.
+    """
 
     t: float
     x: float
@@ -44,8 +48,7 @@ class Actuators:
     rpm: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
-class AutopilotCommand:
+class AutopilotCommand(NamedTuple):
     """What a trajectory planner hands to the vehicle's low-level controller (FMU autopilot inputs)."""
 
     u_ref: float

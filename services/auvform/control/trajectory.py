@@ -18,7 +18,7 @@ import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -28,9 +28,10 @@ from auvform.errors import ConfigError
 _MIN_SPEED = 1e-9  # below this the heading of the velocity is undefined; psi is reported as 0
 
 
-@dataclass(frozen=True, slots=True)
-class TrajectorySample:
-    """The state of a trajectory at time t (NED; psi = atan2(vy, vx), yaw_rate = d psi / dt)."""
+class TrajectorySample(NamedTuple):
+    """The state of a trajectory at time t (NED; psi = atan2(vy, vx), yaw_rate = d psi / dt).
+
+    A NamedTuple: guidance samples the trajectory a few times every control tick."""
 
     t: float
     x: float

@@ -8,9 +8,13 @@ of messages across keys, so what was sent before the end can arrive after it).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import queue
+import threading
 import time
+
+import zenoh
 
 from auvform.messages import (
     MessageError,
@@ -25,7 +29,10 @@ from auvform.recording.run_recording import RunRecording
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session
 
-RECORDER_NICENESS = 10
+# Samples (telemetry batches of about 100 rows, mostly) the recorder may hold before the run waits.
+INBOX_LIMIT = 2000
+# Where SCHED_IDLE is not available: the niceness of the recording thread.
+RECORDER_NICENESS = 19
 # After the stop, how long to wait for final reports of agents that went silent.
 FINISH_GRACE_S = 10.0
 # Once the run is over, how long the subscriptions must stay silent before the file is finished.
@@ -65,21 +72,47 @@ class _RunEnd:
         return everyone or time.monotonic() - self.stopped_at > FINISH_GRACE_S
 
 
+def _background_priority() -> None:
+    """Let this (the writing) thread run only on cores the agents leave idle.
+
+    The agents' stepping comes first: the recorder queues what arrives and catches up when the cores
+    are free (it finishes the file after the mission's end either way). On Linux the scheduling
+    policy and niceness belong to a thread, so Zenoh's threads, started earlier, keep their normal
+    priority and keep taking samples off the network while the writing waits: this measured faster
+    than lowering the whole process (2-core benchmark, README).
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        with contextlib.suppress(OSError):
+            os.nice(RECORDER_NICENESS)
+
+
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim recorder`."""
-    # The agents' stepping comes first: the recorder queues what arrives and catches up when the
-    # cores are free (it finishes the file after the mission's end either way).
-    os.nice(RECORDER_NICENESS)
     stop = StopFlag()
     mission, keys = service_mission(args)
-    inbox: queue.Queue[tuple[str, str, bytes]] = queue.Queue()
+    # Bounded: a recorder that falls too far behind makes Zenoh hold the agents' telemetry back
+    # (reliable, blocking publishers), so the run waits for it instead of filling memory.
+    inbox: queue.Queue[tuple[str, str, bytes]] = queue.Queue(maxsize=INBOX_LIMIT)
+    closing = threading.Event()
 
     def subscribe(topic: str):
-        return lambda s: inbox.put((topic, str(s.key_expr), s.payload.to_bytes()))
+        def on_sample(s: zenoh.Sample) -> None:
+            item = (topic, str(s.key_expr), s.payload.to_bytes())
+            while not closing.is_set():
+                try:
+                    inbox.put(item, timeout=0.1)
+                    return
+                except queue.Full:
+                    continue
+
+        return on_sample
 
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
     recording = RunRecording.open(args.out, mission, mission_path=args.mission, overrides=args.overrides,
                                   live_port=args.live)
+    _background_priority()
     subs = [
         session.declare_subscriber(keys.telemetry_all(), subscribe("telemetry")),
         session.declare_subscriber(keys.formation_all(), subscribe("formation")),
@@ -131,6 +164,7 @@ def main(args: argparse.Namespace) -> int:
             except queue.Empty:
                 break
     finally:
+        closing.set()  # a callback waiting for room in the inbox must not hold up the undeclaration
         token.undeclare()
         for sub in subs:
             sub.undeclare()

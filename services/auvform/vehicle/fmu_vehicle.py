@@ -326,7 +326,8 @@ class FmuVehicle:
         status = self._get_real(self._component, self._all_vrs, self._c_n_all, self._all_values)
         if status > _FMI2_WARNING:
             raise self._error("fmi2GetReal", status)
-        return (*self._all_values, *self._missing_actuators)
+        # Slicing a ctypes array is done in C; unpacking it with * goes element by element.
+        return tuple(self._all_values[:]) + self._missing_actuators
 
     def read_outputs(self, out: Any) -> None:
         """Fill ``out`` (a writable buffer of 16 float64, e.g. a numpy array) in OUTPUT_FIELDS order."""
