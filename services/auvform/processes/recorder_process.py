@@ -10,8 +10,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import queue
-import threading
 import time
 
 import zenoh
@@ -29,7 +27,8 @@ from auvform.recording.run_recording import RunRecording
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session
 
-# Samples (telemetry batches of about 100 rows, mostly) the recorder may hold before the run waits.
+# Samples per subscription (telemetry batches of about 100 rows, mostly) the recorder may hold
+# before the run waits for it.
 INBOX_LIMIT = 2000
 # Where SCHED_IDLE is not available: the niceness of the recording thread.
 RECORDER_NICENESS = 19
@@ -72,6 +71,43 @@ class _RunEnd:
         return everyone or time.monotonic() - self.stopped_at > FINISH_GRACE_S
 
 
+class _Inbox:
+    """The recorder's subscriptions, each queued in a Zenoh FIFO channel of INBOX_LIMIT samples.
+
+    Receiving a sample runs no Python: the writing thread, at background priority, never holds
+    up Zenoh's threads (a callback would have to wait for the GIL it holds). A full channel holds
+    the senders back (reliable, blocking publishers): a recorder far behind makes the run wait
+    instead of filling memory.
+    """
+
+    POLL_S = 0.002
+
+    def __init__(self, session: zenoh.Session, keys_by_topic: dict[str, str]) -> None:
+        self._subs = [(topic, session.declare_subscriber(key, zenoh.handlers.FifoChannel(INBOX_LIMIT)))
+                      for topic, key in keys_by_topic.items()]
+        self._next = 0
+
+    def get(self, timeout: float) -> tuple[str, str, bytes] | None:
+        """The next sample as (topic, key, payload), taking the subscriptions in turn; None if none
+        came within `timeout` seconds."""
+        deadline = time.monotonic() + timeout
+        n = len(self._subs)
+        while True:
+            for i in range(n):
+                topic, sub = self._subs[(self._next + i) % n]
+                sample = sub.try_recv()
+                if sample is not None:
+                    self._next = (self._next + i + 1) % n
+                    return topic, str(sample.key_expr), sample.payload.to_bytes()
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(self.POLL_S)
+
+    def close(self) -> None:
+        for _, sub in self._subs:
+            sub.undeclare()
+
+
 def _background_priority() -> None:
     """Let this (the writing) thread run only on cores the agents leave idle.
 
@@ -92,34 +128,12 @@ def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim recorder`."""
     stop = StopFlag()
     mission, keys = service_mission(args)
-    # Bounded: a recorder that falls too far behind makes Zenoh hold the agents' telemetry back
-    # (reliable, blocking publishers), so the run waits for it instead of filling memory.
-    inbox: queue.Queue[tuple[str, str, bytes]] = queue.Queue(maxsize=INBOX_LIMIT)
-    closing = threading.Event()
-
-    def subscribe(topic: str):
-        def on_sample(s: zenoh.Sample) -> None:
-            item = (topic, str(s.key_expr), s.payload.to_bytes())
-            while not closing.is_set():
-                try:
-                    inbox.put(item, timeout=0.1)
-                    return
-                except queue.Full:
-                    continue
-
-        return on_sample
-
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
     recording = RunRecording.open(args.out, mission, mission_path=args.mission, overrides=args.overrides,
                                   live_port=args.live)
     _background_priority()
-    subs = [
-        session.declare_subscriber(keys.telemetry_all(), subscribe("telemetry")),
-        session.declare_subscriber(keys.formation_all(), subscribe("formation")),
-        session.declare_subscriber(keys.events(), subscribe("events")),
-        session.declare_subscriber(keys.grant(), subscribe("grant")),
-        session.declare_subscriber(keys.report_all(), subscribe("report")),
-    ]
+    inbox = _Inbox(session, {"telemetry": keys.telemetry_all(), "formation": keys.formation_all(),
+                             "events": keys.events(), "grant": keys.grant(), "report": keys.report_all()})
     token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
     ids_by_address = dict(enumerate(mission.ids))
     end = _RunEnd(set(mission.ids))
@@ -150,30 +164,24 @@ def main(args: argparse.Namespace) -> int:
 
     try:
         while not stop.is_set and not end.done():
-            try:
-                handle(*inbox.get(timeout=0.1))
-            except queue.Empty:
-                continue
+            item = inbox.get(timeout=0.1)
+            if item is not None:
+                handle(*item)
         # Zenoh keeps the order of messages on one key, not across keys: something published before
         # the end (a formation command, the last telemetry) can come after the end event. Take what
         # still comes until the subscriptions have been quiet for a moment.
         deadline = time.monotonic() + FINISH_GRACE_S
         while not stop.is_set and time.monotonic() < deadline:
-            try:
-                handle(*inbox.get(timeout=QUIET_S))
-            except queue.Empty:
+            item = inbox.get(timeout=QUIET_S)
+            if item is None:
                 break
+            handle(*item)
     finally:
-        closing.set()  # a callback waiting for room in the inbox must not hold up the undeclaration
         token.undeclare()
-        for sub in subs:
-            sub.undeclare()
-        # Drain what already arrived, then finish the file.
-        while True:
-            try:
-                handle(*inbox.get_nowait())
-            except queue.Empty:
-                break
+        # Take what already arrived, then finish the file.
+        while (item := inbox.get(timeout=0.0)) is not None:
+            handle(*item)
+        inbox.close()
         recording.close(interrupted=stop.is_set or end.mission_interrupted)
         session.close()
         if recording.rejected:
