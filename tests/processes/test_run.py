@@ -71,7 +71,7 @@ def test_zenoh_and_inproc_give_identical_payloads_and_reruns_repeat(
     # The acoustic run really used the modem: some frames delivered and some dropped or delayed.
     run = load_run(tmp_path / "a" / "run.mcap")
     assert len(run.modem) > 0
-    assert [c.t for c in run.formation_commands if c.label == "line abreast"][0] == pytest.approx(30, abs=3)
+    assert next(c.t for c in run.formation_commands if c.label == "line abreast") == pytest.approx(30, abs=3)
 
 
 def test_a_different_seed_changes_the_acoustic_run(

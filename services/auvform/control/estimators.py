@@ -97,26 +97,28 @@ class PaperEstimator:
         self._prev: Pose | None = None
         self._last: Pose | None = None
         self._n = 0
+        self._rates = (0.0, 0.0, 0.0, 0.0)  # vx, vy, vz, r of the two newest samples
 
     def observe(self, sample: Pose) -> None:
         """Keep the sample if it is newer than the newest one; the newest becomes the previous."""
         if _usable(sample, self._last):
             self._prev, self._last = self._last, sample
             self._n += 1
+            s1, s0 = sample, self._prev
+            if s0 is not None:  # the rates of eq. 5, once per sample rather than per estimate
+                h = s1.t - s0.t
+                self._rates = ((s1.x - s0.x) / h, (s1.y - s0.y) / h, (s1.z - s0.z) / h,
+                               wrap_angle(s1.psi - s0.psi) / h)
 
     def estimate(self, t: float) -> LeaderEstimate | None:
         """The constant-velocity extrapolation of the two newest samples to time t."""
-        s1, s0 = self._last, self._prev
+        s1 = self._last
         if s1 is None:
             return None
         age = t - s1.t
-        if s0 is None:
+        if self._prev is None:
             return LeaderEstimate(s1.x, s1.y, s1.z, s1.psi, 0.0, 0.0, 0.0, age, self._n)
-        h = s1.t - s0.t
-        vx = (s1.x - s0.x) / h
-        vy = (s1.y - s0.y) / h
-        vz = (s1.z - s0.z) / h
-        r = wrap_angle(s1.psi - s0.psi) / h
+        vx, vy, vz, r = self._rates
         return LeaderEstimate(s1.x + vx * age, s1.y + vy * age, s1.z + vz * age,
                               wrap_angle(s1.psi + r * age), vx, vy, r, age, self._n)
 

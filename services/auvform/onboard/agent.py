@@ -316,8 +316,8 @@ class Agent:
             if modem.tx_due(t - dt, t):
                 send(modem.transmit(pose, t))
                 self.frames_sent += 1
-            truth.append((t, *st, cmd.u_ref, cmd.r_ref, cmd.z_ref))
-            vehicle.set_inputs(cmd.u_ref, cmd.r_ref, cmd.z_ref)
+            truth.append((t, *st, *cmd))  # cmd is (u_ref, r_ref, z_ref)
+            vehicle.set_inputs(*cmd)
             vehicle.step(dt)
         self.tick = max(self.tick, tick_end)
         self._last_pose = vehicle.pose()
