@@ -13,7 +13,6 @@ import queue
 import resource
 import threading
 import time
-from collections.abc import Callable
 
 import zenoh
 
@@ -44,16 +43,18 @@ FRAME_WAIT_S = 5.0
 # close ahead of data still queued (control priority), so a loaded agent that closed at once lost the
 # tail of its telemetry: seen with 32 agents on 2 cores, where most logs missed their last batch.
 CLOSE_LINGER_S = 0.5
+# Taken frames are dropped from the link's store in chunks of at least this many per sender.
+PRUNE_FRAMES = 256
 
 
 class AgentLink:
     """The agent's Zenoh side: medium, grants, formation commands, telemetry, reports, liveliness.
 
-    Frames are received by one subscriber per other vehicle whose callback only stores the bytes
-    (callbacks run on Zenoh's threads and must take the GIL: with 16 vehicles each agent hears
-    thousands of frames). They are checked on the agent's own thread when it takes them, in
-    arrival order, so a malformed payload on a vehicle's key is dropped without shifting the count
-    of that vehicle's frames.
+    The medium subscriber's callback only stores each frame's bytes (callbacks run on Zenoh's
+    threads and must take the GIL: with 16 vehicles an agent hears thousands of frames). Frames are
+    checked on the agent's own thread when it takes them, in arrival order, so a malformed payload
+    on a vehicle's key is dropped without shifting the count of that vehicle's frames; taken frames
+    are then forgotten.
     """
 
     def __init__(self, session: zenoh.Session, keys: RunKeys, mission: Mission, agent: Agent) -> None:
@@ -64,11 +65,10 @@ class AgentLink:
         self._lock = threading.Lock()
         self._frames_arrived = threading.Condition(self._lock)
         self._others = {mission.address(vid): vid for vid in mission.ids if vid != agent.id}
-        self._arrived: dict[int, list[bytes]] = {a: [] for a in self._others}  # appended by callbacks
-        self._checked = dict.fromkeys(self._others, 0)  # arrivals checked so far
-        self._frames: dict[int, list[bytes]] = {a: [] for a in self._others}  # the valid ones
+        self._arrived: dict[int, list[bytes]] = {a: [] for a in self._others}  # appended by the callback
+        self._frames: dict[int, list[bytes]] = {a: [] for a in self._others}  # the valid ones, from
+        self._base = dict.fromkeys(self._others, 0)  # the number of the first one still held
         self._waiting_for = -1  # the address whose frames the agent's thread is waiting for
-        self._taken = dict.fromkeys(self._others, 0)  # realtime: frames taken so far
         self.grants: queue.Queue[bytes] = queue.Queue()
         self.commands: queue.Queue[FormationCommand] = queue.Queue()
         self._addresses = {vid: mission.address(vid) for vid in mission.ids}
@@ -76,9 +76,8 @@ class AgentLink:
         self.pub_medium = reliable_publisher(session, keys.medium(agent.id), express=True)
         self.pub_telemetry = reliable_publisher(session, keys.telemetry(agent.id))
         self.pub_report = reliable_publisher(session, keys.report(agent.id), express=True)
-        self._subs = [session.declare_subscriber(keys.medium(vid), self._frame_callback(address))
-                      for address, vid in self._others.items()]
-        self._subs += [
+        self._subs = [
+            session.declare_subscriber(keys.medium_all(), self._on_frame),
             session.declare_subscriber(keys.grant(), lambda s: self.grants.put(s.payload.to_bytes())),
             session.declare_subscriber(keys.formation(agent.id), self._on_command),
             session.declare_subscriber(keys.start(), self._on_start),
@@ -88,22 +87,23 @@ class AgentLink:
                                                                    history=True))
         self.token = session.liveliness().declare_token(keys.alive("agent", agent.id))
 
-    def _frame_callback(self, address: int) -> Callable[[zenoh.Sample], None]:
-        arrived = self._arrived[address]
+    def _on_frame(self, sample: zenoh.Sample) -> None:
+        address = self._addresses.get(str(sample.key_expr).rsplit("/", 1)[-1])
+        arrived = self._arrived.get(address)
+        if arrived is None:
+            if address is None:
+                self.rejected += 1
+            return
+        arrived.append(sample.payload.to_bytes())
+        if self._waiting_for == address:
+            with self._lock:
+                self._frames_arrived.notify()
 
-        def on_frame(sample: zenoh.Sample) -> None:
-            arrived.append(sample.payload.to_bytes())
-            if self._waiting_for == address:
-                with self._lock:
-                    self._frames_arrived.notify()
-
-        return on_frame
-
-    def _check_arrivals(self, address: int) -> list[bytes]:
+    def _check_arrivals(self, address: int) -> None:
         """Move the new arrivals of `address` that are well-formed frames of it to its frames."""
         arrived, frames = self._arrived[address], self._frames[address]
-        n = len(arrived)
-        for data in arrived[self._checked[address]:n]:
+        n = len(arrived)  # the callback may append more meanwhile: those stay for the next call
+        for data in arrived[:n]:
             try:
                 frame = AcousticFrame.decode(data)
             except MessageError:
@@ -113,8 +113,14 @@ class AgentLink:
                 self.rejected += 1
                 continue
             frames.append(data)
-        self._checked[address] = n
-        return frames
+        del arrived[:n]
+
+    def _forget_before(self, address: int, count: int) -> None:
+        """Drop the stored frames of `address` before number `count`: they have been taken."""
+        n = count - self._base[address]
+        if n >= PRUNE_FRAMES:
+            del self._frames[address][:n]
+            self._base[address] = count
 
     def _on_command(self, sample: zenoh.Sample) -> None:
         try:
@@ -147,31 +153,38 @@ class AgentLink:
         The sender may be behind: this wait is how agents keep the channel's lookahead inside a long
         window. A dead sender is not waited for, nor one silent for FRAME_WAIT_S (warned about).
         """
-        frames = self._check_arrivals(address)
-        if len(frames) < stop and address not in self._dead:
+        self._check_arrivals(address)
+        frames = self._frames[address]
+        base = self._base[address]
+        if base + len(frames) < stop and address not in self._dead:
             deadline = time.monotonic() + FRAME_WAIT_S
             with self._lock:
                 self._waiting_for = address
                 try:
-                    while len(self._check_arrivals(address)) < stop and address not in self._dead:
+                    while base + len(frames) < stop and address not in self._dead:
                         remaining = deadline - time.monotonic()
                         if remaining <= 0.0:
-                            log(self.agent.id, f"warning: {stop - len(frames)} frame(s) of address "
-                                               f"{address} never arrived")
+                            log(self.agent.id, f"warning: {stop - base - len(frames)} frame(s) of "
+                                               f"address {address} never arrived")
                             break
-                        if len(self._arrived[address]) == self._checked[address]:
+                        if not self._arrived[address]:
                             self._frames_arrived.wait(timeout=min(remaining, 0.05))
+                        self._check_arrivals(address)
                 finally:
                     self._waiting_for = -1
-        return frames[start:min(stop, len(frames))]
+        out = frames[start - base:stop - base]
+        self._forget_before(address, start)
+        return out
 
     def take_arrived(self) -> list[bytes]:
         """Realtime: every frame that arrived since the last call, in (sender, arrival) order."""
         out: list[bytes] = []
         for address in sorted(self._others):
-            frames = self._check_arrivals(address)
-            out.extend(frames[self._taken[address]:])
-            self._taken[address] = len(frames)
+            self._check_arrivals(address)
+            frames = self._frames[address]
+            out.extend(frames)
+            self._base[address] += len(frames)
+            frames.clear()
         return out
 
     def flush_telemetry(self) -> None:
