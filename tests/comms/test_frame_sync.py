@@ -6,7 +6,7 @@ import itertools
 
 import pytest
 
-from auvform.comms.lookahead import frames_sent_before, schedule_predictable, sync_ticks, window_end_tick
+from auvform.comms.lookahead import frames_sent_before, schedule_predictable
 from auvform.comms.modem import Modem
 from auvform.comms.params import ChannelParams, TdmaParams
 from auvform.comms.tdma import TdmaSchedule
@@ -35,18 +35,4 @@ def test_frames_sent_before_matches_what_the_modem_sends(n: int, slot: float, gu
 def test_without_tdma_every_tick_sends() -> None:
     assert schedule_predictable(ChannelParams.perfect(), None, DT)
     assert [frames_sent_before(k, 3, DT, None) for k in range(4)] == [0, 1, 2, 3]
-    assert sync_ticks(0, 4, DT, None) == [1, 2, 3]
     assert not schedule_predictable(ChannelParams(bit_rate=100.0), None, DT)  # 2 s frames
-
-
-def test_sync_ticks_are_the_lookahead_windows_chained() -> None:
-    tdma = TdmaSchedule([0, 1, 2], 4.0 / 3, 0.05)
-    params = ChannelParams(bit_rate=5000.0, tdma=TdmaParams(slot_s=4.0 / 3, guard_s=0.05))
-    chained, k = [], 0
-    while True:
-        k = window_end_tick(k, DT, params, tdma, max_ticks=10_000)
-        if k >= 200:
-            break
-        chained.append(k)
-    assert sync_ticks(0, 200, DT, tdma) == chained
-    assert len(chained) == 15  # one per slot: 20 s / (4/3 s)

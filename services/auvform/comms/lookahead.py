@@ -52,9 +52,9 @@ def window_end_tick(tick_start: int, dt: float, params: ChannelParams, tdma: Tdm
 #
 # The schedule says, for every sender, how many frames it has sent before any tick: with TDMA one per
 # slot, without TDMA one per tick (when a frame's airtime is shorter than a tick). A receiver that
-# knows this needs no barrier to respect the lookahead: at each tick where the lookahead would end a
-# window (`sync_ticks`), it waits until it holds every frame sent before that tick
-# (`frames_sent_before`), ingests them, and goes on. The coordinator's windows can then span many
+# knows this needs no barrier to respect the lookahead: before a tick it waits until it holds the
+# frames sent before that tick that the tick needs (`frames_sent_before`; which ones, see
+# `auvform.onboard.agent`), ingests them, and goes on. The coordinator's windows can then span many
 # slots, and the result is the same as with one window per slot.
 
 
@@ -85,18 +85,6 @@ def frames_sent_before(tick: int, address: int, dt: float, tdma: TdmaSchedule | 
     while tick_at_or_after(base + (n + 1) * cycle, dt) < tick:
         n += 1
     return n + 1
-
-
-def sync_ticks(tick_start: int, tick_end: int, dt: float, tdma: TdmaSchedule | None) -> list[int]:
-    """The ticks in (tick_start, tick_end) at which a window starting at tick_start would have to end:
-    one tick after each transmission of anyone (every tick without TDMA)."""
-    out = []
-    k = tick_start
-    while True:
-        k = first_tx_tick(k, dt, tdma) + 1
-        if k >= tick_end:
-            return out
-        out.append(k)
 
 
 class SentCounter:
