@@ -249,26 +249,24 @@ class Agent:
 
     def _hear_for_tick(self, k: int, medium: Medium) -> bool:
         """Take what tick `k` needs (see the module docstring); False if the medium must be asked again."""
-        heard = self._heard
-        counters = self._counters
         if self.hear_everything:
-            for address in self._others:
-                want = counters[address].before(k)
-                if heard[address] < want and not self._take(address, heard[address], want, medium):
-                    return False
-            self._heard_all_tick = k
-            return True
+            return self._take_all_before(k, medium)
         leader = self.leader_address
-        if leader >= 0:
-            want = counters[leader].before(k)
-            if heard[leader] < want and not self._take(leader, heard[leader], want, medium):
-                return False
+        if leader >= 0 and not self._take_sent_before(leader, k, medium):
+            return False
         if self._leader_due and self._heard_all_tick < k and min(self._leader_due) <= k * self.dt + 1e-9:
-            for address in self._others:
-                want = counters[address].before(k)
-                if heard[address] < want and not self._take(address, heard[address], want, medium):
-                    return False
-            self._heard_all_tick = k
+            return self._take_all_before(k, medium)
+        return True
+
+    def _take_sent_before(self, address: int, k: int, medium: Medium) -> bool:
+        have, want = self._heard[address], self._counters[address].before(k)
+        return have >= want or self._take(address, have, want, medium)
+
+    def _take_all_before(self, k: int, medium: Medium) -> bool:
+        for address in self._others:
+            if not self._take_sent_before(address, k, medium):
+                return False
+        self._heard_all_tick = k
         return True
 
     # -- stepping ----------------------------------------------------------------------------------
