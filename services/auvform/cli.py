@@ -104,6 +104,16 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return paper_command(args)
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1 (got {text!r})")
+    return value
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from auvform.experiments.bench import bench_command
 
@@ -226,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="measure co-simulation throughput (inproc vs zenoh) and agent memory")
     p.add_argument("--duration", type=float, default=600.0)
     p.add_argument("--quick", action="store_true", help="a shorter run for a smoke check")
+    p.add_argument("--repeat", type=_positive_int, default=1, metavar="N",
+                   help="run each zenoh case N times and report the median (stepping varies ~10%% "
+                        "between runs on a loaded machine)")
     p.set_defaults(func=_cmd_bench)
     return parser
 

@@ -38,3 +38,10 @@ def test_analyze_of_a_file_that_is_not_mcap_is_a_clear_error(tmp_path: Path) -> 
     res = _auvsim("analyze", str(junk))
     assert res.returncode != 0
     assert "junk.mcap" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_bench_refuses_a_repeat_count_below_one() -> None:
+    res = _auvsim("bench", "--repeat", "0")
+    assert res.returncode == 2
+    assert "--repeat: must be a whole number >= 1 (got '0')" in res.stderr
+    assert "Traceback" not in res.stderr

@@ -109,11 +109,18 @@ def bench_command(args: argparse.Namespace) -> int:
             for channel in ("perfect", "tdma4s"):
                 raw = bench_mission(n_followers, channel, duration)
                 a = _run_case(raw, "inproc", Path(tmp))
-                b = _run_case(raw, "zenoh", Path(tmp))
-                rss = f"{max(b['rss_mb']):.0f} MB" if b["rss_mb"] else "n/a"
+                runs = sorted((_run_case(raw, "zenoh", Path(tmp)) for _ in range(args.repeat)),
+                              key=lambda r: r["stepping_s"])
+                b = runs[len(runs) // 2]  # the median run by stepping time
+                rss_all = [mb for r in runs for mb in r["rss_mb"]]
+                rss = f"{max(rss_all):.0f} MB" if rss_all else "n/a"
+                spread = f"  ({runs[-1]['rtf']:.0f}-{runs[0]['rtf']:.0f}x)" if len(runs) > 1 else ""
                 print(f"{n_followers + 1:>8} {channel:>9} | {a['wall_s']:>10.2f}s {a['rtf']:>9.0f}x | "
                       f"{b['wall_s']:>9.2f}s {b['stepping_s']:>9.2f}s {b['rtf']:>8.0f}x "
-                      f"{b['rtf'] / a['rtf']:>12.2f} | {rss:>13}", flush=True)
+                      f"{b['rtf'] / a['rtf']:>12.2f} | {rss:>13}{spread}", flush=True)
+    if args.repeat > 1:
+        print(f"zenoh columns: the median of {args.repeat} runs by stepping time (range of RTF in "
+              "brackets); RSS: the largest of all runs.")
     print("zenoh wall includes start-up (router, recorder, mission, agents: Python imports and FMU loading) "
           "and shutdown; RTF is simulated time / stepping wall time.")
     return 0
