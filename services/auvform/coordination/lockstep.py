@@ -20,7 +20,7 @@ from auvform.comms.lookahead import schedule_predictable, window_end_tick
 from auvform.config.schema import Mission
 from auvform.coordination.plan import MissionPlan
 from auvform.messages import FormationCommand, Grant, WindowReport
-from auvform.onboard.agent import make_tdma
+from auvform.onboard.agent import WINDOW_LAG, make_tdma
 
 
 class LockstepCoordinator:
@@ -67,14 +67,14 @@ class LockstepCoordinator:
         """What the grant after `grant` waits for: the window each active agent must have reported.
 
         With frame sync agents keep the channel's lookahead among themselves, so the coordinator
-        lets them run up to a window apart: it needs everyone's report of the window before `grant`
-        (an agent begins a window by taking the frames sent before the previous one began, which
-        are then all out), and the leader's report of `grant` itself while a place trigger is
+        lets them run WINDOW_LAG windows apart: it needs everyone's report of the window that far
+        before `grant` (an agent begins a window by taking the frames sent before that one began,
+        which are then all out), and the leader's report of `grant` itself while a place trigger is
         pending (it fires on the leader's position at the window's end). Without frame sync, and
         before the run's end, it needs everyone's report of `grant`.
         """
         full = not self.frame_sync or grant.tick_end >= self.n_ticks
-        need = {vid: grant.window if full else grant.window - 1 for vid in self.active}
+        need = {vid: grant.window if full else grant.window - WINDOW_LAG for vid in self.active}
         leader = self.mission.leader.id
         if leader in need and self.plan.place_triggers_pending:
             need[leader] = grant.window

@@ -35,7 +35,7 @@ import numpy as np
 from auvform.comms.lookahead import SentCounter, frames_sent_before, schedule_predictable
 from auvform.comms.modem import Delivery, Modem
 from auvform.comms.tdma import TdmaSchedule
-from auvform.comms.timebase import tick_at_or_after
+from auvform.comms.timebase import TIME_EPS_S, tick_at_or_after
 from auvform.config.schema import Mission
 from auvform.messages import (
     CONTROLLER_DTYPE,
@@ -50,6 +50,10 @@ from auvform.onboard import factory
 from auvform.state import Pose
 
 REALTIME_LATE_BOUND_S = 2.0
+# With a predictable schedule, agents may run this many lockstep windows apart: an agent starts a
+# window by taking the frames sent before the window this many back began (the coordinator,
+# `coordination.lockstep`, grants a window once everyone has reported that far).
+WINDOW_LAG = 1
 # How far back a realtime agent keeps its own positions (frames older than this use the oldest).
 REALTIME_TRACK_TICKS = 100
 
@@ -66,8 +70,9 @@ class Vehicle(Protocol):
 class Medium(Protocol):
     """Where an agent takes the frames other modems sent (the Zenoh link, or the in-process store)."""
 
-    def frames(self, address: int, start: int, stop: int) -> Sequence[bytes] | None:
-        """The frames `start` to `stop - 1` (in send order) of the modem `address`.
+    def frames(self, address: int, start: int, stop: int) -> Sequence[AcousticFrame] | None:
+        """The frames `start` to `stop - 1` (in send order) of the modem `address`, decoded and
+        checked (a transport drops malformed payloads before counting).
 
         None if they are not all there yet and the caller should come back (in-process runs);
         a transport that waits instead may return fewer when the sender is gone.
@@ -149,7 +154,7 @@ class Agent:
         # Whether the schedule tells which frames each sender has sent by when (lookahead module):
         # then ticks take frames as they need them, else the coordinator's windows bound the lookahead.
         self.frame_sync = schedule_predictable(mission.channel, self._tdma, self.dt)
-        self._window_start = 0
+        self._window_starts = [0] * WINDOW_LAG  # starts of the last WINDOW_LAG windows, oldest first
         self._counters = {a: SentCounter(a, self.dt, self._tdma) for a in self._others}
         self._heard = dict.fromkeys(self._others, 0)  # frames taken so far, per sender
         self._heard_all_tick = 0  # every frame sent before this tick has been taken
@@ -175,44 +180,35 @@ class Agent:
                 if self._collisions_possible:
                     self._leader_due = self.modem.pending_from(address)
 
-    def hear(self, frames: Iterable[bytes]) -> None:
-        """Frames heard on the medium since the last call, each sender's in seq order.
-
-        Malformed frames are counted in `rejected_frames` and dropped.
-        """
-        for data in frames:
-            self._ingest(data)
+    def hear(self, frames: Iterable[AcousticFrame]) -> None:
+        """Frames heard on the medium since the last call, each sender's in seq order."""
+        for frame in frames:
+            self._ingest(frame)
         self._track.forget_before(self.tick - REALTIME_TRACK_TICKS)
 
-    def _ingest(self, data: bytes) -> AcousticFrame | None:
-        try:
-            frame = AcousticFrame.decode(data)
-        except MessageError:
-            self.modem.stats.rejected_malformed += 1
-            self.rejected_frames += 1
-            return None
+    def _ingest(self, frame: AcousticFrame) -> None:
         # The receiver's position one tick after the frame was sent: what it was when lockstep took
         # frames eagerly, and the same whenever the frame is actually taken.
         pos = self._track.at(min(round(frame.t_tx / self.dt) + 1, self.tick))
         try:
             delivery = self.modem.ingest_frame(frame, self.tick * self.dt, pos[0], pos[1], pos[2])
-        except MessageError:
+        except MessageError:  # a sender the mission does not have
             self.rejected_frames += 1
-            return None
+            return
         if delivery is not None and frame.sender == self.leader_address and self._collisions_possible:
             self._leader_due.append(delivery)
-        return frame
 
     def begin_window(self, tick_start: int, frames_sent: Mapping[int, int], medium: Medium) -> bool:
         """At the start of a lockstep window: take the frames that must be in by now.
 
-        With a predictable schedule, every frame sent before the previous window's start (what the
-        schedule says; agents may run up to a window apart, see `coordination.lockstep`); otherwise
+        With a predictable schedule, every frame sent before the start of the window WINDOW_LAG back
+        (what the schedule says; agents may run that far apart); otherwise
         every frame the senders had sent by this window's start (`frames_sent`, by address, from the
         coordinator). False if the medium does not hold them all yet (cannot happen in-process).
         """
         if self.frame_sync:
-            target, self._window_start = self._window_start, tick_start
+            target = self._window_starts.pop(0)
+            self._window_starts.append(tick_start)
             counts = {a: frames_sent_before(target, a, self.dt, self._tdma) for a in self._others}
             return self._catch_up(counts, target, medium)
         return self._catch_up(frames_sent, tick_start, medium)
@@ -242,8 +238,8 @@ class Agent:
         frames = medium.frames(address, have, want)
         if frames is None:
             return False
-        for data in frames:
-            self._ingest(data)
+        for frame in frames:
+            self._ingest(frame)
         self._heard[address] = have + len(frames)
         return True
 
@@ -254,7 +250,8 @@ class Agent:
         leader = self.leader_address
         if leader >= 0 and not self._take_sent_before(leader, k, medium):
             return False
-        if self._leader_due and self._heard_all_tick < k and min(self._leader_due) <= k * self.dt + 1e-9:
+        leader_frame_due = self._leader_due and min(self._leader_due) <= k * self.dt + TIME_EPS_S
+        if leader_frame_due and self._heard_all_tick < k:
             return self._take_all_before(k, medium)
         return True
 
@@ -299,7 +296,7 @@ class Agent:
                     return False
                 deliveries = modem.deliver_due(t, self._heard_all_tick * dt)
                 if self._leader_due:
-                    self._leader_due = [d for d in self._leader_due if d > t + 1e-9]
+                    self._leader_due = [d for d in self._leader_due if d > t + TIME_EPS_S]
             pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4])
             for delivery in deliveries:
                 if (controller is not None and delivery.frame.sender == self.leader_address

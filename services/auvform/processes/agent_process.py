@@ -66,8 +66,9 @@ class AgentLink:
         self._frames_arrived = threading.Condition(self._lock)
         self._others = {mission.address(vid): vid for vid in mission.ids if vid != agent.id}
         self._arrived: dict[int, list[bytes]] = {a: [] for a in self._others}  # appended by the callback
-        self._frames: dict[int, list[bytes]] = {a: [] for a in self._others}  # the valid ones, from
-        self._base = dict.fromkeys(self._others, 0)  # the number of the first one still held
+        # The well-formed frames, decoded; _base is the send number of the first one still held.
+        self._frames: dict[int, list[AcousticFrame]] = {a: [] for a in self._others}
+        self._base = dict.fromkeys(self._others, 0)
         self._waiting_for = -1  # the address whose frames the agent's thread is waiting for
         self.grants: queue.Queue[bytes] = queue.Queue()
         self.commands: queue.Queue[FormationCommand] = queue.Queue()
@@ -112,7 +113,7 @@ class AgentLink:
             if frame.sender != address:  # a frame must come from the modem whose key it is on
                 self.rejected += 1
                 continue
-            frames.append(data)
+            frames.append(frame)
         del arrived[:n]
 
     def _forget_before(self, address: int, count: int) -> None:
@@ -147,7 +148,7 @@ class AgentLink:
             self._dead.add(address)
             self._frames_arrived.notify_all()
 
-    def frames(self, address: int, start: int, stop: int) -> list[bytes]:
+    def frames(self, address: int, start: int, stop: int) -> list[AcousticFrame]:
         """Frames `start` to `stop - 1` of `address` (the agent's Medium), waiting for those on their way.
 
         The sender may be behind: this wait is how agents keep the channel's lookahead inside a long
@@ -176,9 +177,9 @@ class AgentLink:
         self._forget_before(address, start)
         return out
 
-    def take_arrived(self) -> list[bytes]:
+    def take_arrived(self) -> list[AcousticFrame]:
         """Realtime: every frame that arrived since the last call, in (sender, arrival) order."""
-        out: list[bytes] = []
+        out: list[AcousticFrame] = []
         for address in sorted(self._others):
             self._check_arrivals(address)
             frames = self._frames[address]

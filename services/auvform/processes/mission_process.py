@@ -26,6 +26,7 @@ from auvform.messages import (
     decode_report,
     encode_json,
 )
+from auvform.onboard.agent import WINDOW_LAG
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session, reliable_publisher
@@ -186,11 +187,11 @@ def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress) -> None:
                     for vid in missing:
                         _drop(link, coord, vid, f"no report within {timeout:g} s")
                 continue
-            if rep.vehicle in coord.active and rep.window >= grant.window - 1:
+            if rep.vehicle in coord.active and rep.window >= grant.window - WINDOW_LAG:
                 reports.setdefault(rep.window, {})[rep.vehicle] = rep
                 newest[rep.vehicle] = max(newest.get(rep.vehicle, -1), rep.window)
         grant = coord.next_grant(grant, reports.pop(grant.window, {}))
-        reports.pop(grant.window - 2, None)
+        reports.pop(grant.window - WINDOW_LAG - 1, None)
 
 
 def _stop_grant(previous: Grant) -> Grant:

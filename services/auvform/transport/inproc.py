@@ -12,7 +12,7 @@ from pathlib import Path
 
 from auvform.config.schema import Mission
 from auvform.coordination.lockstep import LockstepCoordinator
-from auvform.messages import MissionEvent
+from auvform.messages import AcousticFrame, MissionEvent
 from auvform.onboard import factory
 from auvform.onboard.agent import Agent
 from auvform.recording.run_recording import RunRecording
@@ -22,13 +22,14 @@ class FrameStore:
     """The medium of an in-process run: every frame sent so far, per sender address, in send order."""
 
     def __init__(self, n_addresses: int) -> None:
-        self.sent: list[list[bytes]] = [[] for _ in range(n_addresses)]
+        self.sent: list[list[AcousticFrame]] = [[] for _ in range(n_addresses)]
 
     def sender(self, address: int) -> Callable[[bytes], None]:
-        """The `send` callback of the agent with modem `address`."""
-        return self.sent[address].append
+        """The `send` callback of the agent with modem `address` (frames are decoded once, here)."""
+        frames = self.sent[address]
+        return lambda data: frames.append(AcousticFrame.decode(data))
 
-    def frames(self, address: int, start: int, stop: int) -> Sequence[bytes] | None:
+    def frames(self, address: int, start: int, stop: int) -> Sequence[AcousticFrame] | None:
         have = self.sent[address]
         return have[start:stop] if len(have) >= stop else None
 
