@@ -76,6 +76,8 @@ def test_seed_argument_overrides_the_file() -> None:
         ("timing.duration_s=250.05", "timing.duration_s", "whole number of control steps"),
         ("timing.duration_s=150", "inflection_points[1].at.t", "after the end of the mission"),
         ("timing.control_dt_s=0.0005", "timing.control_dt_s", "whole number of milliseconds"),
+        ("timing.place_check_s=0", "timing.place_check_s", "must be > 0"),
+        ("recording.flush_s=-1", "recording.flush_s", "must be >= 0"),
     ],
 )
 def test_bad_values_name_the_field(override: str, field: str, message: str) -> None:

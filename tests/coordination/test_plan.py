@@ -62,13 +62,25 @@ def test_windows_are_cut_at_triggers_and_capped() -> None:
     coord = LockstepCoordinator(_mission())
     g = coord.first_grant()
     assert coord.frame_sync  # a perfect channel: every vehicle sends every tick, so receivers know
-    assert (g.tick_start, g.tick_end) == (0, 50) and len(g.commands) == 3  # max_window_s = 5 s
+    assert (g.tick_start, g.tick_end) == (0, 200) and len(g.commands) == 3  # max_window_s = 20 s
     while g.tick_end < 1000:
         g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
         assert g.commands == []
     assert g.tick_end == 1000
     g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0) for v in coord.active})
     assert g.tick_start == 1000 and len(g.commands) == 3
+
+
+def test_a_pending_place_trigger_shortens_windows_until_it_fires() -> None:
+    coord = LockstepCoordinator(_mission(
+        "inflection_points=[{at: {x: 30, y: 0, radius: 5}, shape: column, spacing: 4}]"))
+    g = coord.first_grant()
+    assert coord.plan.place_triggers_pending
+    assert g.tick_end - g.tick_start == 50  # place_check_s = 5 s
+    g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0, x=29.0) for v in coord.active})
+    assert len(g.commands) == 3 and not coord.plan.place_triggers_pending
+    g = coord.next_grant(g, {v: _report(v, g.window, g.tick_end, 0, x=40.0) for v in coord.active})
+    assert g.tick_end - g.tick_start == 200  # max_window_s again
 
 
 def test_without_a_predictable_schedule_windows_are_the_lookahead() -> None:

@@ -232,20 +232,25 @@ class TimingSpec:
     """Simulation time: `duration_s` of mission, control every `control_dt_s` (10 Hz by default).
 
     `mode` lockstep (deterministic) or realtime (paced to the wall clock times `rtf`).
-    `max_window_s` caps a lockstep window (progress, place triggers); `liveliness_timeout_s` is the
-    wall-clock time after which a silent agent is dropped from the barrier.
+    `max_window_s` caps a lockstep window: agents report to the mission service at least that often
+    in simulation time (each window costs a round trip; a window must take less than
+    `liveliness_timeout_s` of wall time, the time after which a silent agent is dropped from the
+    barrier). While an inflection point waits for the leader to reach a place, windows are at most
+    `place_check_s`: the leader's position is checked at the end of each.
     """
 
     duration_s: float = 120.0
     control_dt_s: float = 0.1
     mode: Literal["lockstep", "realtime"] = "lockstep"
     rtf: float = 1.0
-    max_window_s: float = 5.0
+    max_window_s: float = 20.0
+    place_check_s: float = 5.0
     liveliness_timeout_s: float = 10.0
     telemetry_batch_ticks: int = 100
 
     def __post_init__(self) -> None:
-        for name in ("duration_s", "control_dt_s", "rtf", "max_window_s", "liveliness_timeout_s"):
+        for name in ("duration_s", "control_dt_s", "rtf", "max_window_s", "place_check_s",
+                     "liveliness_timeout_s"):
             value = getattr(self, name)
             _finite(name, value)
             _require(value > 0.0, name, f"must be > 0 (got {value})")
@@ -264,12 +269,22 @@ class TimingSpec:
 
 @dataclass(frozen=True)
 class RecordingSpec:
-    """What the recorder writes: Foxglove display topics are decimated to `display_rate_hz` of sim time."""
+    """What the recorder writes and when.
+
+    Foxglove display topics are decimated to `display_rate_hz` of sim time. In lockstep the recorder
+    holds telemetry for up to `flush_s` seconds of wall time before writing it, so that writing does
+    not take the CPU from the stepping (a short run is written after it); a recorder killed with
+    `kill -9` loses about that much. 0 writes telemetry as it arrives, as realtime runs and `--live`
+    always do.
+    """
 
     display_rate_hz: float = 2.0
+    flush_s: float = 2.0
 
     def __post_init__(self) -> None:
         _require(self.display_rate_hz > 0.0, "display_rate_hz", f"must be > 0 (got {self.display_rate_hz})")
+        _finite("flush_s", self.flush_s)
+        _require(self.flush_s >= 0.0, "flush_s", f"must be >= 0 (got {self.flush_s})")
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,9 @@ inside a lookahead window cannot be consumed inside it, see `auvform.comms.looka
 where the lookahead ends (one tick after any transmission: about once a second with acoustic TDMA
 slots, every tick with a perfect channel) an agent waits for exactly the frames the schedule says
 were sent before it, and ingests them. So the coordinator's windows need only stop at time-triggered
-inflection points (a command takes effect at its exact tick), at `timing.max_window_s` (reports of
-the leader's position for place triggers, liveliness) and at the mission's end. When the schedule
+inflection points (a command takes effect at its exact tick), at `timing.max_window_s` (reports for
+progress and liveliness; `timing.place_check_s` while a place trigger waits for the leader's
+position) and at the mission's end. When the schedule
 cannot say which frames to expect (no TDMA and frames longer than a tick), the windows fall back to
 the lookahead itself.
 """
@@ -32,12 +33,14 @@ class LockstepCoordinator:
         self.dt = mission.timing.control_dt_s
         self.n_ticks = mission.timing.n_ticks
         self.max_ticks = max(1, int(mission.timing.max_window_s / self.dt + 1e-9))
+        self.place_ticks = max(1, int(mission.timing.place_check_s / self.dt + 1e-9))
         self.tdma = make_tdma(mission)
         # When the schedule tells every receiver which frames to expect by when, agents keep the
         # lookahead themselves inside a window (see auvform.comms.lookahead): windows can be long.
         self.frame_sync = schedule_predictable(mission.channel, self.tdma, self.dt)
         self.window = 0
         self.tick = 0
+        self.granted_until = 0  # the end of the last window granted: where the next one starts
         self.active: list[str] = list(mission.ids)
         self.frames_sent: dict[str, int] = {str(mission.address(v)): 0 for v in mission.ids}
         self._dropped_pending: list[str] = []
@@ -45,10 +48,11 @@ class LockstepCoordinator:
         self.leader_xy: tuple[float, float] | None = None
 
     def _window_end(self, tick_start: int) -> int:
+        cap = min(self.max_ticks, self.place_ticks) if self.plan.place_triggers_pending else self.max_ticks
         if self.frame_sync:
-            end = tick_start + self.max_ticks
+            end = tick_start + cap
         else:
-            end = window_end_tick(tick_start, self.dt, self.mission.channel, self.tdma, self.max_ticks)
+            end = window_end_tick(tick_start, self.dt, self.mission.channel, self.tdma, cap)
         trigger = self.plan.next_time_trigger_tick(tick_start)
         if trigger is not None:
             end = min(end, trigger)
@@ -60,7 +64,8 @@ class LockstepCoordinator:
                          frames_sent=dict(self.frames_sent), stop=True)
         dropped, self._dropped_pending = self._dropped_pending, []
         extra, self._commands_pending = self._commands_pending, []
-        return Grant(window=self.window, tick_start=self.tick, tick_end=self._window_end(self.tick),
+        self.granted_until = self._window_end(self.tick)
+        return Grant(window=self.window, tick_start=self.tick, tick_end=self.granted_until,
                      frames_sent=dict(self.frames_sent), commands=[*extra, *commands], dropped=dropped)
 
     def reports_needed(self, grant: Grant) -> dict[str, int]:
@@ -95,13 +100,19 @@ class LockstepCoordinator:
         self.tick = previous.tick_end
         return self._grant(self.plan.due(self.tick, self.leader_xy))
 
+    @property
+    def loss_time(self) -> float:
+        """The simulation time from which an agent dropped now is gone: the next window's start
+        (agents may already be anywhere in the windows granted so far)."""
+        return self.granted_until * self.dt
+
     def drop(self, vehicle_id: str) -> list[FormationCommand]:
         """Remove a lost agent from the barrier; returns the fallback commands this causes, which
-        are also sent with the next grant."""
+        are also sent with the next grant and are stamped with its start (`loss_time`)."""
         if vehicle_id not in self.active:
             return []
         self.active.remove(vehicle_id)
         self._dropped_pending.append(vehicle_id)
-        commands = self.plan.on_vehicle_lost(vehicle_id, self.tick * self.dt)
+        commands = self.plan.on_vehicle_lost(vehicle_id, self.loss_time)
         self._commands_pending.extend(commands)
         return commands

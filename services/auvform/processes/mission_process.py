@@ -190,6 +190,8 @@ def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress) -> None:
             if rep.vehicle in coord.active and rep.window >= grant.window - WINDOW_LAG:
                 reports.setdefault(rep.window, {})[rep.vehicle] = rep
                 newest[rep.vehicle] = max(newest.get(rep.vehicle, -1), rep.window)
+                # The run is still moving: missing reports time out only after a silence of `timeout`.
+                deadline = time.monotonic() + timeout
         grant = coord.next_grant(grant, reports.pop(grant.window, {}))
         reports.pop(grant.window - WINDOW_LAG - 1, None)
 
@@ -200,7 +202,7 @@ def _stop_grant(previous: Grant) -> Grant:
 
 
 def _drop(link: MissionLink, coord: LockstepCoordinator, vid: str, why: str) -> None:
-    t = coord.tick * coord.dt
+    t = coord.loss_time
     log("mission", f"vehicle {vid} lost at t={t:.1f} s ({why})")
     link.event(t, "vehicle_lost", vid, why)
     for cmd in coord.drop(vid):

@@ -30,6 +30,8 @@ from auvform.transport.zenoh_session import open_session
 # Samples per subscription (telemetry batches of about 100 rows, mostly) the recorder may hold
 # before the run waits for it.
 INBOX_LIMIT = 2000
+# The most telemetry (payload bytes) the recorder holds back before writing it (see _Backlog).
+BACKLOG_LIMIT_BYTES = 64 * 1024 * 1024
 # Where SCHED_IDLE is not available: the niceness of the recording thread.
 RECORDER_NICENESS = 19
 # After the stop, how long to wait for final reports of agents that went silent.
@@ -108,6 +110,37 @@ class _Inbox:
             sub.undeclare()
 
 
+class _Backlog:
+    """Telemetry received but not written yet: written in bulk once `flush_s` of wall time has passed
+    since the last write, once it holds BACKLOG_LIMIT_BYTES, or once the run has stopped.
+
+    Writing (JSON, compression) costs far more CPU than receiving. Even at background priority it
+    slowed the stepping of a 3-vehicle run by 15 % on a 2-core virtual machine (a busy loop at
+    SCHED_IDLE did the same), so in lockstep the recorder writes in bursts, and a short run after it.
+    """
+
+    def __init__(self, flush_s: float) -> None:
+        self.flush_s = flush_s
+        self._items: list[tuple[str, str, bytes]] = []
+        self._bytes = 0
+        self._written_at = time.monotonic()
+
+    def add(self, item: tuple[str, str, bytes]) -> None:
+        self._items.append(item)
+        self._bytes += len(item[2])
+
+    def due(self, stopped: bool) -> bool:
+        if not self._items:
+            return False
+        return (stopped or self._bytes >= BACKLOG_LIMIT_BYTES
+                or time.monotonic() - self._written_at >= self.flush_s)
+
+    def take(self) -> list[tuple[str, str, bytes]]:
+        items, self._items, self._bytes = self._items, [], 0
+        self._written_at = time.monotonic()
+        return items
+
+
 def _background_priority() -> None:
     """Let this (the writing) thread run only on cores the agents leave idle.
 
@@ -162,11 +195,28 @@ def main(args: argparse.Namespace) -> int:
         except MessageError:
             recording.rejected += 1
 
+    # Telemetry goes through the backlog (in arrival order, as everything on one key must);
+    # the rest is small and says when the run ends, so it is handled at once.
+    deferred = mission.timing.mode == "lockstep" and args.live is None and mission.recording.flush_s > 0
+    backlog = _Backlog(mission.recording.flush_s) if deferred else None
+
+    def receive(item: tuple[str, str, bytes]) -> None:
+        if backlog is None or item[0] != "telemetry":
+            handle(*item)
+            return
+        backlog.add(item)
+        if backlog.due(end.stopped_at is not None):
+            for queued in backlog.take():
+                handle(*queued)
+
     try:
         while not stop.is_set and not end.done():
             item = inbox.get(timeout=0.1)
             if item is not None:
-                handle(*item)
+                receive(item)
+            elif backlog is not None and backlog.due(end.stopped_at is not None):
+                for queued in backlog.take():
+                    handle(*queued)
         # Zenoh keeps the order of messages on one key, not across keys: something published before
         # the end (a formation command, the last telemetry) can come after the end event. Take what
         # still comes until the subscriptions have been quiet for a moment.
@@ -175,12 +225,15 @@ def main(args: argparse.Namespace) -> int:
             item = inbox.get(timeout=QUIET_S)
             if item is None:
                 break
-            handle(*item)
+            receive(item)
     finally:
         token.undeclare()
         # Take what already arrived, then finish the file.
         while (item := inbox.get(timeout=0.0)) is not None:
-            handle(*item)
+            receive(item)
+        if backlog is not None:
+            for queued in backlog.take():
+                handle(*queued)
         inbox.close()
         recording.close(interrupted=stop.is_set or end.mission_interrupted)
         session.close()

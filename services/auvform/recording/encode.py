@@ -53,8 +53,9 @@ def dumps(value: Any) -> bytes:
 
 
 def dumps_finite(value: Any) -> bytes:
-    """Compact strict JSON of `value`, which the caller guarantees holds only finite floats (faster)."""
-    return json.dumps(value, separators=(",", ":"), allow_nan=False).encode()
+    """Compact JSON of `value`, already made of dicts, lists, strings and finite numbers (orjson: the
+    display topics write several such messages per vehicle and second of simulation)."""
+    return orjson.dumps(value)
 
 
 class RowEncoder:
