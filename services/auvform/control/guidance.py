@@ -84,10 +84,12 @@ class LineOfSightGuidance:
         self.limits = limits
         self._t_path: float | None = None
 
-    def _closest_time(self, own: Pose, t: float) -> float:
+    def _closest_point(self, own: Pose, t: float) -> tuple[float, TrajectorySample]:
+        """The trajectory time and sample of the path point closest to the vehicle."""
+        trajectory = self.trajectory
         tau = t if self._t_path is None else self._t_path
         for _ in range(3):
-            s = self.trajectory.sample(tau)
+            s = trajectory.sample(tau)
             ex, ey = s.x - own.x, s.y - own.y
             g = ex * s.vx + ey * s.vy
             curvature_term = ex * s.ax + ey * s.ay
@@ -96,17 +98,20 @@ class LineOfSightGuidance:
                 slope = max(s.speed * s.speed, 1e-9)
             # Bounded steps: far from the path the Newton step is unreliable.
             step = clamp(g / slope, -2.0, 2.0)
-            tau -= step
-            if abs(step) < 1e-4:  # warm-started from the last tick, one step usually suffices
+            if abs(step) < 1e-4:  # converged at tau (warm-started, this is usually the second sample)
                 break
-        tau = max(tau, self.trajectory.t_start)
+            tau -= step
+        else:
+            s = trajectory.sample(tau)
+        if tau < trajectory.t_start:
+            tau = trajectory.t_start
+            s = trajectory.sample(tau)
         self._t_path = tau
-        return tau
+        return tau, s
 
     def command(self, own: Pose, t: float) -> AutopilotCommand:
         """The command at time t for a vehicle at `own`."""
-        tau = self._closest_time(own, t)
-        s = self.trajectory.sample(tau)
+        tau, s = self._closest_point(own, t)
         _, cross = _path_errors(own, s)
         psi_d = s.psi - math.atan2(cross, self.lookahead)
         lim = self.limits

@@ -150,6 +150,11 @@ class _PiecewiseQuintic:
         self._starts = [p.t0 for p in pieces]
         self._first = self._evaluate(pieces[0], pieces[0].t0)
         self._last = self._evaluate(pieces[-1], pieces[-1].t1)
+        # The piece of the last sample and where the next one starts: guidance samples nearby times.
+        self._piece, self._piece_until = pieces[0], self._piece_end(0)
+
+    def _piece_end(self, i: int) -> float:
+        return self._starts[i + 1] if i + 1 < len(self._starts) else math.inf
 
     @property
     def t_start(self) -> float:
@@ -182,7 +187,12 @@ class _PiecewiseQuintic:
             h = t - e.t
             return TrajectorySample(t, e.x + e.vx * h, e.y + e.vy * h, e.z + e.vz * h, e.vx, e.vy, e.vz,
                                     e.psi, e.speed, 0.0, 0.0, 0.0)
-        return self._evaluate(self._pieces[bisect.bisect_right(self._starts, t) - 1], t)
+        piece = self._piece
+        if not piece.t0 <= t < self._piece_until:
+            i = bisect.bisect_right(self._starts, t) - 1
+            piece, self._piece_until = self._pieces[i], self._piece_end(i)
+            self._piece = piece
+        return self._evaluate(piece, t)
 
 
 @dataclass(frozen=True, slots=True)
