@@ -33,7 +33,7 @@ from auvform.onboard import factory
 from auvform.onboard.agent import Agent
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.transport.keys import RunKeys
-from auvform.transport.zenoh_session import open_session, reliable_publisher
+from auvform.transport.zenoh_session import AGENT_BATCH_SIZE, open_session, reliable_publisher
 
 # How long a lockstep agent waits for its next grant before concluding the coordinator is gone.
 GRANT_TIMEOUT_S = 60.0
@@ -289,7 +289,8 @@ def main(args: argparse.Namespace) -> int:
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
     vehicle = FmuVehicle(fmu_path(spec.model), factory.fmu_parameters(spec), instance_name=spec.id)
-    session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
+    session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
+                           batch_size=AGENT_BATCH_SIZE)
     link = None
     try:
         agent = Agent(mission, spec.id, vehicle)

@@ -21,11 +21,23 @@ from auvform.errors import AuvsimError
 
 # Reconnection back-off of client sessions (see the module docstring).
 CLIENT_RETRY = {"period_init_ms": 250, "period_max_ms": 2000, "period_increase_factor": 2}
+# Largest batch on an agent's link (Zenoh's default is 65535; the smaller of the two ends' values is
+# used). Zenoh reads each batch into a buffer of this size, and every sample decoded from it keeps the
+# whole buffer alive until the sample is dropped. A subscriber's callback runs on a Python thread fed
+# by a 256-sample queue, which fills while the agent's main thread holds the GIL: with 64 KB buffers
+# that is up to 16 MB pinned in glibc arenas, the difference between 88 and 67 MB peak RSS per agent
+# with 16 vehicles on a perfect channel. Agents' messages are small (frames are 26 bytes);
+# telemetry batches are larger and Zenoh fragments them.
+AGENT_BATCH_SIZE = 4096
+ZENOH_BATCH_SIZE = 65535  # Zenoh's default
 
 
 def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str] = (),
-                config_file: Path | None = None) -> zenoh.Config:
-    """A Zenoh configuration for one of our processes (`mode`: client, peer or router)."""
+                config_file: Path | None = None, batch_size: int | None = None) -> zenoh.Config:
+    """A Zenoh configuration for one of our processes (`mode`: client, peer or router).
+
+    `batch_size` caps the link's batches unless the configuration file sets a value of its own.
+    """
     if config_file is not None:
         try:
             conf = zenoh.Config.from_file(str(config_file))
@@ -40,6 +52,8 @@ def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str]
     conf.insert_json5("transport/shared_memory/enabled", "false")
     if mode == "client" and conf.get_json("connect/retry") == "null":
         conf.insert_json5("connect/retry", json.dumps(CLIENT_RETRY))
+    if batch_size is not None and conf.get_json("transport/link/tx/batch_size") == str(ZENOH_BATCH_SIZE):
+        conf.insert_json5("transport/link/tx/batch_size", json.dumps(batch_size))
     if connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     if listen:
@@ -48,9 +62,9 @@ def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str]
 
 
 def open_session(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str] = (),
-                 config_file: Path | None = None) -> zenoh.Session:
+                 config_file: Path | None = None, batch_size: int | None = None) -> zenoh.Session:
     """Open a session; a failure to reach the endpoints is a user error naming them."""
-    conf = make_config(mode, connect=connect, listen=listen, config_file=config_file)
+    conf = make_config(mode, connect=connect, listen=listen, config_file=config_file, batch_size=batch_size)
     try:
         return zenoh.open(conf)
     except Exception as exc:
