@@ -140,6 +140,18 @@ def test_a_vehicle_that_stops_reporting_does_not_freeze_the_scene(tmp_path: Path
     assert {e["id"] for e in scenes[-1]["entities"]} == {"L", "f1"}  # f1 at its last known pose
 
 
+def test_telemetry_later_than_the_scene_lag_does_not_draw_a_tick_twice(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    t = np.arange(1201) * 0.1
+    with RunLogWriter(path, VEHICLES[:2], metadata={"seed": "1"}, scene_lag_s=30.0) as w:
+        w.write_truth("L", _track("L", t))  # the leader's 120 s first: ticks up to 90 s are drawn
+        w.write_truth("f1", _track("f1", t))  # then f1's, most of it for ticks already drawn
+    scenes = [(log, doc) for topic, log, _, _, doc in _messages(path) if topic == "/scene"]
+    assert [log for log, _ in scenes] == [round(k * 0.5e9) for k in range(241)]  # once each
+    ids = [{e["id"] for e in doc["entities"]} for _, doc in scenes]
+    assert ids[0] == {"L"} and ids[-1] == {"L", "f1"}
+
+
 def test_mission_events_and_formation_changes_go_to_the_log_topic(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     _write(path, ["L", "f1", "f2"])

@@ -10,6 +10,7 @@ function of the telemetry alone, whatever order it arrived in.
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ from auvform.recording.schemas import LOG_LEVELS
 BODY_LENGTH_M = 1.6
 BODY_DIAMETER_M = 0.19
 SLOT_DIAMETER_M = 0.5
+# How far (simulation time) behind the newest truth a scene waits for vehicles still to report.
 SCENE_LAG_S = 30.0
 # Tolerance on tick boundaries: 0.1 s ticks do not add up to exact multiples of 0.5 s in binary.
 _TICK_EPS = 1e-6
@@ -145,11 +147,15 @@ class DisplayDecimator:
     the scene does not depend on whether a formation command reached the recorder before or after
     the telemetry of the same tick. Followers that record no controller rows fall back on the
     formation commands (`schedule`).
+
+    Each display tick gets one scene, once every vehicle has reported it, or once it is `lag_s`
+    of simulation time older than the newest truth (a vehicle still missing is drawn where it
+    was last seen, and what it reports for that tick later is not drawn).
     """
 
     def __init__(self, vehicle_ids: Sequence[str], follower_ids: Sequence[str],
                  id_by_address: Mapping[int, str], rate_hz: float, schedule: FormationSchedule,
-                 colors: Mapping[str, tuple[float, float, float]]) -> None:
+                 colors: Mapping[str, tuple[float, float, float]], lag_s: float = SCENE_LAG_S) -> None:
         self.vehicle_ids = list(vehicle_ids)
         self.follower_ids = list(follower_ids)
         self.id_by_address = dict(id_by_address)
@@ -159,10 +165,13 @@ class DisplayDecimator:
         self._next_truth: dict[str, int] = {}
         self._next_held: dict[str, int] = {}
         self._pending: dict[int, _Tick] = {}
+        self._order: list[int] = []  # the pending ticks, as a heap
+        self._newest_complete = -1  # the newest tick that has been complete
         self._newest_tick = -1
+        self._drawn = -1  # the newest tick whose scene has been written
         self._last_truth: dict[str, Sample] = {}
         self._last_held: dict[str, Held] = {}
-        self._lag_ticks = max(1, math.ceil(SCENE_LAG_S * rate_hz))
+        self._lag_ticks = max(1, math.ceil(lag_s * rate_hz))
 
     def _first_of_each_tick(self, rows: np.ndarray, next_tick: dict[str, int], vehicle_id: str) -> list[int]:
         """Indices of the first row of each display tick not taken yet (and advance the vehicle's tick)."""
@@ -194,8 +203,11 @@ class DisplayDecimator:
             out.append(DisplayMessage(topics.TF_TOPIC, topics.TRANSFORM_SCHEMA, t_ns,
                                       dumps_finite(frame_transform(sample[0], vehicle_id, pose))))
             k = self._tick(sample[0])
-            self._pending.setdefault(k, _Tick()).truth[vehicle_id] = sample
             self._newest_tick = max(self._newest_tick, k)
+            if k <= self._drawn:
+                continue  # its scene is written (without this vehicle's pose): once per tick
+            self._at(k).truth[vehicle_id] = sample
+            self._check_complete(k)
         return out + self._due_scenes()
 
     def add_controller(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
@@ -206,29 +218,47 @@ class DisplayDecimator:
             leader = self.id_by_address.get(int(r["leader"]))
             if not (math.isfinite(l_d) and math.isfinite(alpha_d)):
                 leader = None
-            self._pending.setdefault(self._tick(float(r["t"])), _Tick()).held[vehicle_id] = (
-                leader, l_d, alpha_d, des_z)
+            k = self._tick(float(r["t"]))
+            if k <= self._drawn:
+                continue
+            self._at(k).held[vehicle_id] = (leader, l_d, alpha_d, des_z)
+            self._check_complete(k)
         return self._due_scenes()
 
     def finish(self) -> list[DisplayMessage]:
         """Scenes of every tick still waiting (at the end of the run)."""
-        return [self._scene(k) for k in sorted(self._pending)]
+        return self._scenes_until(math.inf)
 
     def _tick(self, t: float) -> int:
         return math.floor(t * self.rate_hz + _TICK_EPS)
 
-    def _complete(self, tick: _Tick) -> bool:
-        return (all(v in tick.truth for v in self.vehicle_ids)
-                and all(f in tick.held for f in self.follower_ids))
+    def _at(self, k: int) -> _Tick:
+        tick = self._pending.get(k)
+        if tick is None:
+            tick = self._pending[k] = _Tick()
+            heapq.heappush(self._order, k)
+        return tick
+
+    def _check_complete(self, k: int) -> None:
+        tick = self._pending[k]
+        if (k > self._newest_complete and all(v in tick.truth for v in self.vehicle_ids)
+                and all(f in tick.held for f in self.follower_ids)):
+            self._newest_complete = k
 
     def _due_scenes(self) -> list[DisplayMessage]:
-        ready = [k for k, tick in self._pending.items()
-                 if self._complete(tick) or k <= self._newest_tick - self._lag_ticks]
-        if not ready:
-            return []
-        # Once a tick is complete, no vehicle reports an earlier one: everything up to it can go.
-        last = max(ready)
-        return [self._scene(k) for k in sorted(self._pending) if k <= last]
+        # Once a tick is complete, no vehicle reports an earlier one: everything up to it can go;
+        # and a tick SCENE_LAG_S older than the newest goes even if incomplete. (Checked as data
+        # comes: with 16 vehicles far apart in the log, scanning every pending tick at every batch
+        # took the recorder most of its time.)
+        return self._scenes_until(max(self._newest_complete, self._newest_tick - self._lag_ticks))
+
+    def _scenes_until(self, last: float) -> list[DisplayMessage]:
+        out = []
+        while self._order and self._order[0] <= last:
+            k = heapq.heappop(self._order)
+            out.append(self._scene(k))
+            self._drawn = k
+        return out
 
     def _scene(self, k: int) -> DisplayMessage:
         tick = self._pending.pop(k)

@@ -35,7 +35,7 @@ from auvform.messages import (
     MissionEvent,
 )
 from auvform.recording import topics
-from auvform.recording.display import DisplayDecimator, DisplayMessage, log_entry, to_ns
+from auvform.recording.display import SCENE_LAG_S, DisplayDecimator, DisplayMessage, log_entry, to_ns
 from auvform.recording.encode import CONTROLLER_ENCODER, MODEM_ENCODER, TRUTH_ENCODER, RowEncoder, dumps
 from auvform.recording.log_reader import read_log
 from auvform.recording.schemas import SCHEMAS, schema_bytes
@@ -130,14 +130,17 @@ class RunLogWriter:
     `metadata` (string to string, see MetadataKeys) becomes the "auvsim" metadata record; each of
     `attachments` becomes an MCAP attachment (e.g. "mission.yaml"). Display topics (poses, /tf, the
     scene) are decimated to `display_rate_hz` of simulation time and also go to `live` if given; the
-    writer owns `live` and closes it. Invalid telemetry (unknown vehicle, wrong dtype, bad times)
-    raises MessageError, as for any malformed message. Not thread-safe: call from one thread.
+    writer owns `live` and closes it. A scene waits up to `scene_lag_s` of simulation time for
+    vehicles whose telemetry comes later than others'. Invalid telemetry (unknown vehicle, wrong
+    dtype, bad times) raises MessageError, as for any malformed message. Not thread-safe: call from
+    one thread.
     """
 
     def __init__(self, path: Path, vehicles: Sequence[VehicleInfo], *, metadata: Mapping[str, str],
                  attachments: Mapping[str, bytes] | None = None, display_rate_hz: float = 2.0,
                  live: LiveSink | None = None, chunk_size: int = DEFAULT_CHUNK_SIZE,
-                 flush_interval_s: float | None = DEFAULT_FLUSH_INTERVAL_S) -> None:
+                 flush_interval_s: float | None = DEFAULT_FLUSH_INTERVAL_S,
+                 scene_lag_s: float = SCENE_LAG_S) -> None:
         if not (math.isfinite(display_rate_hz) and display_rate_hz > 0):
             raise ConfigError("display_rate_hz", f"must be a positive number (got {display_rate_hz})")
         ids = [v.id for v in vehicles]
@@ -185,7 +188,7 @@ class RunLogWriter:
         colors = {vid: rgb(c) for vid, c in vehicle_colors(ids).items()}
         self._display = DisplayDecimator(ids, [v.id for v in self.vehicles if v.role == "follower"],
                                          {v.address: v.id for v in self.vehicles}, display_rate_hz,
-                                         self._schedule, colors)
+                                         self._schedule, colors, scene_lag_s)
         self._last_time_ns = 0
 
     # --- public API ------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ from auvform import __version__
 from auvform.config.loader import resolved_config
 from auvform.config.schema import Mission
 from auvform.messages import BatchKind, FormationCommand, MissionEvent
+from auvform.recording.display import SCENE_LAG_S
 from auvform.recording.run_log import RunLogWriter, VehicleInfo, read_run_info
 
 
@@ -64,9 +65,14 @@ class RunRecording:
             from auvform.recording.live import LiveSink
 
             live = LiveSink(live_port)
+        # One vehicle's telemetry can reach the recorder up to a batch and a window or two after
+        # another's (agents run a window apart): scenes wait for that.
+        timing = mission.timing
+        spread_s = timing.telemetry_batch_ticks * timing.control_dt_s + timing.max_window_s
         writer = RunLogWriter(Path(path), vehicle_infos(mission), metadata=metadata,
                               attachments={"mission.yaml": text.encode()},
-                              display_rate_hz=mission.recording.display_rate_hz, live=live)
+                              display_rate_hz=mission.recording.display_rate_hz, live=live,
+                              scene_lag_s=max(SCENE_LAG_S, 2.0 * spread_s))
         return cls(writer, mission)
 
     def add_batch(self, kind: int, vehicle_id: str, rows: np.ndarray) -> None:
