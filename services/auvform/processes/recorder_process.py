@@ -200,23 +200,25 @@ def main(args: argparse.Namespace) -> int:
     deferred = mission.timing.mode == "lockstep" and args.live is None and mission.recording.flush_s > 0
     backlog = _Backlog(mission.recording.flush_s) if deferred else None
 
+    def write_backlog(everything: bool = False) -> None:
+        if backlog is not None and (everything or backlog.due(end.stopped_at is not None)):
+            for queued in backlog.take():
+                handle(*queued)
+
     def receive(item: tuple[str, str, bytes]) -> None:
         if backlog is None or item[0] != "telemetry":
             handle(*item)
-            return
-        backlog.add(item)
-        if backlog.due(end.stopped_at is not None):
-            for queued in backlog.take():
-                handle(*queued)
+        else:
+            backlog.add(item)
+            write_backlog()
 
     try:
         while not stop.is_set and not end.done():
             item = inbox.get(timeout=0.1)
             if item is not None:
                 receive(item)
-            elif backlog is not None and backlog.due(end.stopped_at is not None):
-                for queued in backlog.take():
-                    handle(*queued)
+            else:
+                write_backlog()
         # Zenoh keeps the order of messages on one key, not across keys: something published before
         # the end (a formation command, the last telemetry) can come after the end event. Take what
         # still comes until the subscriptions have been quiet for a moment.
@@ -231,9 +233,7 @@ def main(args: argparse.Namespace) -> int:
         # Take what already arrived, then finish the file.
         while (item := inbox.get(timeout=0.0)) is not None:
             receive(item)
-        if backlog is not None:
-            for queued in backlog.take():
-                handle(*queued)
+        write_backlog(everything=True)
         inbox.close()
         recording.close(interrupted=stop.is_set or end.mission_interrupted)
         session.close()

@@ -206,8 +206,9 @@ class DisplayDecimator:
             self._newest_tick = max(self._newest_tick, k)
             if k <= self._drawn:
                 continue  # its scene is written (without this vehicle's pose): once per tick
-            self._at(k).truth[vehicle_id] = sample
-            self._check_complete(k)
+            tick = self._at(k)
+            tick.truth[vehicle_id] = sample
+            self._check_complete(k, tick)
         return out + self._due_scenes()
 
     def add_controller(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
@@ -221,8 +222,9 @@ class DisplayDecimator:
             k = self._tick(float(r["t"]))
             if k <= self._drawn:
                 continue
-            self._at(k).held[vehicle_id] = (leader, l_d, alpha_d, des_z)
-            self._check_complete(k)
+            tick = self._at(k)
+            tick.held[vehicle_id] = (leader, l_d, alpha_d, des_z)
+            self._check_complete(k, tick)
         return self._due_scenes()
 
     def finish(self) -> list[DisplayMessage]:
@@ -239,8 +241,7 @@ class DisplayDecimator:
             heapq.heappush(self._order, k)
         return tick
 
-    def _check_complete(self, k: int) -> None:
-        tick = self._pending[k]
+    def _check_complete(self, k: int, tick: _Tick) -> None:
         if (k > self._newest_complete and all(v in tick.truth for v in self.vehicle_ids)
                 and all(f in tick.held for f in self.follower_ids)):
             self._newest_complete = k
