@@ -16,6 +16,7 @@
     canNotUseMemoryManagementFunctions="false">
     <SourceFiles>
       <File name="fmi2_glue.c"/>
+      <File name="model_core.c"/>
       <File name="model.c"/>
     </SourceFiles>
   </CoSimulation>

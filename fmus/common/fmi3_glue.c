@@ -8,51 +8,21 @@
  * the calls that need them fail with a message.  Value references: the Reals, then the Integers (as in
  * FMI 2), then the independent variable `time`.  Every failure returns fmi3Error with a message through
  * the environment's logger and puts the instance into the error state, from which fmi3Reset or
- * fmi3SetFMUState recover it.
+ * fmi3SetFMUState recover it.  What does not depend on the FMI version (the checks, the integrator,
+ * the state layout) is in model_core.c, shared with fmi2_glue.c.
  */
 #include <math.h>
 #include <stdarg.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
-#include "model.h"
+#include "model_core.h"
 
-#define STRINGIFY_(x) #x
-#define STRINGIFY(x) STRINGIFY_(x)
-#define MODEL_NAME STRINGIFY(MODEL_IDENTIFIER)
-
-#define MESSAGE_LENGTH 512
-#define STATE_TAG_LENGTH 16
 #define TIME_VR (INTEGER_VR_BASE + N_INTEGERS)
 
-typedef enum {
-    PHASE_INSTANTIATED = 1,
-    PHASE_INITIALIZATION = 2,
-    PHASE_STEP = 4,
-    PHASE_TERMINATED = 8,
-    PHASE_ERROR = 16
-} Phase;
-
-#define ANY_PHASE (PHASE_INSTANTIATED | PHASE_INITIALIZATION | PHASE_STEP | PHASE_TERMINATED | PHASE_ERROR)
-#define SETTABLE_PHASES (PHASE_INSTANTIATED | PHASE_INITIALIZATION | PHASE_STEP)
-
-/* Everything that determines the simulation: an FMU state is a copy of this struct. */
-typedef struct {
-    double time;
-    int phase;
-    int outputs_valid;
-    ModelData data;
-} Snapshot;
-
-typedef struct {
-    char tag[STATE_TAG_LENGTH]; /* model identifier and version, so states of other FMUs are refused */
-    uint64_t payload_size;
-} SerialHeader;
-
-#define SERIALIZED_SIZE (sizeof(SerialHeader) + sizeof(Snapshot))
+/* The serialized state's tag: model identifier and version, so FMI 2 states of the model are refused. */
 #define STATE_TAG MODEL_NAME "/3"
 
 typedef struct {
@@ -61,9 +31,6 @@ typedef struct {
     fmi3LogMessageCallback log;
     int logging_on;
 } Instance;
-
-static const char *const LOG_CATEGORIES[] = {"logStatusError", "logStatusWarning", "logAll"};
-#define N_LOG_CATEGORIES (sizeof(LOG_CATEGORIES) / sizeof(LOG_CATEGORIES[0]))
 
 /* ---------------------------------------------------------------------------------------------- */
 /* Logging and errors                                                                               */
@@ -94,104 +61,39 @@ static fmi3Status fail(Instance *inst, const char *fmt, ...)
     return fmi3Error;
 }
 
-static const char *phase_name(int phase)
-{
-    switch (phase) {
-    case PHASE_INSTANTIATED: return "the instantiated state";
-    case PHASE_INITIALIZATION: return "initialization mode";
-    case PHASE_STEP: return "step mode";
-    case PHASE_TERMINATED: return "the terminated state";
-    default: return "the error state left by an earlier error (recover with fmi3Reset or fmi3SetFMUState)";
-    }
-}
-
 static int allowed(Instance *inst, const char *fn, int phases)
 {
     if (inst->s.phase & phases) {
         return 1;
     }
-    fail(inst, "%s is not allowed in %s", fn, phase_name(inst->s.phase));
+    fail(inst, "%s is not allowed in %s", fn,
+         core_phase_name(inst->s.phase,
+                         "the error state left by an earlier error (recover with fmi3Reset or fmi3SetFMUState)"));
     return 0;
 }
 
-/* ---------------------------------------------------------------------------------------------- */
-/* Model data helpers (as in fmi2_glue.c)                                                           */
-
-static void set_start_values(ModelData *m)
+/* Fails fn with the message a model_core function wrote. */
+static fmi3Status fail_with(Instance *inst, const char *fn, const char *msg)
 {
-    char msg[MESSAGE_LENGTH];
-    size_t i;
-    int j;
-    memset(m, 0, sizeof *m);
-    for (i = 0; i < N_REALS; i++) {
-        m->real[i] = MODEL_REALS[i].start;
-    }
-    for (j = 0; j < (int)N_INTEGERS; j++) {
-        m->integer[j] = MODEL_INTEGERS[j].start;
-    }
-    (void)model_initialize(m, msg, sizeof msg);
+    return fail(inst, "%s: %s", fn, msg);
 }
 
-static fmi3Status ensure_outputs(Instance *inst)
+/* FMI 3 passes the number of values beside the number of value references; they must agree. */
+static fmi3Status check_arrays(Instance *inst, const char *fn, const void *valueReferences,
+                               size_t nValueReferences, const void *values, size_t nValues)
 {
-    char msg[MESSAGE_LENGTH];
-    if (inst->s.outputs_valid) {
-        return fmi3OK;
+    if (nValueReferences > 0 && (!valueReferences || !values)) {
+        return fail(inst, "%s: null argument", fn);
     }
-    if (inst->s.phase & (PHASE_INSTANTIATED | PHASE_INITIALIZATION)) {
-        if (model_initialize(&inst->s.data, msg, sizeof msg) != 0) {
-            return fail(inst, "%s", msg);
-        }
+    if (nValues != nValueReferences) {
+        return fail(inst, "%s: %lu values for %lu scalar variables", fn, (unsigned long)nValues,
+                    (unsigned long)nValueReferences);
     }
-    model_update_outputs(&inst->s.data);
-    inst->s.outputs_valid = 1;
     return fmi3OK;
 }
 
-static const char *settable_error(const Instance *inst, Causality causality, Variability variability)
-{
-    if (causality == CAUSALITY_OUTPUT) {
-        return "is an output and cannot be set";
-    }
-    if (causality == CAUSALITY_CALCULATED_PARAMETER) {
-        return "is a calculated parameter and cannot be set";
-    }
-    if (inst->s.phase == PHASE_STEP && causality == CAUSALITY_PARAMETER && variability == VARIABILITY_FIXED) {
-        return "is a fixed parameter and can only be set before the end of initialization";
-    }
-    return NULL;
-}
-
-static int state_is_finite(const ModelData *m)
-{
-    size_t i;
-    for (i = 0; i < N_STATES; i++) {
-        if (!isfinite(m->x[i])) {
-            return 0;
-        }
-    }
-    return 1;
-}
-
-/* The same classical RK4 step as fmi2_glue.c, so both versions give the same numbers. */
-static void rk4_step(ModelData *m, double h)
-{
-    double x0[N_STATES], k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], xt[N_STATES];
-    size_t i;
-
-    memcpy(x0, m->x, sizeof x0);
-    model_derivatives(m, x0, k1);
-    for (i = 0; i < N_STATES; i++) xt[i] = x0[i] + 0.5 * h * k1[i];
-    model_derivatives(m, xt, k2);
-    for (i = 0; i < N_STATES; i++) xt[i] = x0[i] + 0.5 * h * k2[i];
-    model_derivatives(m, xt, k3);
-    for (i = 0; i < N_STATES; i++) xt[i] = x0[i] + h * k3[i];
-    model_derivatives(m, xt, k4);
-    for (i = 0; i < N_STATES; i++) {
-        m->x[i] = x0[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
-    model_after_step(m);
-}
+/* ---------------------------------------------------------------------------------------------- */
+/* Calls this FMU does not provide                                                                  */
 
 static fmi3Status unsupported(fmi3Instance instance, const char *fn)
 {
@@ -221,16 +123,12 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
                                const fmi3String categories[])
 {
     Instance *inst = (Instance *)instance;
-    size_t i, j;
+    size_t i;
     if (!inst) {
         return fmi3Error;
     }
     for (i = 0; i < nCategories; i++) {
-        int known = 0;
-        for (j = 0; j < N_LOG_CATEGORIES; j++) {
-            known |= categories && categories[i] && strcmp(categories[i], LOG_CATEGORIES[j]) == 0;
-        }
-        if (!known) {
+        if (!core_known_log_category(categories ? categories[i] : NULL)) {
             return fail(inst, "fmi3SetDebugLogging: unknown log category '%s'",
                         categories && categories[i] ? categories[i] : "(null)");
         }
@@ -301,8 +199,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     inst->env = instanceEnvironment;
     inst->log = logMessage;
     inst->logging_on = loggingOn ? 1 : 0;
-    inst->s.phase = PHASE_INSTANTIATED;
-    set_start_values(&inst->s.data);
+    core_reset(&inst->s);
     return inst;
 }
 
@@ -364,11 +261,10 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
     if (!inst || !allowed(inst, "fmi3ExitInitializationMode", PHASE_INITIALIZATION)) {
         return fmi3Error;
     }
-    if (model_initialize(&inst->s.data, msg, sizeof msg) != 0) {
+    /* no event mode: straight to step mode */
+    if (core_exit_initialization(&inst->s, msg, sizeof msg) != 0) {
         return fail(inst, "%s", msg);
     }
-    inst->s.phase = PHASE_STEP; /* no event mode: straight to step mode */
-    inst->s.outputs_valid = 0;
     return fmi3OK;
 }
 
@@ -393,10 +289,7 @@ fmi3Status fmi3Reset(fmi3Instance instance)
     if (!inst) {
         return fmi3Error;
     }
-    inst->s.time = 0.0;
-    inst->s.phase = PHASE_INSTANTIATED;
-    inst->s.outputs_valid = 0;
-    set_start_values(&inst->s.data);
+    core_reset(&inst->s);
     return fmi3OK;
 }
 
@@ -407,6 +300,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
     Instance *inst = (Instance *)instance;
+    char msg[MESSAGE_LENGTH];
     size_t i;
     int computed = 0;
     if (!inst || !allowed(inst, "fmi3GetFloat64", ANY_PHASE)) {
@@ -415,29 +309,20 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     if (nValueReferences == 0) {
         return fmi3OK;
     }
-    if (!valueReferences || !values) {
-        return fail(inst, "fmi3GetFloat64: null argument");
-    }
-    if (nValues != nValueReferences) {
-        return fail(inst, "fmi3GetFloat64: %lu values for %lu scalar variables", (unsigned long)nValues,
-                    (unsigned long)nValueReferences);
+    if (check_arrays(inst, "fmi3GetFloat64", valueReferences, nValueReferences, values, nValues) != fmi3OK) {
+        return fmi3Error;
     }
     for (i = 0; i < nValueReferences; i++) {
-        Causality causality;
         if (valueReferences[i] == TIME_VR) {
             continue;
         }
-        if (valueReferences[i] >= N_REALS) {
-            return fail(inst, "fmi3GetFloat64: %u is not a value reference of a Float64 variable",
-                        valueReferences[i]);
+        if (core_check_real_vr(valueReferences[i], "Float64", msg, sizeof msg) != 0) {
+            return fail_with(inst, "fmi3GetFloat64", msg);
         }
-        causality = MODEL_REALS[valueReferences[i]].causality;
-        if (causality == CAUSALITY_OUTPUT || causality == CAUSALITY_CALCULATED_PARAMETER) {
-            computed = 1;
-        }
+        computed |= core_real_is_computed(valueReferences[i]);
     }
-    if (computed && ensure_outputs(inst) != fmi3OK) {
-        return fmi3Error;
+    if (computed && core_ensure_outputs(&inst->s, msg, sizeof msg) != 0) {
+        return fail(inst, "%s", msg);
     }
     for (i = 0; i < nValueReferences; i++) {
         values[i] = valueReferences[i] == TIME_VR ? inst->s.time : inst->s.data.real[valueReferences[i]];
@@ -449,39 +334,21 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           size_t nValueReferences, const fmi3Float64 values[], size_t nValues)
 {
     Instance *inst = (Instance *)instance;
+    char msg[MESSAGE_LENGTH];
     size_t i;
     if (!inst || !allowed(inst, "fmi3SetFloat64", SETTABLE_PHASES)) {
         return fmi3Error;
     }
-    if (nValueReferences > 0 && (!valueReferences || !values)) {
-        return fail(inst, "fmi3SetFloat64: null argument");
-    }
-    if (nValues != nValueReferences) {
-        return fail(inst, "fmi3SetFloat64: %lu values for %lu scalar variables", (unsigned long)nValues,
-                    (unsigned long)nValueReferences);
+    if (check_arrays(inst, "fmi3SetFloat64", valueReferences, nValueReferences, values, nValues) != fmi3OK) {
+        return fmi3Error;
     }
     /* Check everything first so that a rejected call changes nothing. */
     for (i = 0; i < nValueReferences; i++) {
-        const RealVariable *v;
-        const char *why;
         if (valueReferences[i] == TIME_VR) {
             return fail(inst, "fmi3SetFloat64: time is the independent variable and cannot be set");
         }
-        if (valueReferences[i] >= N_REALS) {
-            return fail(inst, "fmi3SetFloat64: %u is not a value reference of a Float64 variable",
-                        valueReferences[i]);
-        }
-        v = &MODEL_REALS[valueReferences[i]];
-        why = settable_error(inst, v->causality, v->variability);
-        if (why) {
-            return fail(inst, "fmi3SetFloat64: %s %s", v->name, why);
-        }
-        if (!isfinite(values[i])) {
-            return fail(inst, "fmi3SetFloat64: %s must be finite (got %g)", v->name, values[i]);
-        }
-        if (values[i] < v->min || values[i] > v->max) {
-            return fail(inst, "fmi3SetFloat64: %s = %g is out of range [%g, %g]", v->name, values[i], v->min,
-                        v->max);
+        if (core_check_set_real(&inst->s, valueReferences[i], values[i], "Float64", msg, sizeof msg) != 0) {
+            return fail_with(inst, "fmi3SetFloat64", msg);
         }
     }
     for (i = 0; i < nValueReferences; i++) {
@@ -497,20 +364,17 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
                         size_t nValueReferences, fmi3Int32 values[], size_t nValues)
 {
     Instance *inst = (Instance *)instance;
+    char msg[MESSAGE_LENGTH];
     size_t i;
     if (!inst || !allowed(inst, "fmi3GetInt32", ANY_PHASE)) {
         return fmi3Error;
     }
-    if (nValueReferences > 0 && (!valueReferences || !values)) {
-        return fail(inst, "fmi3GetInt32: null argument");
-    }
-    if (nValues != nValueReferences) {
-        return fail(inst, "fmi3GetInt32: %lu values for %lu scalar variables", (unsigned long)nValues,
-                    (unsigned long)nValueReferences);
+    if (check_arrays(inst, "fmi3GetInt32", valueReferences, nValueReferences, values, nValues) != fmi3OK) {
+        return fmi3Error;
     }
     for (i = 0; i < nValueReferences; i++) {
-        if (valueReferences[i] < INTEGER_VR_BASE || valueReferences[i] >= INTEGER_VR_BASE + N_INTEGERS) {
-            return fail(inst, "fmi3GetInt32: %u is not a value reference of an Int32 variable", valueReferences[i]);
+        if (core_check_integer_vr(valueReferences[i], "Int32", msg, sizeof msg) != 0) {
+            return fail_with(inst, "fmi3GetInt32", msg);
         }
         values[i] = inst->s.data.integer[valueReferences[i] - INTEGER_VR_BASE];
     }
@@ -521,31 +385,17 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
                         size_t nValueReferences, const fmi3Int32 values[], size_t nValues)
 {
     Instance *inst = (Instance *)instance;
+    char msg[MESSAGE_LENGTH];
     size_t i;
     if (!inst || !allowed(inst, "fmi3SetInt32", SETTABLE_PHASES)) {
         return fmi3Error;
     }
-    if (nValueReferences > 0 && (!valueReferences || !values)) {
-        return fail(inst, "fmi3SetInt32: null argument");
-    }
-    if (nValues != nValueReferences) {
-        return fail(inst, "fmi3SetInt32: %lu values for %lu scalar variables", (unsigned long)nValues,
-                    (unsigned long)nValueReferences);
+    if (check_arrays(inst, "fmi3SetInt32", valueReferences, nValueReferences, values, nValues) != fmi3OK) {
+        return fmi3Error;
     }
     for (i = 0; i < nValueReferences; i++) {
-        const IntegerVariable *v;
-        const char *why;
-        if (valueReferences[i] < INTEGER_VR_BASE || valueReferences[i] >= INTEGER_VR_BASE + N_INTEGERS) {
-            return fail(inst, "fmi3SetInt32: %u is not a value reference of an Int32 variable", valueReferences[i]);
-        }
-        v = &MODEL_INTEGERS[valueReferences[i] - INTEGER_VR_BASE];
-        why = settable_error(inst, v->causality, v->variability);
-        if (why) {
-            return fail(inst, "fmi3SetInt32: %s %s", v->name, why);
-        }
-        if (values[i] < v->min || values[i] > v->max) {
-            return fail(inst, "fmi3SetInt32: %s = %d is out of range [%d, %d]", v->name, (int)values[i], v->min,
-                        v->max);
+        if (core_check_set_integer(&inst->s, valueReferences[i], (int)values[i], "Int32", msg, sizeof msg) != 0) {
+            return fail_with(inst, "fmi3SetInt32", msg);
         }
     }
     for (i = 0; i < nValueReferences; i++) {
@@ -557,185 +407,35 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
     return fmi3OK;
 }
 
-fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3Float32 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetFloat32", "Float32", nValueReferences);
-}
+/* The types these models have no variables of: zero value references succeed, any other fails. */
+#define NO_VARIABLES(T)                                                                                      \
+    fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],                 \
+                          size_t nValueReferences, fmi3##T values[], size_t nValues)                         \
+    {                                                                                                        \
+        (void)valueReferences;                                                                               \
+        (void)values;                                                                                        \
+        (void)nValues;                                                                                       \
+        return no_variables(instance, "fmi3Get" #T, #T, nValueReferences);                                   \
+    }                                                                                                        \
+    fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],                 \
+                          size_t nValueReferences, const fmi3##T values[], size_t nValues)                   \
+    {                                                                                                        \
+        (void)valueReferences;                                                                               \
+        (void)values;                                                                                        \
+        (void)nValues;                                                                                       \
+        return no_variables(instance, "fmi3Set" #T, #T, nValueReferences);                                   \
+    }
 
-fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3Float32 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetFloat32", "Float32", nValueReferences);
-}
-
-fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3Int8 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetInt8", "Int8", nValueReferences);
-}
-
-fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3Int8 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetInt8", "Int8", nValueReferences);
-}
-
-fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3UInt8 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetUInt8", "UInt8", nValueReferences);
-}
-
-fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3UInt8 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetUInt8", "UInt8", nValueReferences);
-}
-
-fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3Int16 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetInt16", "Int16", nValueReferences);
-}
-
-fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3Int16 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetInt16", "Int16", nValueReferences);
-}
-
-fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3UInt16 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetUInt16", "UInt16", nValueReferences);
-}
-
-fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3UInt16 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetUInt16", "UInt16", nValueReferences);
-}
-
-fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3UInt32 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetUInt32", "UInt32", nValueReferences);
-}
-
-fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3UInt32 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetUInt32", "UInt32", nValueReferences);
-}
-
-fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3Int64 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetInt64", "Int64", nValueReferences);
-}
-
-fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3Int64 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetInt64", "Int64", nValueReferences);
-}
-
-fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3UInt64 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetUInt64", "UInt64", nValueReferences);
-}
-
-fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3UInt64 values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetUInt64", "UInt64", nValueReferences);
-}
-
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3Boolean values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetBoolean", "Boolean", nValueReferences);
-}
-
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetBoolean", "Boolean", nValueReferences);
-}
-
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, fmi3String values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3GetString", "String", nValueReferences);
-}
-
-fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                      size_t nValueReferences, const fmi3String values[], size_t nValues)
-{
-    (void)valueReferences;
-    (void)values;
-    (void)nValues;
-    return no_variables(instance, "fmi3SetString", "String", nValueReferences);
-}
+NO_VARIABLES(Float32)
+NO_VARIABLES(Int8)
+NO_VARIABLES(UInt8)
+NO_VARIABLES(Int16)
+NO_VARIABLES(UInt16)
+NO_VARIABLES(UInt32)
+NO_VARIABLES(Int64)
+NO_VARIABLES(UInt64)
+NO_VARIABLES(Boolean)
+NO_VARIABLES(String)
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                          size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues)
@@ -896,22 +596,16 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
                                  size_t size)
 {
     Instance *inst = (Instance *)instance;
-    SerialHeader header;
+    char msg[MESSAGE_LENGTH];
     if (!inst || !allowed(inst, "fmi3SerializeFMUState", ANY_PHASE)) {
         return fmi3Error;
     }
     if (!FMUState || !serializedState) {
         return fail(inst, "fmi3SerializeFMUState: null argument");
     }
-    if (size < SERIALIZED_SIZE) {
-        return fail(inst, "fmi3SerializeFMUState: buffer of %lu bytes is smaller than the %lu bytes needed",
-                    (unsigned long)size, (unsigned long)SERIALIZED_SIZE);
+    if (core_serialize((const Snapshot *)FMUState, STATE_TAG, serializedState, size, msg, sizeof msg) != 0) {
+        return fail_with(inst, "fmi3SerializeFMUState", msg);
     }
-    memset(&header, 0, sizeof header);
-    strncpy(header.tag, STATE_TAG, STATE_TAG_LENGTH - 1);
-    header.payload_size = sizeof(Snapshot);
-    memcpy(serializedState, &header, sizeof header);
-    memcpy(serializedState + sizeof header, FMUState, sizeof(Snapshot));
     return fmi3OK;
 }
 
@@ -919,30 +613,16 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
                                    fmi3FMUState *FMUState)
 {
     Instance *inst = (Instance *)instance;
-    SerialHeader header;
+    char msg[MESSAGE_LENGTH];
     Snapshot snap;
-    char tag[STATE_TAG_LENGTH];
     if (!inst || !allowed(inst, "fmi3DeserializeFMUState", ANY_PHASE)) {
         return fmi3Error;
     }
     if (!serializedState || !FMUState) {
         return fail(inst, "fmi3DeserializeFMUState: null argument");
     }
-    if (size != SERIALIZED_SIZE) {
-        return fail(inst, "fmi3DeserializeFMUState: expected %lu bytes for a %s state, got %lu",
-                    (unsigned long)SERIALIZED_SIZE, MODEL_NAME, (unsigned long)size);
-    }
-    memcpy(&header, serializedState, sizeof header);
-    memset(tag, 0, sizeof tag);
-    strncpy(tag, STATE_TAG, STATE_TAG_LENGTH - 1);
-    if (memcmp(header.tag, tag, STATE_TAG_LENGTH) != 0 || header.payload_size != sizeof(Snapshot)) {
-        return fail(inst, "fmi3DeserializeFMUState: the bytes are not a serialized %s state", MODEL_NAME);
-    }
-    memcpy(&snap, serializedState + sizeof header, sizeof snap);
-    if (!isfinite(snap.time) || !state_is_finite(&snap.data) ||
-        (snap.phase != PHASE_INSTANTIATED && snap.phase != PHASE_INITIALIZATION && snap.phase != PHASE_STEP &&
-         snap.phase != PHASE_TERMINATED && snap.phase != PHASE_ERROR)) {
-        return fail(inst, "fmi3DeserializeFMUState: the serialized %s state is corrupt", MODEL_NAME);
+    if (core_deserialize(serializedState, size, STATE_TAG, &snap, msg, sizeof msg) != 0) {
+        return fail_with(inst, "fmi3DeserializeFMUState", msg);
     }
     if (!*FMUState) {
         *FMUState = calloc(1, sizeof(Snapshot));
@@ -1177,7 +857,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Float64 *lastSuccessfulTime)
 {
     Instance *inst = (Instance *)instance;
-    double h, remaining, t_end;
+    char msg[MESSAGE_LENGTH];
     (void)noSetFMUStatePriorToCurrentPoint; /* nothing is buffered for rollback */
 
     if (!inst || !allowed(inst, "fmi3DoStep", PHASE_STEP)) {
@@ -1190,28 +870,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
     *lastSuccessfulTime = inst->s.time;
-    if (!isfinite(communicationStepSize) || communicationStepSize < 0.0) {
-        return fail(inst, "fmi3DoStep: communication step size must be finite and >= 0 (got %g)",
-                    communicationStepSize);
+    if (core_do_step(&inst->s, currentCommunicationPoint, communicationStepSize, msg, sizeof msg) != 0) {
+        return fail_with(inst, "fmi3DoStep", msg);
     }
-    if (!isfinite(currentCommunicationPoint) ||
-        fabs(currentCommunicationPoint - inst->s.time) > 1e-9 * (1.0 + fabs(inst->s.time))) {
-        return fail(inst, "fmi3DoStep: communication point %.17g does not match the FMU time %.17g",
-                    currentCommunicationPoint, inst->s.time);
-    }
-    h = inst->s.data.real[VR_H_INTERNAL];
-    t_end = currentCommunicationPoint + communicationStepSize;
-    remaining = communicationStepSize;
-    while (remaining > 1e-9 * h) {
-        double dt = remaining < h * (1.0 + 1e-9) ? remaining : h;
-        rk4_step(&inst->s.data, dt);
-        remaining -= dt;
-    }
-    if (!state_is_finite(&inst->s.data)) {
-        return fail(inst, "fmi3DoStep: the state became non-finite between t = %g and %g s", inst->s.time, t_end);
-    }
-    inst->s.time = t_end;
-    inst->s.outputs_valid = 0;
-    *lastSuccessfulTime = t_end;
+    *lastSuccessfulTime = inst->s.time;
     return fmi3OK;
 }

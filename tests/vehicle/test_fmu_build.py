@@ -42,23 +42,44 @@ def test_archive_holds_description_binary_and_complete_sources(fmu_dir, model):
         description = ET.fromstring(archive.read("modelDescription.xml"))
         binary = archive.read(f"binaries/linux64/{model}.so")
     shipped = {n.removeprefix("sources/") for n in names if n.startswith("sources/")}
-    assert shipped == {"fmi2_glue.c", "model.h", "model.c", "config.h", *fmu_build.FMI2_HEADERS}
+    assert shipped == {"fmi2_glue.c", "model_core.c", "model_core.h", "model.h", "model.c", "config.h",
+                       *fmu_build.FMI2_HEADERS}
     listed = {f.get("name") for f in description.iterfind("CoSimulation/SourceFiles/File")}
-    assert listed == {"fmi2_glue.c", "model.c"}
+    assert listed == {"fmi2_glue.c", "model_core.c", "model.c"}
     assert description.get("guid").encode() in binary  # the GUID the binary checks at instantiation
+
+
+def _rebuild(sources: Path, c_files: list[str], library: Path) -> ctypes.CDLL:
+    """Compile the C files an FMU lists, from its sources/ folder alone, as another FMI tool would."""
+    paths = [str(sources / f) for f in c_files]
+    command = ["cc", "-std=c99", "-shared", "-fPIC", f"-I{sources}", *paths, "-o", str(library), "-lm"]
+    subprocess.run(command, check=True, capture_output=True)
+    return ctypes.CDLL(str(library))
 
 
 def test_shipped_sources_rebuild_without_the_repository(fmu_dir, tmp_path):
     with zipfile.ZipFile(fmu_dir / "Remus100.fmu") as archive:
         archive.extractall(tmp_path / "fmu")
-    sources = tmp_path / "fmu" / "sources"
-    library = tmp_path / "rebuilt.so"
-    c_files = [str(sources / f) for f in ("fmi2_glue.c", "model.c")]
-    command = ["cc", "-std=c99", "-shared", "-fPIC", f"-I{sources}", *c_files, "-o", str(library), "-lm"]
-    subprocess.run(command, check=True, capture_output=True)
-    dll = ctypes.CDLL(str(library))
+    description = ET.parse(tmp_path / "fmu" / "modelDescription.xml").getroot()
+    listed = [f.get("name") for f in description.iterfind("CoSimulation/SourceFiles/File")]
+    dll = _rebuild(tmp_path / "fmu" / "sources", listed, tmp_path / "rebuilt.so")
     dll.fmi2GetVersion.restype = ctypes.c_char_p
     assert dll.fmi2GetVersion() == b"2.0"
+
+
+def test_fmi3_sources_and_build_description_rebuild_without_the_repository(tmp_path):
+    path = build_fmu("Unicycle", tmp_path / "out", fmi=3)
+    with zipfile.ZipFile(path) as archive:
+        archive.extractall(tmp_path / "fmu")
+    sources = tmp_path / "fmu" / "sources"
+    build = ET.parse(sources / "buildDescription.xml").getroot()
+    listed = [f.get("name") for f in build.iterfind("BuildConfiguration/SourceFileSet/SourceFile")]
+    assert sorted(listed) == ["fmi3_glue.c", "model.c", "model_core.c"]
+    headers = {"model_core.h", "model.h", "config.h", *fmu_build.FMI3_HEADERS}
+    assert {p.name for p in sources.iterdir()} >= headers
+    dll = _rebuild(sources, listed, tmp_path / "rebuilt.so")
+    dll.fmi3GetVersion.restype = ctypes.c_char_p
+    assert dll.fmi3GetVersion() == b"3.0"
 
 
 def test_fmu_path_caches_under_a_source_hash(cache):
