@@ -98,6 +98,16 @@ static fmi2Status fail_with(Instance *inst, const char *fn, const char *msg)
     return fail(inst, "%s: %s", fn, msg);
 }
 
+/* Access to a type these models have no variables of: zero value references succeed, any other fails. */
+static fmi2Status no_variables(fmi2Component c, const char *fn, const char *type, size_t n, int phases)
+{
+    Instance *inst = (Instance *)c;
+    if (!inst || !allowed(inst, fn, phases)) {
+        return fmi2Error;
+    }
+    return n == 0 ? fmi2OK : fail(inst, "%s: %s has no %s variables", fn, MODEL_NAME, type);
+}
+
 /* ---------------------------------------------------------------------------------------------- */
 /* Inquire platform and version, logging                                                           */
 
@@ -307,24 +317,16 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    Instance *inst = (Instance *)c;
     (void)vr;
     (void)value;
-    if (!inst || !allowed(inst, "fmi2GetBoolean", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    return nvr == 0 ? fmi2OK : fail(inst, "fmi2GetBoolean: %s has no Boolean variables", MODEL_NAME);
+    return no_variables(c, "fmi2GetBoolean", "Boolean", nvr, ANY_PHASE);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
-    Instance *inst = (Instance *)c;
     (void)vr;
     (void)value;
-    if (!inst || !allowed(inst, "fmi2GetString", ANY_PHASE)) {
-        return fmi2Error;
-    }
-    return nvr == 0 ? fmi2OK : fail(inst, "fmi2GetString: %s has no String variables", MODEL_NAME);
+    return no_variables(c, "fmi2GetString", "String", nvr, ANY_PHASE);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
@@ -382,24 +384,16 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[])
 {
-    Instance *inst = (Instance *)c;
     (void)vr;
     (void)value;
-    if (!inst || !allowed(inst, "fmi2SetBoolean", ANY_PHASE & ~PHASE_ERROR)) {
-        return fmi2Error;
-    }
-    return nvr == 0 ? fmi2OK : fail(inst, "fmi2SetBoolean: %s has no Boolean variables", MODEL_NAME);
+    return no_variables(c, "fmi2SetBoolean", "Boolean", nvr, ANY_PHASE & ~PHASE_ERROR);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
-    Instance *inst = (Instance *)c;
     (void)vr;
     (void)value;
-    if (!inst || !allowed(inst, "fmi2SetString", ANY_PHASE & ~PHASE_ERROR)) {
-        return fmi2Error;
-    }
-    return nvr == 0 ? fmi2OK : fail(inst, "fmi2SetString: %s has no String variables", MODEL_NAME);
+    return no_variables(c, "fmi2SetString", "String", nvr, ANY_PHASE & ~PHASE_ERROR);
 }
 
 /* ---------------------------------------------------------------------------------------------- */

@@ -106,32 +106,34 @@ int core_real_is_computed(uint32_t vr)
     return causality == CAUSALITY_OUTPUT || causality == CAUSALITY_CALCULATED_PARAMETER;
 }
 
-static const char *settable_error(const Snapshot *s, Causality causality, Variability variability)
+/* 1 when the variable called name may be set in the current phase; otherwise 0 and the reason in msg. */
+static int settable(const Snapshot *s, const char *name, Causality causality, Variability variability, char *msg,
+                    size_t msg_len)
 {
+    const char *why = NULL;
     if (causality == CAUSALITY_OUTPUT) {
-        return "is an output and cannot be set";
+        why = "is an output and cannot be set";
+    } else if (causality == CAUSALITY_CALCULATED_PARAMETER) {
+        why = "is a calculated parameter and cannot be set";
+    } else if (s->phase == PHASE_STEP && causality == CAUSALITY_PARAMETER && variability == VARIABILITY_FIXED) {
+        why = "is a fixed parameter and can only be set before the end of initialization";
     }
-    if (causality == CAUSALITY_CALCULATED_PARAMETER) {
-        return "is a calculated parameter and cannot be set";
+    if (why) {
+        snprintf(msg, msg_len, "%s %s", name, why);
+        return 0;
     }
-    if (s->phase == PHASE_STEP && causality == CAUSALITY_PARAMETER && variability == VARIABILITY_FIXED) {
-        return "is a fixed parameter and can only be set before the end of initialization";
-    }
-    return NULL;
+    return 1;
 }
 
 int core_check_set_real(const Snapshot *s, uint32_t vr, double value, const char *type, char *msg,
                         size_t msg_len)
 {
     const RealVariable *v;
-    const char *why;
     if (core_check_real_vr(vr, type, msg, msg_len) != 0) {
         return -1;
     }
     v = &MODEL_REALS[vr];
-    why = settable_error(s, v->causality, v->variability);
-    if (why) {
-        snprintf(msg, msg_len, "%s %s", v->name, why);
+    if (!settable(s, v->name, v->causality, v->variability, msg, msg_len)) {
         return -1;
     }
     if (!isfinite(value)) {
@@ -149,14 +151,11 @@ int core_check_set_integer(const Snapshot *s, uint32_t vr, int value, const char
                            size_t msg_len)
 {
     const IntegerVariable *v;
-    const char *why;
     if (core_check_integer_vr(vr, type, msg, msg_len) != 0) {
         return -1;
     }
     v = &MODEL_INTEGERS[vr - INTEGER_VR_BASE];
-    why = settable_error(s, v->causality, v->variability);
-    if (why) {
-        snprintf(msg, msg_len, "%s %s", v->name, why);
+    if (!settable(s, v->name, v->causality, v->variability, msg, msg_len)) {
         return -1;
     }
     if (value < v->min || value > v->max) {
