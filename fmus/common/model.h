@@ -1,5 +1,6 @@
 /*
- * model.h - the contract between the shared FMI 2.0 glue (fmi2_glue.c) and one vehicle model.
+ * model.h - the contract between the shared FMI glue (model_core.c with fmi2_glue.c or fmi3_glue.c)
+ * and one vehicle model.
  *
  * Each model folder provides a config.h (identifier, GUID, value references, sizes, the struct of
  * derived constants) and a model.c implementing the functions below.  The glue owns everything FMI:

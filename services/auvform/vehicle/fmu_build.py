@@ -1,9 +1,10 @@
 """Build the vehicle FMUs from their C sources and cache them outside the source tree.
 
-An FMU is compiled from exactly the files it ships in ``sources/`` (the shared FMI glue of its FMI
-version, the model and the FMI headers that come with fmpy), so any FMI tool can rebuild it. Both models
-build as FMI 2.0 (``fmi2_glue.c`` and the hand-written modelDescription.xml) and as FMI 3.0
-(``fmi3_glue.c`` and a modelDescription.xml generated from the FMI 2 one by ``fmi3_model_description``).
+An FMU is compiled from exactly the files it ships in ``sources/`` (everything in ``fmus/common/``
+but the other FMI version's glue, the model and the FMI headers that come with fmpy), so any FMI tool
+can rebuild it. Both models build as FMI 2.0 (``fmi2_glue.c`` and the hand-written modelDescription.xml)
+and as FMI 3.0 (``fmi3_glue.c`` and a modelDescription.xml generated from the FMI 2 one by
+``fmi3_model_description``); both glues compile with the FMI-independent ``model_core.c``.
 Cached FMUs are named by a hash
 of those sources and the compiler command, which makes a stale cache impossible without comparing
 mtimes. Every FMU is written to a temporary file beside its destination and moved into place with
