@@ -258,6 +258,29 @@ def test_check_fmu_passes_a_model_exchange_fmu(me_fmu):
     assert "model exchange" in result.stdout and "steady yaw rate 0.0500 rad/s" in result.stdout
 
 
+def test_a_model_exchange_fmu_has_one_variable_per_value_reference_and_reads_back_its_parameters(me_fmu):
+    import fmpy
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+
+    description = fmpy.read_model_description(str(me_fmu))
+    refs = [v.valueReference for v in description.modelVariables]
+    assert len(refs) == len(set(refs))
+    parameters = {v.valueReference: float(v.start) for v in description.modelVariables
+                  if v.causality == "parameter"}
+    unzipped = fmpy.extract(str(me_fmu))
+    kind = FMU3Model if description.fmiVersion.startswith("3") else FMU2Model
+    fmu = kind(guid=description.guid if kind is FMU2Model else description.instantiationToken,
+               unzipDirectory=unzipped, modelIdentifier=description.modelExchange.modelIdentifier,
+               instanceName="readback")
+    fmu.instantiate()
+    try:
+        get = fmu.getReal if kind is FMU2Model else fmu.getFloat64
+        assert get(list(parameters)) == list(parameters.values())
+    finally:
+        fmu.freeInstance()
+
+
 @pytest.mark.parametrize("frame", ["NED", "ENU"])
 def test_frame_conversions_round_trip(frame):
     from auvform.vehicle.mapping import commands_from_ned, initial_from_ned, state_to_ned

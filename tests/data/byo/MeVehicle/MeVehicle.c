@@ -12,8 +12,8 @@
 #define GUID "{6f0b3c1e-9a47-4d2b-8e15-3c7a2f9d1b04}"
 #define NX 5
 
-/* value references: outputs/states 0-4, inputs 5-7, parameters 8-14, derivatives 15-19 */
-enum { X, Y, Z, PSI, U, U_REF, R_REF, Z_REF, X0, Y0, Z0, PSI0, U0, TAU_U, TAU_Z, R_MAX, NV = 20 };
+/* value references: outputs/states 0-4, inputs 5-7, parameters 8-15, derivatives 16-20 */
+enum { X, Y, Z, PSI, U, U_REF, R_REF, Z_REF, X0, Y0, Z0, PSI0, U0, TAU_U, TAU_Z, R_MAX, DER, NV = DER + NX };
 
 typedef struct {
     double v[NV];
@@ -86,7 +86,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     derivatives(m, dx);
     for (i = 0; i < n; i++) {
         if (vr[i] >= NV) return fmi2Error;
-        value[i] = vr[i] >= 15 ? dx[vr[i] - 15] : m->v[vr[i]];
+        value[i] = vr[i] >= DER ? dx[vr[i] - DER] : m->v[vr[i]];
     }
     return fmi2OK;
 }

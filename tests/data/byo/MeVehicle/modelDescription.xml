@@ -60,19 +60,19 @@
     <ScalarVariable name="r_max" valueReference="15" causality="parameter" variability="fixed">
       <Real unit="rad/s" start="0.2"/>
     </ScalarVariable>
-    <ScalarVariable name="der(x)" valueReference="15" causality="local" variability="continuous">
+    <ScalarVariable name="der(x)" valueReference="16" causality="local" variability="continuous">
       <Real unit="m/s" derivative="1"/>
     </ScalarVariable>
-    <ScalarVariable name="der(y)" valueReference="16" causality="local" variability="continuous">
+    <ScalarVariable name="der(y)" valueReference="17" causality="local" variability="continuous">
       <Real unit="m/s" derivative="2"/>
     </ScalarVariable>
-    <ScalarVariable name="der(z)" valueReference="17" causality="local" variability="continuous">
+    <ScalarVariable name="der(z)" valueReference="18" causality="local" variability="continuous">
       <Real unit="m/s" derivative="3"/>
     </ScalarVariable>
-    <ScalarVariable name="der(psi)" valueReference="18" causality="local" variability="continuous">
+    <ScalarVariable name="der(psi)" valueReference="19" causality="local" variability="continuous">
       <Real unit="rad/s" derivative="4"/>
     </ScalarVariable>
-    <ScalarVariable name="der(u)" valueReference="19" causality="local" variability="continuous">
+    <ScalarVariable name="der(u)" valueReference="20" causality="local" variability="continuous">
       <Real unit="m/s2" derivative="5"/>
     </ScalarVariable>
   </ModelVariables>
