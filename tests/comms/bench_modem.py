@@ -41,7 +41,7 @@ def frame_us(params: ChannelParams) -> float:
 
     def one() -> None:
         k, data = next(it)
-        modem.ingest(data, k * 2.0, 0.0, 0.0, 0.0)
+        modem.ingest_frame(AcousticFrame.decode(data), k * 2.0, 0.0, 0.0, 0.0)
         modem.deliver_due(k * 2.0 + 1.0)
 
     return timeit.timeit(one, number=len(frames)) / len(frames) * 1e6

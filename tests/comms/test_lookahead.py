@@ -14,7 +14,7 @@ from auvform.comms.modem import Modem
 from auvform.comms.params import ChannelParams, LossParams, TdmaParams, preset
 from auvform.comms.tdma import TdmaSchedule
 from auvform.comms.timebase import tick_at_or_after
-from auvform.messages import MODEM_EVENT_DTYPE, DropReason, ModemEventKind
+from auvform.messages import MODEM_EVENT_DTYPE, AcousticFrame, DropReason, ModemEventKind
 from auvform.state import Pose
 
 Position = tuple[float, float, float]
@@ -92,7 +92,7 @@ def test_brute_force_no_frame_sent_in_a_window_is_consumed_inside_it(trial: int)
                 sent_at[(m.address, m.stats.sent - 1)] = k
         for data in frames:
             for m in modems:
-                m.ingest(data, t, *positions[m.address])
+                m.ingest_frame(AcousticFrame.decode(data), t, *positions[m.address])
 
     for (sender, seq, _receiver), k_resolved in resolved_at.items():
         if tick_start <= sent_at[(sender, seq)] < tick_end:
@@ -115,7 +115,7 @@ def _run(params: ChannelParams, tdma: TdmaSchedule | None, positions: list[Posit
         in_air.sort(key=lambda f: (f[0], f[1]))
         for m in modems:
             for _, _, data in in_air:
-                m.ingest(data, tick * dt, *positions[m.address])
+                m.ingest_frame(AcousticFrame.decode(data), tick * dt, *positions[m.address])
         in_air = []
         for k in range(tick, end):
             t = k * dt

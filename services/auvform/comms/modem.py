@@ -251,18 +251,6 @@ class Modem:
 
     # -- receiving -------------------------------------------------------------------------------
 
-    def ingest(self, frame_bytes: bytes, now: float, own_x: float, own_y: float, own_z: float) -> None:
-        """Decode a frame heard on the medium and take it like `ingest_frame`.
-
-        Raises MessageError for a malformed frame or an unknown sender (counted in the stats).
-        """
-        try:
-            frame = AcousticFrame.decode(frame_bytes)
-        except MessageError:
-            self.stats.rejected_malformed += 1
-            raise
-        self.ingest_frame(frame, now, own_x, own_y, own_z)
-
     def ingest_frame(self, frame: AcousticFrame, now: float, own_x: float, own_y: float,
                      own_z: float) -> float | None:
         """Take a frame heard on the medium at time `now`, the receiver being at (own_x, own_y, own_z).
