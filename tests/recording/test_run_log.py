@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from auvform.geometry import slot_position
 from auvform.messages import CONTROLLER_DTYPE, TRUTH_DTYPE, FormationCommand, MessageError, MissionEvent
 from auvform.recording import topics
 from auvform.recording.frames import ned_to_enu
+from auvform.recording.log_reader import read_log
 from auvform.recording.run_log import RunLogWriter, VehicleInfo, read_run_info
 
 VEHICLES = [VehicleInfo("L", 0, "leader", "Remus100"), VehicleInfo("f1", 1, "follower", "Remus100"),
@@ -32,7 +34,7 @@ def _track(vid: str, t: np.ndarray) -> np.ndarray:
 
 
 def _write(path: Path, order: list[str], t_end: float = 20.0, batch: int = 25,
-           **kwargs: object) -> dict[str, int]:
+           **kwargs: object) -> Counter[str]:
     t = np.arange(round(t_end / 0.1) + 1) * 0.1
     with RunLogWriter(path, VEHICLES, metadata=METADATA, attachments={"mission.yaml": b"name: demo\n"},
                       **kwargs) as w:
@@ -43,13 +45,20 @@ def _write(path: Path, order: list[str], t_end: float = 20.0, batch: int = 25,
                 w.write_truth(vid, _track(vid, t[start:start + batch]))
         w.write_mission_event(MissionEvent(5.0, "vehicle_lost", "f2", "silent for 10 s"))
         w.write_summary({"interrupted": False})
-    return w.counters
+    return Counter(topic for topic, *_ in _messages(path))
 
 
 def _messages(path: Path) -> list[tuple[str, int, int, int, dict]]:
     with open(path, "rb") as f:
         return [(c.topic, m.log_time, m.publish_time, m.sequence, json.loads(m.data))
                 for _, c, m in make_reader(f, validate_crcs=True).iter_messages(log_time_order=False)]
+
+
+def _written(w: RunLogWriter, topic: str) -> int:
+    """Messages of `topic` the open writer `w` has written so far: flushed, then read back from the
+    unfinished file as after a crash."""
+    w.flush()
+    return sum(map(len, read_log(w.path, lambda c, _: c.topic == topic).messages.values()))
 
 
 def test_the_file_is_indexed_zstd_mcap_stamped_in_simulation_time(tmp_path: Path) -> None:
@@ -134,7 +143,7 @@ def test_a_vehicle_that_stops_reporting_does_not_freeze_the_scene(tmp_path: Path
         for start in range(0, len(t), 100):
             w.write_truth("L", _track("L", t[start:start + 100]))
         # Before close: every tick up to 30 s behind the newest one is out already.
-        assert w.counters["/scene"] >= 2 * (120 - 30)
+        assert _written(w, "/scene") >= 2 * (120 - 30)
     scenes = [doc for topic, _, _, _, doc in _messages(path) if topic == "/scene"]
     assert len(scenes) == 241
     assert {e["id"] for e in scenes[-1]["entities"]} == {"L", "f1"}  # f1 at its last known pose
@@ -192,7 +201,7 @@ def test_invalid_telemetry_is_a_message_error(tmp_path: Path) -> None:
             w.write_mission_event(MissionEvent(-1.0, "x"))
         with pytest.raises(MessageError, match="non-finite"):
             w.write_formation_command(FormationCommand(1.0, "f1", math.nan, 0.0))
-        assert w.counters["/L/truth"] == 0
+        assert _written(w, "/L/truth") == 0
 
 
 def test_close_is_idempotent_and_writing_after_it_fails(tmp_path: Path) -> None:
@@ -235,7 +244,7 @@ def _widening_run(path: Path, command_first: bool) -> list[dict]:
         for vid in ("L", "f1"):
             w.write_truth(vid, _track(vid, t))
         w.write_controller("f1", _held(t, np.where(t < 5.0 - 1e-9, 4.0, 8.0), math.pi / 2))
-        assert w.counters["/scene"] == 21  # every tick complete: nothing waits for close
+        assert _written(w, "/scene") == 21  # every tick complete: nothing waits for close
         if not command_first:
             w.write_formation_command(late)
     return [doc for topic, _, _, _, doc in _messages(path) if topic == "/scene"]
@@ -255,6 +264,6 @@ def test_scenes_wait_for_the_followers_controller_rows(tmp_path: Path) -> None:
     with RunLogWriter(tmp_path / "run.mcap", VEHICLES[:2], metadata={}) as w:
         for vid in ("L", "f1"):
             w.write_truth(vid, _track(vid, t))
-        assert w.counters["/scene"] == 0
+        assert _written(w, "/scene") == 0
         w.write_controller("f1", _held(t[:50], np.full(50, 4.0), math.pi / 2))
-        assert w.counters["/scene"] == 10  # ticks 0.0 .. 4.5 s
+        assert _written(w, "/scene") == 10  # ticks 0.0 .. 4.5 s

@@ -259,7 +259,6 @@ class RunLogWriter:
                             for name in (PHYSICAL_SCHEMAS if physical else SCHEMAS)}
         self._channel_ids: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
-        self._counters: dict[str, int] = {}
         for v in self.vehicles:
             for topic, schema in ((topics.truth_topic(v.id), topics.TRUTH_SCHEMA),
                                   (topics.controller_topic(v.id), topics.CONTROLLER_SCHEMA),
@@ -284,11 +283,6 @@ class RunLogWriter:
         self._last_time_ns = 0
 
     # --- public API ------------------------------------------------------------------------------
-
-    @property
-    def counters(self) -> dict[str, int]:
-        """Messages written so far, per topic."""
-        return dict(self._counters)
 
     def write_truth(self, vehicle_id: str, rows: np.ndarray) -> None:
         """Ground-truth rows (TRUTH_DTYPE) of one vehicle; also feeds the display topics."""
@@ -402,7 +396,6 @@ class RunLogWriter:
         cid = self._mcap.register_channel(topic, topics.MESSAGE_ENCODING, self._schema_ids[schema], metadata)
         self._channel_ids[topic] = cid
         self._sequence[cid] = 0
-        self._counters[topic] = 0
         if self._live is not None and schema.startswith("foxglove."):
             self._live.advertise(topic, schema, SCHEMAS.get(schema) or NAVIGATION_SCHEMAS[schema])
 
@@ -446,7 +439,6 @@ class RunLogWriter:
             add(cid, t_ns, data, t_ns, seq)
             seq += 1
         self._sequence[cid] = seq
-        self._counters[topic] += len(times)
         if times:
             self._last_time_ns = max(self._last_time_ns, max(times))
 
@@ -455,7 +447,6 @@ class RunLogWriter:
         cid = self._channel_ids[topic]
         self._mcap.add_message(cid, t_ns, data, t_ns, self._sequence[cid])
         self._sequence[cid] += 1
-        self._counters[topic] += 1
         self._last_time_ns = max(self._last_time_ns, t_ns)
 
     def _write_display(self, msg: DisplayMessage) -> None:
