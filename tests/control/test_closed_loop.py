@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 import pytest
 
 from auvform.control import lalpha
@@ -284,12 +285,14 @@ def test_line_of_sight_brings_a_slow_turning_vehicle_onto_the_path():
     path = BlendedPath(0.0, 0.0, 0.0, 1.5, [line(60.0), curve(30.0, math.pi / 2), line(60.0)])
     vehicle = Unicycle(0.0, 5.0, 0.3, u=1.5, tau_u=2.3, tau_r=1.0, u_max=2.5, r_max=lim.r_max)
     guidance = LineOfSightGuidance(path, lookahead=10.0, k_psi=0.5, limits=lim)
+    # The path every 1.5 cm: the nearest of these points is the closest path point to within 1 cm.
+    points = [path.sample(k * 0.01) for k in range(round(path.t_end / 0.01) + 1)]
+    px, py = np.array([p.x for p in points]), np.array([p.y for p in points])
     cross = []
     for k in range(round(path.t_end / DT)):
         t = k * DT
         command = guidance.command(vehicle.pose(t), t)
-        s = path.sample(guidance.path_time)  # the closest path point it just found
-        cross.append(math.hypot(vehicle.x - s.x, vehicle.y - s.y))
+        cross.append(float(np.hypot(px - vehicle.x, py - vehicle.y).min()))
         vehicle.advance(command)
     assert cross[0] > 4.5
     assert max(cross[400:]) < 0.3  # measured: 0.14 m peak in the curve once on the path

@@ -46,9 +46,10 @@ def test_los_on_the_path_follows_its_curvature_and_speed():
     g = LineOfSightGuidance(PATH, lookahead=5.0, k_psi=0.5, limits=LIMITS)
     cmd = g.command(_on(25.0), 25.0)
     assert cmd.u_ref == pytest.approx(1.0, rel=1e-3)
+    # No along-track correction: it found the path point of t = 25 s.
+    assert cmd.u_ref == pytest.approx(PATH.sample(25.0).speed, abs=1e-7)
     assert cmd.r_ref == pytest.approx(LIMITS.r_max)  # 0.1 rad/s of curvature, saturated at 5 deg/s
     assert cmd.z_ref == 6.0
-    assert g.path_time == pytest.approx(25.0, abs=1e-6)
 
 
 def test_los_turns_back_towards_the_path_and_catches_up_with_the_schedule():
@@ -58,8 +59,7 @@ def test_los_turns_back_towards_the_path_and_catches_up_with_the_schedule():
     assert cmd.r_ref < 0.0
     g.reset()
     cmd = g.command(_on(5.0, dx=-2.0), 5.0)  # 2 m (2 s) behind schedule
-    assert g.path_time == pytest.approx(3.0, abs=1e-6)
-    assert cmd.u_ref == pytest.approx(1.0 + 0.1 * 2.0 * 1.0)
+    assert cmd.u_ref == pytest.approx(1.0 + 0.1 * 2.0 * 1.0, abs=1e-7)  # the path point of t = 3 s
 
 
 @pytest.mark.parametrize(

@@ -120,11 +120,6 @@ class LineOfSightGuidance:
         # Depth is scheduled on the path point (depth profiles vary slowly along the path).
         return AutopilotCommand(u, r, s.z)
 
-    @property
-    def path_time(self) -> float | None:
-        """Trajectory time of the path point closest to the vehicle at the last call (None before)."""
-        return self._t_path
-
     def reset(self) -> None:
         """Forget the tracked path point (e.g. after the vehicle was moved)."""
         self._t_path = None
