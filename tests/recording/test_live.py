@@ -6,6 +6,7 @@ import base64
 import json
 import math
 import os
+import select
 import socket
 import struct
 import time
@@ -61,6 +62,10 @@ class MiniClient:
             (n,) = struct.unpack(">Q", self._take(8))
         return b0 & 0x0F, self._take(n)
 
+    def waiting(self, timeout_s: float) -> bool:
+        """Whether a frame is there to read, waiting up to `timeout_s` for one to start arriving."""
+        return bool(self.buf) or bool(select.select([self.sock], [], [], timeout_s)[0])
+
     def send_json(self, obj: dict) -> None:
         data, mask = json.dumps(obj).encode(), os.urandom(4)
         n = len(data)
@@ -96,22 +101,26 @@ def test_a_client_receives_live_poses(tmp_path: Path) -> None:
         assert {"/tf", "/scene", "/log", "/f1/pose"} <= set(channels)
         subscription = {"id": 7, "channelId": channels["/L/pose"]["id"]}
         client.send_json({"op": "subscribe", "subscriptions": [subscription]})
-        deadline = time.monotonic() + 10.0
-        while not sink.subscribed("/L/pose"):
-            assert time.monotonic() < deadline, "the subscription never arrived"
-            time.sleep(0.01)
 
+        # Poses published before the server has taken the subscription are not sent: keep the run
+        # going (one display pose per 0.5 s of simulation time) until one arrives.
         writer.write_formation_command(FormationCommand(0.0, "f1", 4.0, math.pi / 2))
-        writer.write_truth("L", _truth(np.arange(12) * 0.1))
-        while True:
-            opcode, payload = client.frame()
-            if opcode == 2 and payload[0] == 0x01:  # message data: op, subscription id, log time, payload
-                sub_id, log_time = struct.unpack_from("<IQ", payload, 1)
-                pose = json.loads(payload[13:])
+        received = None
+        for k in range(200):
+            writer.write_truth("L", _truth(np.array([0.5 * k])))
+            while received is None and client.waiting(0.05):
+                opcode, payload = client.frame()
+                if opcode == 2 and payload[0] == 0x01:  # message data: op, subscription id, log time, payload
+                    received = payload
+            if received is not None:
                 break
-        assert sub_id == 7 and log_time == 0
+        assert received is not None, "no pose arrived in 100 s of simulation time"
+        sub_id, log_time = struct.unpack_from("<IQ", received, 1)
+        pose = json.loads(received[13:])
+        t = log_time / 1e9
+        assert sub_id == 7 and log_time == round(t * 2) * 500_000_000 and t <= 0.5 * k
         p = pose["pose"]["position"]
-        assert (p["x"], p["y"], p["z"]) == pytest.approx(ned_to_enu(0.0, 1.0, 3.0))
+        assert (p["x"], p["y"], p["z"]) == pytest.approx(ned_to_enu(2.0 * t, 1.0, 3.0))
         assert pose["frame_id"] == "world"
     finally:
         client.close()

@@ -49,11 +49,6 @@ class LiveSink:
                                                        message_encoding=topics.MESSAGE_ENCODING,
                                                        context=self._context)
 
-    def subscribed(self, topic: str) -> bool:
-        """Whether a client currently subscribes to `topic`."""
-        channel = self._channels.get(topic)
-        return channel is not None and channel.has_sinks()
-
     def publish(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Send one encoded message on an advertised topic (dropped if nobody subscribes)."""
         channel = self._channels.get(topic)
