@@ -70,7 +70,7 @@ def test_jitter_stays_within_its_bounds_and_is_uniform(ingest: Ingest) -> None:
     m = Modem(0, [0, 1], params, seed=2, tdma=None)
     for seq in range(n):
         ingest(m, frame(1, seq, float(seq), 150.0), float(seq), 0.0, 0.0, 0.0)
-    extra = np.array([d.latency_s for d in m.deliver_due(n + 1.0)]) - (0.1 + params.airtime_s)
+    extra = np.array([d.t_delivery - d.frame.t_tx for d in m.deliver_due(n + 1.0)]) - (0.1 + params.airtime_s)
     assert len(extra) == n
     assert extra.min() >= -1e-6 and extra.max() <= jitter + 1e-6  # never earlier than the minimum latency
     assert extra.min() < 0.01 and extra.max() > jitter - 0.01
@@ -173,7 +173,8 @@ def test_perfect_channel_delivers_every_frame_at_the_next_tick_with_zero_latency
                 ingest(m, data, t, 1.0, 2.0, 3.0)
         in_air = []
         for m in modems:
-            received[m.address] += [(k, d.frame.sender, d.latency_s) for d in m.deliver_due(t)]
+            received[m.address] += [(k, d.frame.sender, d.t_delivery - d.frame.t_tx)
+                                    for d in m.deliver_due(t)]
             if m.tx_due(t - DT, t):
                 in_air.append(m.transmit(Pose(t, 5.0 * m.address, 0.0, 0.0, 0.0), t))
     for a in addresses:

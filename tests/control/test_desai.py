@@ -101,7 +101,8 @@ def test_without_leader_data_it_holds_speed_heading_and_depth():
     assert out.internals.mode == ControllerMode.NO_LEADER_DATA
     assert (out.command.u_ref, out.command.r_ref, out.command.z_ref) == (1.0, 0.0, 4.0)
     _straight_leader(c)
-    c.set_leader(FormationParams(3.0, math.pi))
+    c.reset_leader()  # a new leader, in a new slot: what the agent does
+    c.set_formation(FormationParams(3.0, math.pi))
     assert c.step(Pose(0.1, 0.0, 0.0, 4.0, 0.0), 0.1).internals.mode == ControllerMode.NO_LEADER_DATA
     assert c.formation.l_d == 3.0
 

@@ -313,14 +313,15 @@ def test_internals_fill_a_controller_dtype_row_by_name():
         assert row[name] == pytest.approx(getattr(out.internals, name))
 
 
-def test_set_formation_moves_the_slot_and_set_leader_forgets_samples():
+def test_set_formation_moves_the_slot_and_reset_leader_forgets_samples():
     c = make()
     tick(c, *moving_north(0.05, 2.0))
     c.set_formation(FormationParams(3.0, math.pi))
     out = c.step(Pose(0.2, 0.15, 2.0, 0.0, 0.0), 0.2)
     assert (out.internals.des_x, out.internals.des_y) == pytest.approx((1.2 - 3.0, 0.0))
     assert (out.internals.l_d, out.internals.alpha_d) == (3.0, math.pi)
-    c.set_leader(FormationParams(2.0, -math.pi / 2))
+    c.reset_leader()  # a new leader, in a new slot: what the agent does
+    c.set_formation(FormationParams(2.0, -math.pi / 2))
     out = c.step(Pose(0.3, 0.25, 2.0, 0.0, 0.0), 0.3)
     assert out.internals.mode == ControllerMode.NO_LEADER_DATA
     assert out.internals.alpha_d == -math.pi / 2

@@ -19,7 +19,7 @@ from auvform.analysis.metrics import METRIC_KEYS
 from auvform.errors import ConfigError
 from auvform.experiments.grid import axis_from_data, grid_points, parse_grid_option, run_id
 from auvform.experiments.results import flatten_metrics, summarize
-from auvform.experiments.stats import mean_ci, t_cdf, t_quantile
+from auvform.experiments.stats import mean_ci, t_quantile
 
 # formation_change.yaml cut to 20 s, over Micro-Modem PSK TDMA with jitter so that seeds differ.
 SHORT = ["--set", "timing.duration_s=20", "--set", "inflection_points.0.at.t=8",
@@ -207,8 +207,6 @@ def test_t_quantiles_match_the_tables() -> None:
     assert t_quantile(0.995, 3) == pytest.approx(5.8409, abs=1e-4)
     assert t_quantile(0.05, 7) == pytest.approx(-1.8946, abs=1e-4)
     assert t_quantile(0.975, 1e6) == pytest.approx(1.95996, abs=1e-4)  # the normal limit
-    assert t_cdf(0.0, 3) == pytest.approx(0.5)
-    assert t_cdf(t_quantile(0.9, 6), 6) == pytest.approx(0.9, abs=1e-10)
 
 
 def test_mean_ci_of_known_samples() -> None:

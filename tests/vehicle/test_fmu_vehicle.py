@@ -7,14 +7,12 @@ import tempfile
 import zipfile
 
 import fmpy
-import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
 from auvform.errors import FmuError
 from auvform.state import Actuators
 from auvform.vehicle import FmuVehicle
-from auvform.vehicle.fmu_vehicle import OUTPUT_FIELDS
 
 
 @pytest.mark.parametrize("model", ["Remus100", "Unicycle"])
@@ -112,15 +110,13 @@ def test_actuator_inputs_and_outputs(remus, simulate):
     assert act.stern == 0.0
 
 
-def test_read_outputs_matches_the_typed_readers(remus, unicycle, simulate):
+def test_state_tuple_matches_the_typed_readers(remus, unicycle, simulate):
     for vehicle in (remus(u0=1.0), unicycle(u0=1.0)):
         simulate(vehicle, (1.3, 0.05, 1.0), 3.0)
-        out = np.full(len(OUTPUT_FIELDS), np.nan)
-        vehicle.read_outputs(out)
         pose, vel, act = vehicle.pose(), vehicle.velocity(), vehicle.actuators()
-        expected = [pose.t, pose.x, pose.y, pose.z, pose.phi, pose.theta, pose.psi,
-                    vel.u, vel.v, vel.w, vel.p, vel.q, vel.r, act.rudder, act.stern, act.rpm]
-        assert out.tolist() == expected
+        expected = (pose.x, pose.y, pose.z, pose.phi, pose.theta, pose.psi,
+                    vel.u, vel.v, vel.w, vel.p, vel.q, vel.r, act.rudder, act.stern, act.rpm)
+        assert vehicle.state_tuple() == expected
     assert unicycle().actuators() == Actuators()
 
 

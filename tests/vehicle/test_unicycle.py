@@ -8,6 +8,7 @@ import re
 import pytest
 
 from auvform.errors import FmuError
+from auvform.state import Actuators
 
 
 def test_straight_run_matches_closed_form(unicycle, simulate):
@@ -91,7 +92,7 @@ def test_state_restore_and_reset(unicycle, simulate):
     assert simulate(vehicle, (0.7, -0.3, 2.0), 5.0) == first
     vehicle.reset()
     assert vehicle.time == 0.0 and vehicle.velocity().u == 1.0 and vehicle.pose().x == 0.0
-    assert vehicle.actuators().rpm == 0.0 and not vehicle.has_actuators
+    assert vehicle.actuators() == Actuators()  # it has none
 
 
 @pytest.mark.parametrize(

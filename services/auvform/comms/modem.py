@@ -82,11 +82,6 @@ class Delivery:
     frame: AcousticFrame
     t_delivery: float
 
-    @property
-    def latency_s(self) -> float:
-        """Time from transmission to delivery."""
-        return self.t_delivery - self.frame.t_tx
-
 
 @dataclass
 class ModemStats:

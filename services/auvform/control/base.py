@@ -132,8 +132,6 @@ class FollowerController(Protocol):
 
     def set_formation(self, params: FormationParams) -> None: ...
 
-    def set_leader(self, formation: FormationParams | None = None) -> None: ...
-
     def reset_leader(self) -> None: ...
 
     def step(self, own: Pose, t: float) -> ControlOutput: ...
@@ -156,12 +154,6 @@ class LeaderTracking:
     def set_formation(self, params: FormationParams) -> None:
         """Hold a new slot from the next tick on."""
         self.formation = params
-
-    def set_leader(self, formation: FormationParams | None = None) -> None:
-        """Switch to a new leader: forget its predecessor's samples (and optionally change the slot)."""
-        self.reset_leader()
-        if formation is not None:
-            self.formation = formation
 
     def reset_leader(self) -> None:
         """Forget all leader samples."""

@@ -9,13 +9,6 @@ from dataclasses import dataclass
 from scipy import stats as _stats
 
 
-def t_cdf(t: float, df: float) -> float:
-    """P(T <= t) for Student's t distribution with `df` degrees of freedom."""
-    if not df > 0.0:
-        raise ValueError(f"degrees of freedom must be > 0 (got {df})")
-    return float(_stats.t.cdf(t, df))
-
-
 def t_quantile(p: float, df: float) -> float:
     """The t with P(T <= t) = p for Student's t distribution with `df` degrees of freedom."""
     if not 0.0 < p < 1.0:

@@ -23,8 +23,6 @@ from auvform.state import Actuators, BodyVelocity, Pose
 POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 ACTUATOR_NAMES: tuple[str, ...] = ("rudder", "stern", "rpm")
-# Layout of the array filled by FmuVehicle.read_outputs.
-OUTPUT_FIELDS: tuple[str, ...] = ("t", *POSE_NAMES, *VELOCITY_NAMES, *ACTUATOR_NAMES)
 
 _FMI2_OK, _FMI2_WARNING, _FMI2_ERROR = 0, 1, 3
 _FMI2_LAST_SUCCESSFUL_TIME = 2
@@ -272,11 +270,6 @@ class FmuVehicle:
         """Simulation time of the FMU (s)."""
         return self._time
 
-    @property
-    def has_actuators(self) -> bool:
-        """Whether the FMU reports rudder, stern-plane and propeller states."""
-        return self._has_actuators
-
     def set_inputs(self, *values: float) -> None:
         """Set the inputs, in ``input_names`` order; a NaN or infinite value raises FmuError."""
         buffer = self._input_values
@@ -328,17 +321,6 @@ class FmuVehicle:
             raise self._error("fmi2GetReal", status)
         # Slicing a ctypes array is done in C; unpacking it with * goes element by element.
         return tuple(self._all_values[:]) + self._missing_actuators
-
-    def read_outputs(self, out: Any) -> None:
-        """Fill ``out`` (a writable buffer of 16 float64, e.g. a numpy array) in OUTPUT_FIELDS order."""
-        view = (ctypes.c_double * len(OUTPUT_FIELDS)).from_buffer(out)
-        view[0] = self._time
-        target = ctypes.cast(ctypes.byref(view, ctypes.sizeof(ctypes.c_double)), _c_double_p)
-        status = self._get_real(self._component, self._all_vrs, self._c_n_all, target)
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2GetReal", status)
-        for i in range(1 + self._c_n_all.value, len(OUTPUT_FIELDS)):
-            view[i] = 0.0
 
     # ------------------------------------------------------------------------------------------
     # State, reset, life cycle
