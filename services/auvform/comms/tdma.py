@@ -15,8 +15,8 @@ from auvform.errors import ConfigError
 
 
 def _first_after(base: float, period: float, t: float) -> float:
-    """The first time `base + n * period` (n >= 0) that has not happened by `t`: the exact
-    complement of `timebase.at_or_before`, so consecutive ticks never both claim one slot."""
+    """The first time `base + n * period` (n >= 0) that has not happened by `t`, happened meaning
+    `<= t + TIME_EPS_S` as everywhere in the channel: so consecutive ticks never both claim one slot."""
     if base > t + TIME_EPS_S:
         return base
     n = math.floor((t - base) / period) + 1

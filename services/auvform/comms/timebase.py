@@ -13,11 +13,6 @@ import math
 TIME_EPS_S = 1e-9
 
 
-def at_or_before(t: float, now: float) -> bool:
-    """True if `t` has happened by `now` (within TIME_EPS_S)."""
-    return t <= now + TIME_EPS_S
-
-
 def tick_at_or_after(t: float, dt: float) -> int:
     """The first control tick k whose time `k * dt` is at or after `t` (within TIME_EPS_S)."""
     k = math.ceil((t - TIME_EPS_S) / dt)

@@ -102,11 +102,6 @@ class QuinticAxis:
         self._da = tuple(k * a[k] for k in range(1, 6))
         self._dda = tuple(k * (k - 1) * a[k] for k in range(2, 6))
 
-    @property
-    def coefficients(self) -> tuple[float, ...]:
-        """(a1, ..., a6) in local time tau = t - t0."""
-        return self._a
-
     def evaluate(self, t: float) -> tuple[float, float, float]:
         """Position, velocity and acceleration at time t."""
         s = t - self.t0

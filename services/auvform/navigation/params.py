@@ -135,11 +135,6 @@ class NavigationSpec:
         """Whether the vehicle knows its pose exactly (no navigation model runs)."""
         return self.kind == "perfect"
 
-    @property
-    def clock_perfect(self) -> bool:
-        """Whether the vehicle's clock reads simulation time."""
-        return self.clock_offset_s == 0.0 and self.clock_drift_ppm == 0.0
-
     def clock_error_s(self, t: float) -> float:
         """How far the vehicle's clock is ahead of simulation time `t` (s)."""
         return self.clock_offset_s + self.clock_drift_ppm * 1e-6 * t

@@ -71,12 +71,6 @@ class ResolvedModel:
     frame: str
     builtin: str | None = None
 
-    @property
-    def is_identity(self) -> bool:
-        """Whether the roles are the variables' own names in SI units and NED (no conversion)."""
-        return (self.frame == "NED" and all(f == 1.0 for f in self.scale.values())
-                and all(k == v for part in (self.inputs, self.outputs) for k, v in part.items()))
-
 
 @functools.lru_cache(maxsize=32)
 def _read_description(path: str, mtime_ns: int, validate: bool) -> Any:
