@@ -214,7 +214,6 @@ def test_mean_ci_of_known_samples() -> None:
     # sd = sqrt(2.5), se = sd / sqrt(5), t(0.975, 4) = 2.776445
     assert ci.mean == 3.0 and ci.n == 5
     assert ci.half_width == pytest.approx(2.776445105 * math.sqrt(2.5) / math.sqrt(5), rel=1e-9)
-    assert ci.low == pytest.approx(3.0 - ci.half_width)
     ninety = mean_ci([2.0, 4.0], level=0.90)  # t(0.95, 1) = 6.3138, se = 1
     assert ninety.half_width == pytest.approx(6.3138, abs=1e-4)
     assert mean_ci([7.0]).half_width is None and mean_ci([7.0]).mean == 7.0

@@ -84,7 +84,7 @@ def _truth(t: np.ndarray) -> np.ndarray:
 
 def test_a_client_receives_live_poses(tmp_path: Path) -> None:
     sink = LiveSink(port=0)
-    assert sink.port > 0 and sink.url == f"ws://127.0.0.1:{sink.port}"
+    assert sink.port > 0
     vehicles = [VehicleInfo("L", 0, "leader", "Unicycle"), VehicleInfo("f1", 1, "follower", "Unicycle")]
     writer = RunLogWriter(tmp_path / "run.mcap", vehicles, metadata={}, live=sink)
     client = MiniClient(sink.port)

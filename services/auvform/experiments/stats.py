@@ -26,16 +26,6 @@ class MeanCI:
     half_width: float | None
     n: int
 
-    @property
-    def low(self) -> float | None:
-        """Lower end of the interval."""
-        return None if self.mean is None or self.half_width is None else self.mean - self.half_width
-
-    @property
-    def high(self) -> float | None:
-        """Upper end of the interval."""
-        return None if self.mean is None or self.half_width is None else self.mean + self.half_width
-
 
 def mean_ci(values: Iterable[float | None], level: float = 0.95) -> MeanCI:
     """Mean and Student t confidence interval of the finite values (None and NaN are left out)."""

@@ -124,11 +124,6 @@ class Agent:
         self.receiver.record_position(0, vehicle.state_tuple())
 
     @property
-    def leader_address(self) -> int:
-        """The modem address of the vehicle this one follows (-1 for the leader)."""
-        return self.receiver.leader
-
-    @property
     def rejected_frames(self) -> int:
         """Frames the receiver refused (from a sender the mission does not have)."""
         return self.receiver.rejected_frames

@@ -34,11 +34,6 @@ class LiveSink:
         self._channels: dict[str, Any] = {}
         self._closed = False
 
-    @property
-    def url(self) -> str:
-        """The WebSocket URL to open in Foxglove."""
-        return f"ws://{self.host}:{self.port}"
-
     def advertise(self, topic: str, schema_name: str, schema: dict[str, Any]) -> None:
         """Offer a topic to clients (a JSON channel with a JSON Schema)."""
         if topic in self._channels or self._closed:
