@@ -1,15 +1,23 @@
-"""Shared fixtures: an isolated FMU cache per test session, paths of the shipped missions."""
+"""Shared fixtures: an isolated FMU cache per test session, paths of the shipped missions, the
+reference hearing policy, the log comparer, an in-process run that returns the agents' telemetry."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 
 from auvform.comms.modem import Delivery
 from auvform.comms.receiver import Medium, Receiver, ScheduledHearing
+from auvform.config.schema import Mission
+from auvform.coordination.lockstep import LockstepCoordinator
+from auvform.onboard import factory
+from auvform.onboard.agent import Agent, make_receiver
+from auvform.transport.inproc import FrameStore, step_window
+from auvform.vehicle import FmuVehicle, fmu_path
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,3 +67,52 @@ def payloads(path: Path) -> dict[str, list[bytes]]:
 def payloads_fixture():
     """The log comparer (see `payloads` above)."""
     return payloads
+
+
+def fly(mission: Mission, policy: type[ScheduledHearing] | None = None) -> dict[str, dict[int, np.ndarray]]:
+    """Run the mission in-process (as `run_inproc` steps it) and return each agent's telemetry by kind;
+    `policy`: a hearing policy for every agent instead of the mission's own."""
+    vehicles = [FmuVehicle(fmu_path(s.model), factory.fmu_parameters(s), instance_name=s.id)
+                for s in mission.vehicles]
+    try:
+        agents = []
+        for spec, vehicle in zip(mission.vehicles, vehicles, strict=True):
+            receiver = None
+            if policy is not None:
+                rx = make_receiver(mission, spec.id)
+                hearing = policy(rx.senders, rx.dt, mission.tdma_schedule())
+                receiver = Receiver(rx.modem, rx.senders, rx.dt, hearing)
+            agents.append(Agent(mission, spec.id, vehicle, receiver=receiver))
+        parts: dict[str, dict[int, list[np.ndarray]]] = {a.id: {} for a in agents}
+
+        def collect() -> None:
+            for a in agents:
+                for kind, rows in a.take_telemetry():
+                    parts[a.id].setdefault(kind, []).append(rows)
+
+        coord = LockstepCoordinator(mission)
+        store = FrameStore(len(agents))
+        grant = coord.first_grant()
+        while not grant.stop:
+            for cmd in grant.commands:
+                for a in agents:
+                    a.apply(cmd)
+            for a in agents:
+                assert a.begin_window(grant.tick_start, store.counts(), store)
+            step_window(agents, store, grant.tick_end)
+            collect()
+            grant = coord.next_grant(grant, {a.id: a.report(grant.window) for a in agents})
+        for a in agents:
+            a.finish(store.counts(), store)
+        collect()
+        return {vid: {kind: np.concatenate(rows) for kind, rows in kinds.items()}
+                for vid, kinds in parts.items()}
+    finally:
+        for v in vehicles:
+            v.close()
+
+
+@pytest.fixture(name="fly")
+def fly_fixture():
+    """The in-process run that returns telemetry (see `fly` above)."""
+    return fly

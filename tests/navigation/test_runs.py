@@ -126,58 +126,8 @@ def _topics(path: Path) -> set[str]:
         return {c.topic for c in make_reader(f).get_summary().channels.values()}
 
 
-def _fly(mission, policy: type | None = None) -> dict[str, dict[int, np.ndarray]]:
-    """Run the mission in-process as `run_inproc` steps it; each agent's telemetry by kind.
-    `policy`: a hearing policy for every agent instead of the mission's own."""
-    from auvform.comms.receiver import Receiver
-    from auvform.coordination.lockstep import LockstepCoordinator
-    from auvform.onboard import factory
-    from auvform.onboard.agent import Agent, make_receiver
-    from auvform.transport.inproc import FrameStore, step_window
-    from auvform.vehicle import FmuVehicle, fmu_path
-
-    vehicles = [FmuVehicle(fmu_path(s.model), factory.fmu_parameters(s), instance_name=s.id)
-                for s in mission.vehicles]
-    try:
-        agents = []
-        for spec, vehicle in zip(mission.vehicles, vehicles, strict=True):
-            receiver = None
-            if policy is not None:
-                rx = make_receiver(mission, spec.id)
-                receiver = Receiver(rx.modem, rx.senders, rx.dt, policy(rx.senders, rx.dt,
-                                                                         mission.tdma_schedule()))
-            agents.append(Agent(mission, spec.id, vehicle, receiver=receiver))
-        parts: dict[str, dict[int, list[np.ndarray]]] = {a.id: {} for a in agents}
-
-        def collect() -> None:
-            for a in agents:
-                for kind, rows in a.take_telemetry():
-                    parts[a.id].setdefault(kind, []).append(rows)
-
-        coord = LockstepCoordinator(mission)
-        store = FrameStore(len(agents))
-        grant = coord.first_grant()
-        while not grant.stop:
-            for cmd in grant.commands:
-                for a in agents:
-                    a.apply(cmd)
-            for a in agents:
-                assert a.begin_window(grant.tick_start, store.counts(), store)
-            step_window(agents, store, grant.tick_end)
-            collect()
-            grant = coord.next_grant(grant, {a.id: a.report(grant.window) for a in agents})
-        for a in agents:
-            a.finish(store.counts(), store)
-        collect()
-        return {vid: {kind: np.concatenate(rows) for kind, rows in kinds.items()}
-                for vid, kinds in parts.items()}
-    finally:
-        for v in vehicles:
-            v.close()
-
-
 def test_fixes_from_a_vehicle_that_is_not_the_leader_do_not_depend_on_when_frames_are_taken(
-        missions_dir: Path, every_frame_every_tick: type) -> None:
+        missions_dir: Path, every_frame_every_tick: type, fly) -> None:
     # f3 follows the leader and gets USBL fixes from f2 on a channel with collisions and bursts:
     # taking frames lazily must give the run that taking them all at every tick gives.
     m = load_mission(missions_dir / "formation_change_acoustic.yaml", [
@@ -185,7 +135,7 @@ def test_fixes_from_a_vehicle_that_is_not_the_leader_do_not_depend_on_when_frame
         "channel.loss.model=gilbert_elliott", "channel.loss.p_good_to_bad=0.1",
         "channel.loss.p_bad_to_good=0.3", f"vehicles.f3.navigation={ERRORS}",
         "vehicles.f3.navigation.fixes.usbl={source: f2, interval_s: 3}"])
-    lazy, eager = _fly(m), _fly(m, every_frame_every_tick)
+    lazy, eager = fly(m), fly(m, every_frame_every_tick)
     for kind in (BatchKind.TRUTH, BatchKind.NAVIGATION):
         assert lazy["f3"][kind].tobytes() == eager["f3"][kind].tobytes(), kind
     ranges = [np.sort(run["f3"][BatchKind.RANGE], order=["t", "sender", "seq"]) for run in (lazy, eager)]

@@ -9,15 +9,12 @@ import numpy as np
 import pytest
 
 from auvform.comms.lookahead import SentCounter, frames_sent_before
-from auvform.comms.receiver import Receiver
 from auvform.comms.tdma import TdmaSchedule
 from auvform.config.loader import load_mission, mission_from_data
-from auvform.config.schema import Mission
-from auvform.coordination.lockstep import LockstepCoordinator
 from auvform.messages import BatchKind, DropReason
 from auvform.onboard import factory
-from auvform.onboard.agent import Agent, make_receiver
-from auvform.transport.inproc import FrameStore, step_window
+from auvform.onboard.agent import Agent
+from auvform.transport.inproc import FrameStore
 from auvform.vehicle import FmuVehicle, fmu_path
 
 SHORT = ["timing.duration_s=60", "inflection_points.0.at.t=20", "inflection_points.1.at.t=40"]
@@ -37,55 +34,12 @@ def _same_rows(a: np.ndarray, b: np.ndarray) -> bool:
     return len(a) == len(b) and all(np.array_equal(a[n], b[n], equal_nan=True) for n in a.dtype.names)
 
 
-def _fly(mission: Mission, policy: type | None = None) -> dict[str, dict[int, np.ndarray]]:
-    """Run the mission in-process (as `run_inproc` steps it) and return each agent's telemetry by kind;
-    `policy`: a hearing policy for every agent instead of the mission's own."""
-    vehicles = [FmuVehicle(fmu_path(s.model), factory.fmu_parameters(s), instance_name=s.id)
-                for s in mission.vehicles]
-    try:
-        agents = []
-        for spec, vehicle in zip(mission.vehicles, vehicles, strict=True):
-            receiver = None
-            if policy is not None:
-                rx = make_receiver(mission, spec.id)
-                hearing = policy(rx.senders, rx.dt, mission.tdma_schedule())
-                receiver = Receiver(rx.modem, rx.senders, rx.dt, hearing)
-            agents.append(Agent(mission, spec.id, vehicle, receiver=receiver))
-        parts: dict[str, dict[int, list[np.ndarray]]] = {a.id: {} for a in agents}
-
-        def collect() -> None:
-            for a in agents:
-                for kind, rows in a.take_telemetry():
-                    parts[a.id].setdefault(kind, []).append(rows)
-
-        coord = LockstepCoordinator(mission)
-        store = FrameStore(len(agents))
-        grant = coord.first_grant()
-        while not grant.stop:
-            for cmd in grant.commands:
-                for a in agents:
-                    a.apply(cmd)
-            for a in agents:
-                assert a.begin_window(grant.tick_start, store.counts(), store)
-            step_window(agents, store, grant.tick_end)
-            collect()
-            grant = coord.next_grant(grant, {a.id: a.report(grant.window) for a in agents})
-        for a in agents:
-            a.finish(store.counts(), store)
-        collect()
-        return {vid: {kind: np.concatenate(rows) for kind, rows in kinds.items()}
-                for vid, kinds in parts.items()}
-    finally:
-        for v in vehicles:
-            v.close()
-
-
 @pytest.mark.parametrize("channel", sorted(CHANNELS))
 def test_lazy_hearing_gives_the_result_of_hearing_everything(missions_dir: Path, channel: str,
-                                                             every_frame_every_tick: type) -> None:
+                                                             every_frame_every_tick: type, fly) -> None:
     mission = load_mission(missions_dir / "formation_change_acoustic.yaml",
                            [*SHORT, *CHANNELS[channel], *LEADER_CHANGE])
-    lazy, eager = _fly(mission), _fly(mission, every_frame_every_tick)
+    lazy, eager = fly(mission), fly(mission, every_frame_every_tick)
     for vid in mission.ids:
         assert lazy[vid][BatchKind.TRUTH].tobytes() == eager[vid][BatchKind.TRUTH].tobytes(), vid
         if BatchKind.CONTROLLER in eager[vid]:
