@@ -1,9 +1,12 @@
-"""Shared fixtures: an isolated FMU cache per test session, paths of the shipped missions, the
-reference hearing policy, the log comparer, an in-process run that returns the agents' telemetry."""
+"""Shared fixtures: an isolated FMU cache per test session, paths of the shipped missions, the real
+`auvsim` command in a subprocess and an orphan finder, the reference hearing policy, the log
+comparer, an in-process run that returns the agents' telemetry."""
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +36,41 @@ def _isolated_fmu_cache(tmp_path_factory: pytest.TempPathFactory):
 @pytest.fixture(scope="session")
 def missions_dir() -> Path:
     return ROOT / "mission"
+
+
+def auvsim(*args: str, timeout: float = 300, env: dict[str, str] | None = None,
+           cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """Run `auvsim ARGS` (as `python -m auvform.cli`) and capture its output."""
+    return subprocess.run([sys.executable, "-m", "auvform.cli", *args], capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, **(env or {})}, cwd=cwd)
+
+
+def processes_with(marker: str) -> list[int]:
+    """PIDs of live processes whose command line contains `marker` (to find orphans)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if marker in cmdline and state != "Z" and int(entry.name) != os.getpid():
+            pids.append(int(entry.name))
+    return pids
+
+
+@pytest.fixture(name="auvsim", scope="session")
+def auvsim_fixture():
+    """The `auvsim` runner (see `auvsim` above)."""
+    return auvsim
+
+
+@pytest.fixture(name="processes_with", scope="session")
+def processes_with_fixture():
+    """The orphan finder (see `processes_with` above)."""
+    return processes_with
 
 
 class EveryFrameEveryTick(ScheduledHearing):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import glob
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,28 +17,6 @@ SHORT = ["--set", "timing.duration_s=12", "--set", "inflection_points.0.at.t=4",
          "--set", "channel.jitter_s=0.1"]
 
 
-def auvsim(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
-    """The real `auvsim` command (as `python -m auvform.cli`)."""
-    return subprocess.run([sys.executable, "-m", "auvform.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
-def processes_with(marker: str) -> list[int]:
-    """Live processes (not zombies, not this one) whose command line contains `marker`."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if marker in cmdline and state != "Z":
-            pids.append(int(entry.name))
-    return pids
-
-
 def _table(path: Path, drop: tuple[str, ...] = ("run.wall_s",)) -> list[dict[str, str]]:
     # run.wall_s is the one column that is wall-clock time, not a result.
     with open(path, newline="") as f:
@@ -47,7 +24,7 @@ def _table(path: Path, drop: tuple[str, ...] = ("run.wall_s",)) -> list[dict[str
 
 
 def test_a_ray_sweep_runs_on_both_nodes_and_equals_the_local_backend(two_nodes, missions_dir: Path,
-                                                                     tmp_path: Path) -> None:
+                                                                     tmp_path: Path, auvsim) -> None:
     sweep = ["sweep", str(missions_dir / "formation_change.yaml"), *SHORT,
              "--grid", "channel.tdma.cycle_s=1,2", "--seeds", "2"]
     ray_out, local_out = tmp_path / "ray", tmp_path / "local"
@@ -69,8 +46,8 @@ def test_a_ray_sweep_runs_on_both_nodes_and_equals_the_local_backend(two_nodes, 
     assert "(0 started, 4 already done)" in again.stderr
 
 
-def test_a_zenoh_run_across_two_nodes_logs_as_a_local_run(two_nodes, missions_dir: Path,
-                                                          tmp_path: Path, payloads) -> None:
+def test_a_zenoh_run_across_two_nodes_logs_as_a_local_run(two_nodes, missions_dir: Path, tmp_path: Path,
+                                                          payloads, auvsim, processes_with) -> None:
     mission = tmp_path / "mission.yaml"
     mission.write_text((missions_dir / "formation_change.yaml").read_text())
     args = [str(mission), *SHORT, "--quiet"]
@@ -88,7 +65,7 @@ def test_a_zenoh_run_across_two_nodes_logs_as_a_local_run(two_nodes, missions_di
 
 
 def test_ctrl_c_during_a_ray_sweep_leaves_no_process_on_either_node(two_nodes, missions_dir: Path,
-                                                                    tmp_path: Path) -> None:
+                                                                    tmp_path: Path, processes_with) -> None:
     out = tmp_path / "interrupted"
     argv = [sys.executable, "-m", "auvform.cli", "sweep", str(missions_dir / "formation_change.yaml"),
             "--set", "timing.duration_s=600", "--grid", "channel.tdma.cycle_s=1,2,3", "--out", str(out),

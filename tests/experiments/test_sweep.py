@@ -28,35 +28,14 @@ SHORT = ["--set", "timing.duration_s=20", "--set", "inflection_points.0.at.t=8",
 GRID = ["--grid", "channel.tdma.cycle_s=1,2", "--grid", "vehicles.*.estimator.kind=paper,hold"]
 
 
-def auvsim(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run the real `auvsim` command (as `python -m auvform.cli`)."""
-    return subprocess.run([sys.executable, "-m", "auvform.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
-def processes_with(marker: str) -> list[int]:
-    """Live processes (not zombies, not this one) whose command line contains `marker`."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if marker in cmdline and state != "Z":
-            pids.append(int(entry.name))
-    return pids
-
-
 def _rows(path: Path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
 
 
 @pytest.fixture(scope="module")
-def small_sweep(tmp_path_factory: pytest.TempPathFactory, missions_dir: Path) -> tuple[Path, Path, str]:
+def small_sweep(tmp_path_factory: pytest.TempPathFactory, missions_dir: Path,
+                auvsim) -> tuple[Path, Path, str]:
     out = tmp_path_factory.mktemp("sweep") / "out"
     mission = missions_dir / "formation_change.yaml"
     res = auvsim("sweep", str(mission), *GRID, "--seeds", "2", "--jobs", "2", "--out", str(out),
@@ -128,7 +107,7 @@ def test_plots_are_written(small_sweep) -> None:
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
 
 
-def test_a_rerun_starts_no_run(small_sweep) -> None:
+def test_a_rerun_starts_no_run(small_sweep, auvsim) -> None:
     out, mission, _ = small_sweep
     mcaps = sorted(glob.glob(str(out / "runs" / "*" / "run.mcap")))
     assert len(mcaps) == 8
@@ -140,7 +119,8 @@ def test_a_rerun_starts_no_run(small_sweep) -> None:
     assert len(_rows(out / "results.csv")) == 8
 
 
-def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep, tmp_path: Path) -> None:
+def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep, tmp_path: Path,
+                                                                    auvsim) -> None:
     _, mission, _ = small_sweep
     copy = tmp_path / "copy"
     res = auvsim("sweep", str(mission), "--grid", "channel.tdma.cycle_s=1", "--out", str(copy), *SHORT)
@@ -151,7 +131,8 @@ def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep,
     assert "(1 started, 0 already done)" in res.stderr
 
 
-def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: Path, tmp_path: Path) -> None:
+def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: Path, tmp_path: Path,
+                                                                  auvsim) -> None:
     mission = str(missions_dir / "formation_change.yaml")
     res = auvsim("sweep", mission, "--grid", "channel.tdma.cycle_s=1,0.9", "--out", str(tmp_path / "a"),
                  *SHORT)
@@ -165,8 +146,8 @@ def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: 
     assert not any((tmp_path / d).exists() for d in ("a", "b", "c"))
 
 
-def test_an_interrupted_sweep_leaves_no_orphan_and_loses_no_finished_run(missions_dir: Path,
-                                                                         tmp_path: Path) -> None:
+def test_an_interrupted_sweep_leaves_no_orphan_and_loses_no_finished_run(missions_dir: Path, tmp_path: Path,
+                                                                         processes_with) -> None:
     out = tmp_path / "interrupted"
     argv = [sys.executable, "-m", "auvform.cli", "sweep", str(missions_dir / "formation_change.yaml"),
             "--grid", "channel.tdma.cycle_s=1,2,3,4", "--seeds", "3", "--jobs", "2", "--out", str(out),
