@@ -19,18 +19,10 @@ from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
+from auvform.validation import finite, non_negative, positive, require
 from auvform.vehicle.model_spec import ModelMapping, VehicleModel
 
 Role = Literal["leader", "follower"]
-
-
-def _require(ok: bool, name: str, message: str) -> None:
-    if not ok:
-        raise ConfigError(name, message)
-
-
-def _finite(name: str, value: float) -> None:
-    _require(math.isfinite(value), name, f"must be a finite number (got {value})")
 
 
 @dataclass(frozen=True)
@@ -45,9 +37,9 @@ class InitialState:
 
     def __post_init__(self) -> None:
         for name in ("x", "y", "z", "psi", "u"):
-            _finite(name, getattr(self, name))
-        _require(self.z >= 0.0, "z", f"depth must be >= 0 (down positive), got {self.z}")
-        _require(self.u >= 0.0, "u", f"initial surge must be >= 0, got {self.u}")
+            finite(name, getattr(self, name))
+        require(self.z >= 0.0, "z", f"depth must be >= 0 (down positive), got {self.z}")
+        require(self.u >= 0.0, "u", f"initial surge must be >= 0, got {self.u}")
 
 
 @dataclass(frozen=True)
@@ -60,10 +52,9 @@ class FormationSpec:
     depth_offset: float = 0.0
 
     def __post_init__(self) -> None:
-        _finite("l_d", self.l_d)
-        _require(self.l_d > 0.0, "l_d", f"must be > 0 (got {self.l_d})")
-        _finite("alpha_d", self.alpha_d)
-        _finite("depth_offset", self.depth_offset)
+        positive("l_d", self.l_d)
+        finite("alpha_d", self.alpha_d)
+        finite("depth_offset", self.depth_offset)
 
 
 @dataclass(frozen=True)
@@ -85,10 +76,8 @@ class ControllerSpec:
 
     def __post_init__(self) -> None:
         for name in ("kv", "kw", "horizon_s", "desai_d", "desai_k1", "desai_k2"):
-            value = getattr(self, name)
-            _finite(name, value)
-            _require(value >= 0.0, name, f"must be >= 0 (got {value})")
-        _require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
+            non_negative(name, getattr(self, name))
+        require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
 
 
 @dataclass(frozen=True)
@@ -106,11 +95,9 @@ class EstimatorSpec:
 
     def __post_init__(self) -> None:
         for name in ("process_noise", "measurement_noise", "range_noise"):
-            value = getattr(self, name)
-            _finite(name, value)
-            _require(value > 0.0, name, f"must be > 0 (got {value})")
-        _require(not self.fuse_range or self.kind == "kalman", "fuse_range",
-                 f"needs kind: kalman (got {self.kind})")
+            positive(name, getattr(self, name))
+        require(not self.fuse_range or self.kind == "kalman", "fuse_range",
+                f"needs kind: kalman (got {self.kind})")
 
 
 @dataclass(frozen=True)
@@ -132,15 +119,14 @@ class VehicleSpec:
     navigation: NavigationSpec = field(default_factory=NavigationSpec)
 
     def __post_init__(self) -> None:
-        _require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
-                 f"must be a non-empty name of letters, digits, '-' or '_' (got {self.id!r})")
+        require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
+                f"must be a non-empty name of letters, digits, '-' or '_' (got {self.id!r})")
         for name, value in self.parameters.items():
-            _finite(f"parameters.{name}", value)
-        _finite("los_lookahead_m", self.los_lookahead_m)
-        _require(self.los_lookahead_m > 0, "los_lookahead_m", f"must be > 0 (got {self.los_lookahead_m})")
+            finite(f"parameters.{name}", value)
+        positive("los_lookahead_m", self.los_lookahead_m)
         if self.role == "follower":
-            _require(self.leader is not None, "leader", "a follower must name its leader")
-            _require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")
+            require(self.leader is not None, "leader", "a follower must name its leader")
+            require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")
 
     @property
     def model_name(self) -> str:
@@ -195,16 +181,15 @@ class TrajectorySpec:
     waypoints: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        _finite("speed", self.speed)
-        _require(self.speed > 0.0, "speed", f"must be > 0 (got {self.speed})")
-        _require(self.depth >= 0.0, "depth", f"must be >= 0 (got {self.depth})")
+        positive("speed", self.speed)
+        require(self.depth >= 0.0, "depth", f"must be >= 0 (got {self.depth})")
         if self.type == "quintic":
-            _require(len(self.points) == 3, "points",
-                     f"a quintic needs exactly 3 points (got {len(self.points)})")
+            require(len(self.points) == 3, "points",
+                    f"a quintic needs exactly 3 points (got {len(self.points)})")
         if self.type == "blended":
-            _require(len(self.segments) > 0, "segments", "a blended path needs at least one segment")
+            require(len(self.segments) > 0, "segments", "a blended path needs at least one segment")
         if self.type == "waypoints":
-            _require(len(self.waypoints) >= 2, "waypoints", "needs at least two waypoints")
+            require(len(self.waypoints) >= 2, "waypoints", "needs at least two waypoints")
 
 
 @dataclass(frozen=True)
@@ -220,12 +205,12 @@ class Trigger:
     def __post_init__(self) -> None:
         by_time = self.t is not None
         by_place = self.x is not None or self.y is not None
-        _require(by_time != by_place, "at", "give either t, or x and y (when the leader reaches a point)")
+        require(by_time != by_place, "at", "give either t, or x and y (when the leader reaches a point)")
         if by_time:
-            _require(self.t >= 0.0 and math.isfinite(self.t), "t", f"must be >= 0 (got {self.t})")
+            require(self.t >= 0.0 and math.isfinite(self.t), "t", f"must be >= 0 (got {self.t})")
         else:
-            _require(self.x is not None and self.y is not None, "at", "a place trigger needs both x and y")
-            _require(self.radius > 0.0, "radius", f"must be > 0 (got {self.radius})")
+            require(self.x is not None and self.y is not None, "at", "a place trigger needs both x and y")
+            require(self.radius > 0.0, "radius", f"must be > 0 (got {self.radius})")
 
 
 @dataclass(frozen=True)
@@ -241,9 +226,9 @@ class InflectionPoint:
     leaders: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _require(self.spacing > 0.0, "spacing", f"must be > 0 (got {self.spacing})")
-        _require(self.shape is not None or bool(self.formations) or bool(self.leaders), "shape",
-                 "an inflection point must change something: give shape, formations or leaders")
+        require(self.spacing > 0.0, "spacing", f"must be > 0 (got {self.spacing})")
+        require(self.shape is not None or bool(self.formations) or bool(self.leaders), "shape",
+                "an inflection point must change something: give shape, formations or leaders")
 
 
 @dataclass(frozen=True)
@@ -270,15 +255,13 @@ class TimingSpec:
     def __post_init__(self) -> None:
         for name in ("duration_s", "control_dt_s", "rtf", "max_window_s", "place_check_s",
                      "liveliness_timeout_s"):
-            value = getattr(self, name)
-            _finite(name, value)
-            _require(value > 0.0, name, f"must be > 0 (got {value})")
-        _require(self.control_dt_s <= 1.0, "control_dt_s", f"must be <= 1 s (got {self.control_dt_s})")
+            positive(name, getattr(self, name))
+        require(self.control_dt_s <= 1.0, "control_dt_s", f"must be <= 1 s (got {self.control_dt_s})")
         # Acoustic frames carry time in milliseconds: ticks must fall on whole milliseconds.
         ms = self.control_dt_s * 1000.0
-        _require(ms >= 1.0 and abs(ms - round(ms)) < 1e-9, "control_dt_s",
-                 f"must be a whole number of milliseconds (got {self.control_dt_s})")
-        _require(self.telemetry_batch_ticks >= 1, "telemetry_batch_ticks", "must be >= 1")
+        require(ms >= 1.0 and abs(ms - round(ms)) < 1e-9, "control_dt_s",
+                f"must be a whole number of milliseconds (got {self.control_dt_s})")
+        require(self.telemetry_batch_ticks >= 1, "telemetry_batch_ticks", "must be >= 1")
 
     @property
     def n_ticks(self) -> int:
@@ -301,9 +284,8 @@ class RecordingSpec:
     flush_s: float = 2.0
 
     def __post_init__(self) -> None:
-        _require(self.display_rate_hz > 0.0, "display_rate_hz", f"must be > 0 (got {self.display_rate_hz})")
-        _finite("flush_s", self.flush_s)
-        _require(self.flush_s >= 0.0, "flush_s", f"must be >= 0 (got {self.flush_s})")
+        require(self.display_rate_hz > 0.0, "display_rate_hz", f"must be > 0 (got {self.display_rate_hz})")
+        non_negative("flush_s", self.flush_s)
 
 
 @dataclass(frozen=True)

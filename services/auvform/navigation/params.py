@@ -16,27 +16,22 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from auvform.errors import ConfigError
+from auvform.validation import finite, require
 
 STATION = "station"
 """`usbl.source` value for a surface station (a ship or a buoy): its fixes are out of band."""
 
 
-def _require(ok: bool, name: str, message: str) -> None:
-    if not ok:
-        raise ConfigError(name, message)
-
-
 def _non_negative(obj: object, *names: str) -> None:
     for name in names:
         value = getattr(obj, name)
-        _require(math.isfinite(value) and value >= 0.0, name, f"must be a finite number >= 0 (got {value})")
+        require(math.isfinite(value) and value >= 0.0, name, f"must be a finite number >= 0 (got {value})")
 
 
 def _positive(obj: object, *names: str) -> None:
     for name in names:
         value = getattr(obj, name)
-        _require(math.isfinite(value) and value > 0.0, name, f"must be a finite number > 0 (got {value})")
+        require(math.isfinite(value) and value > 0.0, name, f"must be a finite number > 0 (got {value})")
 
 
 @dataclass(frozen=True)
@@ -68,13 +63,13 @@ class UsblFixSpec:
     station: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        _require(bool(self.source), "source", "must name a vehicle or be 'station'")
+        require(bool(self.source), "source", "must name a vehicle or be 'station'")
         _positive(self, "interval_s")
         _non_negative(self, "range_fraction", "floor_m")
-        _require(self.range_fraction > 0.0 or self.floor_m > 0.0, "floor_m",
-                 "a fix needs an error: give range_fraction or floor_m > 0")
-        _require(all(math.isfinite(v) for v in self.station), "station",
-                 f"must be finite (got {self.station})")
+        require(self.range_fraction > 0.0 or self.floor_m > 0.0, "floor_m",
+                "a fix needs an error: give range_fraction or floor_m > 0")
+        require(all(math.isfinite(v) for v in self.station), "station",
+                f"must be finite (got {self.station})")
 
     @property
     def from_station(self) -> bool:
@@ -117,18 +112,17 @@ class NavigationSpec:
         _non_negative(self, "dvl_noise_mps", "dvl_scale_sigma", "heading_bias_sigma", "heading_noise",
                       "depth_noise_m")
         for name in ("clock_offset_s", "clock_drift_ppm"):
-            value = getattr(self, name)
-            _require(math.isfinite(value), name, f"must be a finite number (got {value})")
-        _require(self.dvl_scale_sigma < 0.5, "dvl_scale_sigma", f"must be < 0.5 (got {self.dvl_scale_sigma})")
+            finite(name, getattr(self, name))
+        require(self.dvl_scale_sigma < 0.5, "dvl_scale_sigma", f"must be < 0.5 (got {self.dvl_scale_sigma})")
         if self.kind == "perfect":
             # A perfect navigator ignores sensors: parameters given with it are a mistake to flag.
             errors = ("dvl_noise_mps", "dvl_scale_sigma", "heading_bias_sigma", "heading_noise",
                       "depth_noise_m")
             given = [n for n in errors if getattr(self, n) != 0.0]
-            _require(not given, given[0] if given else "kind",
-                     "only used with kind: dead_reckoning (kind is perfect)")
-            _require(self.fixes == FixesSpec(), "fixes",
-                     "only used with kind: dead_reckoning (kind is perfect)")
+            require(not given, given[0] if given else "kind",
+                    "only used with kind: dead_reckoning (kind is perfect)")
+            require(self.fixes == FixesSpec(), "fixes",
+                    "only used with kind: dead_reckoning (kind is perfect)")
 
     @property
     def perfect(self) -> bool:

@@ -7,11 +7,10 @@ which embeds them; kept beside the FMU code that checks them against an FMU (`ve
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from auvform.errors import ConfigError
+from auvform.validation import finite, require
 
 VehicleModel = Literal["Remus100", "Unicycle"]
 VariableUnit = Literal["rad", "deg", "rad/s", "deg/s", "m", "m/s"]
@@ -21,15 +20,6 @@ INPUT_ROLES: tuple[str, ...] = ("u_ref", "r_ref", "z_ref")
 OUTPUT_ROLES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 REQUIRED_OUTPUT_ROLES: tuple[str, ...] = ("x", "y", "z", "psi", "u")
 INITIAL_ROLES: tuple[str, ...] = ("x", "y", "z", "psi", "u")
-
-
-def _require(ok: bool, name: str, message: str) -> None:
-    if not ok:
-        raise ConfigError(name, message)
-
-
-def _finite(name: str, value: float) -> None:
-    _require(math.isfinite(value), name, f"must be a finite number (got {value})")
 
 
 @dataclass(frozen=True)
@@ -48,9 +38,9 @@ class LimitsSpec:
         for name in ("u_min", "u_max", "r_max", "u_cruise", "turn_radius_min"):
             value = getattr(self, name)
             if value is not None:
-                _finite(name, value)
-        _require(self.turn_radius_min is None or self.turn_radius_min > 0.0, "turn_radius_min",
-                 f"must be > 0 (got {self.turn_radius_min})")
+                finite(name, value)
+        require(self.turn_radius_min is None or self.turn_radius_min > 0.0, "turn_radius_min",
+                f"must be > 0 (got {self.turn_radius_min})")
 
 
 
@@ -80,10 +70,10 @@ class ModelMapping:
     limits: LimitsSpec = field(default_factory=LimitsSpec)
 
     def __post_init__(self) -> None:
-        _require((self.fmu is None) != (self.builtin is None), "fmu",
-                 "give either fmu (a path) or builtin (Remus100 or Unicycle)")
-        _require(self.fmu is None or bool(self.fmu.strip()), "fmu", "must be a path to an .fmu file")
+        require((self.fmu is None) != (self.builtin is None), "fmu",
+                "give either fmu (a path) or builtin (Remus100 or Unicycle)")
+        require(self.fmu is None or bool(self.fmu.strip()), "fmu", "must be a path to an .fmu file")
         for name, roles in (("inputs", INPUT_ROLES), ("outputs", OUTPUT_ROLES), ("initial", INITIAL_ROLES)):
             for role, variable in getattr(self, name).items():
-                _require(role in roles, f"{name}.{role}", f"unknown role (roles: {' '.join(roles)})")
-                _require(bool(variable), f"{name}.{role}", "must name a variable of the FMU")
+                require(role in roles, f"{name}.{role}", f"unknown role (roles: {' '.join(roles)})")
+                require(bool(variable), f"{name}.{role}", "must name a variable of the FMU")
