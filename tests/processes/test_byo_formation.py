@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -14,14 +15,8 @@ from auvform.analysis.load import load_run
 
 DATA = Path(__file__).parents[1] / "data" / "byo"
 
-KIN = """
-      fmu: models/KinAuv.fmu
-      inputs: {u_ref: speed_set, r_ref: turn_set, z_ref: up_set}
-      outputs: {x: east, y: north, z: up, psi: yaw_deg, u: speed}
-      initial: {x: east0, y: north0, z: up0, psi: yaw0, u: speed0}
-      units: {turn_set: deg/s, yaw_deg: deg, yaw0: deg}
-      frame: ENU
-      limits: {u_min: 0.0, u_max: 2.0, r_max: 0.17}"""
+# The mapping as a vehicle's `model:` block of the mission below.
+KIN = "\n" + textwrap.indent((DATA / "KinAuv.model.yaml").read_text(), " " * 6)
 
 MISSION = f"""
 name: byo-formation

@@ -11,6 +11,7 @@ import json
 import math
 import subprocess
 import sys
+import textwrap
 import zipfile
 from pathlib import Path
 
@@ -27,15 +28,8 @@ from auvform.vehicle.mapping import resolve_model
 
 DATA = Path(__file__).parents[1] / "data" / "byo"
 
-KIN_MAPPING = """
-      fmu: models/KinAuv.fmu
-      inputs: {u_ref: speed_set, r_ref: turn_set, z_ref: up_set}
-      outputs: {x: east, y: north, z: up, psi: yaw_deg, u: speed}
-      initial: {x: east0, y: north0, z: up0, psi: yaw0, u: speed0}
-      units: {turn_set: deg/s, yaw_deg: deg, yaw0: deg}
-      frame: ENU
-      limits: {u_min: 0.0, u_max: 2.0, r_max: 0.17}
-"""
+# The mapping as a vehicle's `model:` block of a mission (see `_mission`).
+KIN_MAPPING = "\n" + textwrap.indent((DATA / "KinAuv.model.yaml").read_text(), " " * 6)
 
 
 def _pythonfmu_build(script: Path, out: Path) -> Path:
