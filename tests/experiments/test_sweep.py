@@ -19,7 +19,7 @@ from auvform.analysis.metrics import METRIC_KEYS
 from auvform.errors import ConfigError
 from auvform.experiments.grid import axis_from_data, grid_points, parse_grid_option, run_id
 from auvform.experiments.results import flatten_metrics, summarize
-from auvform.experiments.stats import mean_ci, t_cdf, t_quantile
+from auvform.experiments.stats import mean_ci, t_quantile
 
 # formation_change.yaml cut to 20 s, over Micro-Modem PSK TDMA with jitter so that seeds differ.
 SHORT = ["--set", "timing.duration_s=20", "--set", "inflection_points.0.at.t=8",
@@ -28,35 +28,14 @@ SHORT = ["--set", "timing.duration_s=20", "--set", "inflection_points.0.at.t=8",
 GRID = ["--grid", "channel.tdma.cycle_s=1,2", "--grid", "vehicles.*.estimator.kind=paper,hold"]
 
 
-def auvsim(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run the real `auvsim` command (as `python -m auvform.cli`)."""
-    return subprocess.run([sys.executable, "-m", "auvform.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
-def processes_with(marker: str) -> list[int]:
-    """Live processes (not zombies, not this one) whose command line contains `marker`."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if marker in cmdline and state != "Z":
-            pids.append(int(entry.name))
-    return pids
-
-
 def _rows(path: Path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
 
 
 @pytest.fixture(scope="module")
-def small_sweep(tmp_path_factory: pytest.TempPathFactory, missions_dir: Path) -> tuple[Path, Path, str]:
+def small_sweep(tmp_path_factory: pytest.TempPathFactory, missions_dir: Path,
+                auvsim) -> tuple[Path, Path, str]:
     out = tmp_path_factory.mktemp("sweep") / "out"
     mission = missions_dir / "formation_change.yaml"
     res = auvsim("sweep", str(mission), *GRID, "--seeds", "2", "--jobs", "2", "--out", str(out),
@@ -128,7 +107,7 @@ def test_plots_are_written(small_sweep) -> None:
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
 
 
-def test_a_rerun_starts_no_run(small_sweep) -> None:
+def test_a_rerun_starts_no_run(small_sweep, auvsim) -> None:
     out, mission, _ = small_sweep
     mcaps = sorted(glob.glob(str(out / "runs" / "*" / "run.mcap")))
     assert len(mcaps) == 8
@@ -140,7 +119,8 @@ def test_a_rerun_starts_no_run(small_sweep) -> None:
     assert len(_rows(out / "results.csv")) == 8
 
 
-def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep, tmp_path: Path) -> None:
+def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep, tmp_path: Path,
+                                                                    auvsim) -> None:
     _, mission, _ = small_sweep
     copy = tmp_path / "copy"
     res = auvsim("sweep", str(mission), "--grid", "channel.tdma.cycle_s=1", "--out", str(copy), *SHORT)
@@ -151,7 +131,8 @@ def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep,
     assert "(1 started, 0 already done)" in res.stderr
 
 
-def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: Path, tmp_path: Path) -> None:
+def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: Path, tmp_path: Path,
+                                                                  auvsim) -> None:
     mission = str(missions_dir / "formation_change.yaml")
     res = auvsim("sweep", mission, "--grid", "channel.tdma.cycle_s=1,0.9", "--out", str(tmp_path / "a"),
                  *SHORT)
@@ -165,8 +146,8 @@ def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: 
     assert not any((tmp_path / d).exists() for d in ("a", "b", "c"))
 
 
-def test_an_interrupted_sweep_leaves_no_orphan_and_loses_no_finished_run(missions_dir: Path,
-                                                                         tmp_path: Path) -> None:
+def test_an_interrupted_sweep_leaves_no_orphan_and_loses_no_finished_run(missions_dir: Path, tmp_path: Path,
+                                                                         processes_with) -> None:
     out = tmp_path / "interrupted"
     argv = [sys.executable, "-m", "auvform.cli", "sweep", str(missions_dir / "formation_change.yaml"),
             "--grid", "channel.tdma.cycle_s=1,2,3,4", "--seeds", "3", "--jobs", "2", "--out", str(out),
@@ -207,8 +188,6 @@ def test_t_quantiles_match_the_tables() -> None:
     assert t_quantile(0.995, 3) == pytest.approx(5.8409, abs=1e-4)
     assert t_quantile(0.05, 7) == pytest.approx(-1.8946, abs=1e-4)
     assert t_quantile(0.975, 1e6) == pytest.approx(1.95996, abs=1e-4)  # the normal limit
-    assert t_cdf(0.0, 3) == pytest.approx(0.5)
-    assert t_cdf(t_quantile(0.9, 6), 6) == pytest.approx(0.9, abs=1e-10)
 
 
 def test_mean_ci_of_known_samples() -> None:
@@ -216,7 +195,6 @@ def test_mean_ci_of_known_samples() -> None:
     # sd = sqrt(2.5), se = sd / sqrt(5), t(0.975, 4) = 2.776445
     assert ci.mean == 3.0 and ci.n == 5
     assert ci.half_width == pytest.approx(2.776445105 * math.sqrt(2.5) / math.sqrt(5), rel=1e-9)
-    assert ci.low == pytest.approx(3.0 - ci.half_width)
     ninety = mean_ci([2.0, 4.0], level=0.90)  # t(0.95, 1) = 6.3138, se = 1
     assert ninety.half_width == pytest.approx(6.3138, abs=1e-4)
     assert mean_ci([7.0]).half_width is None and mean_ci([7.0]).mean == 7.0

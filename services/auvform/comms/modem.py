@@ -82,11 +82,6 @@ class Delivery:
     frame: AcousticFrame
     t_delivery: float
 
-    @property
-    def latency_s(self) -> float:
-        """Time from transmission to delivery."""
-        return self.t_delivery - self.frame.t_tx
-
 
 @dataclass
 class ModemStats:
@@ -250,18 +245,6 @@ class Modem:
         return data
 
     # -- receiving -------------------------------------------------------------------------------
-
-    def ingest(self, frame_bytes: bytes, now: float, own_x: float, own_y: float, own_z: float) -> None:
-        """Decode a frame heard on the medium and take it like `ingest_frame`.
-
-        Raises MessageError for a malformed frame or an unknown sender (counted in the stats).
-        """
-        try:
-            frame = AcousticFrame.decode(frame_bytes)
-        except MessageError:
-            self.stats.rejected_malformed += 1
-            raise
-        self.ingest_frame(frame, now, own_x, own_y, own_z)
 
     def ingest_frame(self, frame: AcousticFrame, now: float, own_x: float, own_y: float,
                      own_z: float) -> float | None:

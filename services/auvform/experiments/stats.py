@@ -9,13 +9,6 @@ from dataclasses import dataclass
 from scipy import stats as _stats
 
 
-def t_cdf(t: float, df: float) -> float:
-    """P(T <= t) for Student's t distribution with `df` degrees of freedom."""
-    if not df > 0.0:
-        raise ValueError(f"degrees of freedom must be > 0 (got {df})")
-    return float(_stats.t.cdf(t, df))
-
-
 def t_quantile(p: float, df: float) -> float:
     """The t with P(T <= t) = p for Student's t distribution with `df` degrees of freedom."""
     if not 0.0 < p < 1.0:
@@ -32,16 +25,6 @@ class MeanCI:
     mean: float | None
     half_width: float | None
     n: int
-
-    @property
-    def low(self) -> float | None:
-        """Lower end of the interval."""
-        return None if self.mean is None or self.half_width is None else self.mean - self.half_width
-
-    @property
-    def high(self) -> float | None:
-        """Upper end of the interval."""
-        return None if self.mean is None or self.half_width is None else self.mean + self.half_width
 
 
 def mean_ci(values: Iterable[float | None], level: float = 0.95) -> MeanCI:

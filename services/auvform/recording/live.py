@@ -34,11 +34,6 @@ class LiveSink:
         self._channels: dict[str, Any] = {}
         self._closed = False
 
-    @property
-    def url(self) -> str:
-        """The WebSocket URL to open in Foxglove."""
-        return f"ws://{self.host}:{self.port}"
-
     def advertise(self, topic: str, schema_name: str, schema: dict[str, Any]) -> None:
         """Offer a topic to clients (a JSON channel with a JSON Schema)."""
         if topic in self._channels or self._closed:
@@ -48,11 +43,6 @@ class LiveSink:
         self._channels[topic] = self._foxglove.Channel(topic, schema=fg_schema,
                                                        message_encoding=topics.MESSAGE_ENCODING,
                                                        context=self._context)
-
-    def subscribed(self, topic: str) -> bool:
-        """Whether a client currently subscribes to `topic`."""
-        channel = self._channels.get(topic)
-        return channel is not None and channel.has_sinks()
 
     def publish(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Send one encoded message on an advertised topic (dropped if nobody subscribes)."""
