@@ -66,8 +66,11 @@ class AgentLink:
     are then forgotten.
     """
 
-    def __init__(self, session: zenoh.Session, keys: RunKeys, mission: Mission, agent: Agent) -> None:
+    def __init__(self, session: zenoh.Session, keys: RunKeys, mission: Mission, agent: Agent,
+                 stopping: threading.Event | None = None) -> None:
+        """`stopping`: once set (SIGTERM/SIGINT), waits for frames give up (`frames`)."""
         self.keys = keys
+        self.stopping = stopping or threading.Event()
         self.mission = mission
         self.agent = agent
         self.rejected = 0
@@ -189,13 +192,14 @@ class AgentLink:
             self._dead.add(address)
             self._frames_arrived.notify_all()
 
-    def frames(self, address: int, start: int, stop: int) -> list[AcousticFrame]:
+    def frames(self, address: int, start: int, stop: int) -> list[AcousticFrame] | None:
         """Frames `start` to `stop - 1` of `address` (the agent's Medium), waiting for those on their way.
 
         The sender may be behind: this wait is how agents keep the channel's lookahead inside a long
         window. After REPLAY_AFTER_S without a frame it asks the sender for the ones it lacks (lost
         while the router was down). A dead sender is not waited for, nor one silent for FRAME_WAIT_S
-        (warned about).
+        (warned about). None once the agent is stopping: the sender may be stopped too, or the router
+        gone, and a stopped agent must end (the tick that needed the frames is not stepped).
         """
         self._check_arrivals(address)
         frames = self._frames[address]
@@ -206,6 +210,8 @@ class AgentLink:
                 self._waiting_for = address
                 try:
                     while base + len(frames) < stop and not self._gone(address):
+                        if self.stopping.is_set():
+                            return None
                         now = time.monotonic()
                         if now - started > FRAME_WAIT_S:
                             log(self.agent.id, f"warning: {stop - base - len(frames)} frame(s) of "
@@ -307,8 +313,9 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
             agent.apply(cmd)
         for vid in grant.dropped:
             link.mark_dead(agent.mission.address(vid))
-        agent.begin_window(grant.tick_start, sent, link)
-        agent.advance(grant.tick_end, link.send_frame, link)
+        if not (agent.begin_window(grant.tick_start, sent, link)
+                and agent.advance(grant.tick_end, link.send_frame, link)):
+            break  # the link gave up waiting for frames: we are stopping (AgentLink.frames)
         if agent.pending_telemetry() >= batch:
             link.flush_telemetry()
         last_report = encode_json(agent.report(grant.window))
@@ -362,7 +369,7 @@ def main(args: argparse.Namespace) -> int:
     link = None
     try:
         agent = Agent(mission, spec.id, vehicle)
-        link = AgentLink(session, keys, mission, agent)
+        link = AgentLink(session, keys, mission, agent, stop.event)
         cpu_started = time.process_time()
         thread_started = time.thread_time()
         if mission.timing.mode == "realtime":
