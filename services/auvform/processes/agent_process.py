@@ -322,15 +322,26 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
         link.pub_report.put(last_report)
 
 
+def _start_epoch(link: AgentLink, stop: StopFlag) -> float | None:
+    """The wall-clock time of t = 0 from the mission service; None if stopped while waiting."""
+    deadline = time.monotonic() + GRANT_TIMEOUT_S
+    while not stop.is_set:
+        try:
+            return link.epoch.get(timeout=0.1)
+        except queue.Empty:
+            if time.monotonic() > deadline:
+                raise AuvsimError("no start time from the mission service: is it running?") from None
+    return None
+
+
 def run_realtime(link: AgentLink, stop: StopFlag, rtf: float) -> None:
     """Pace simulation time to the wall clock; frames are used whenever they have arrived."""
     agent = link.agent
     timing = agent.mission.timing
     dt = timing.control_dt_s
-    try:
-        wall_epoch = link.epoch.get(timeout=GRANT_TIMEOUT_S)
-    except queue.Empty:
-        raise AuvsimError("no start time from the mission service: is it running?") from None
+    wall_epoch = _start_epoch(link, stop)
+    if wall_epoch is None:
+        return
     # Pace on the monotonic clock; the epoch comes as wall-clock time so that hosts agree on it.
     epoch = time.monotonic() + (wall_epoch - time.time())
     misses = 0
