@@ -1,4 +1,5 @@
-"""Faults in a running `auvsim run`: kill -9 of the leader and of the recorder, a router restart, Ctrl-C.
+"""Faults in a running `auvsim run`: kill -9 of the leader, of the recorder and of `auvsim run` itself
+(after its router's, too), a router restart, Ctrl-C.
 
 Each test runs the real command on its own copy of a mission file, so the orphan scan (every process
 whose command line names that file) sees only this test's processes. Ports are free ones; the
@@ -9,6 +10,7 @@ time instead would inject it during start-up on a loaded machine).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -21,6 +23,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 import zenoh
 
@@ -294,3 +297,104 @@ def test_router_restart_mid_run_in_lockstep_leaves_the_log_of_an_undisturbed_run
     assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
     assert "never arrived" not in run.stderr
     assert processes_with(str(mission)) == []
+
+
+# How long every process of a run may take to end once its launcher is gone. A liveness bound, not a
+# speed target: most end within a second or two; the recorder finishes the log at background priority.
+ORPHANS_GONE_S = 120.0
+
+
+@pytest.fixture
+def leftovers() -> Iterator[list[psutil.Process]]:
+    """Processes a test expects to end by themselves; SIGKILLed at its end if still there, so that a
+    failed test leaves nothing behind (psutil checks that a PID is still the same process)."""
+    procs: list[psutil.Process] = []
+    yield procs
+    for proc in procs:
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
+
+
+def _role(proc: psutil.Process) -> str:
+    """A run's service process as `router`, `recorder`, `mission` or `agent:ID`."""
+    argv = proc.cmdline()
+    verb = argv[argv.index("auvform.cli") + 1]
+    return f"{verb}:{argv[argv.index('--id') + 1]}" if "--id" in argv else verb
+
+
+def _running(procs: list[psutil.Process]) -> list[psutil.Process]:
+    """Those of `procs` still running (a zombie has ended: only its exit status is left)."""
+    out = []
+    for proc in procs:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            if proc.is_running() and proc.status() != psutil.STATUS_ZOMBIE:
+                out.append(proc)
+    return out
+
+
+def _still_running_after(procs: list[psutil.Process], timeout: float) -> list[psutil.Process]:
+    """Polls until every one of `procs` has ended or `timeout` has passed; those still running."""
+    deadline = time.monotonic() + timeout
+    while (left := _running(procs)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return left
+
+
+@pytest.mark.parametrize("router_first", [False, True], ids=["launcher", "router-then-launcher"])
+def test_kill_9_of_auvsim_run_leaves_no_process_of_the_run(
+        router_first: bool, missions_dir: Path, tmp_path: Path, runs, watch, leftovers) -> None:
+    # Mid-run, followers wait inside AgentLink.frames for frames of a leader that the launcher's
+    # death stops too; with the router dead they also wait for frames nobody can deliver.
+    mission = _copy_mission(missions_dir, tmp_path)
+    run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
+    watch(run).wait_for_more(Counter())  # every process is up and the vehicles fly
+    children = psutil.Process(run.proc.pid).children()
+    leftovers.extend(children)
+    roles = {c.pid: _role(c) for c in children}
+    assert sorted(roles.values()) == sorted(["router", "recorder", "mission", *(f"agent:{v}" for v in IDS)])
+    if router_first:
+        router = next(c for c in children if roles[c.pid] == "router")
+        router.kill()
+        _wait_for("the router to die", lambda: not _running([router]))
+        time.sleep(1.0)  # everyone notices the loss and starts retrying (as in _restart)
+    run.proc.kill()
+    run.wait()
+    left = _still_running_after(children, ORPHANS_GONE_S)
+    assert [roles[c.pid] for c in left] == [], run.stderr
+    # They stopped on the SIGTERM of PR_SET_PDEATHSIG, not by giving up on frames that never came
+    # (an agent that does not stop waiting warns so after FRAME_WAIT_S), and the log is finished.
+    assert "never arrived" not in run.stderr
+    assert not load_run(run.out / "run.mcap").truncated
+
+
+def test_sigterm_to_a_realtime_agent_waiting_for_the_start_ends_it(
+        missions_dir: Path, tmp_path: Path, routers, leftovers) -> None:
+    # No mission service: the agent waits for the start time, which never comes.
+    mission = _copy_mission(missions_dir, tmp_path)
+    _, endpoint = routers()
+    run_id = f"start-wait-{tmp_path.name}"
+    alive = threading.Event()
+    session = open_session("client", connect=[endpoint])
+    key = RunKeys("auvsim", run_id).alive("agent", "f1")
+    sub = session.liveliness().declare_subscriber(
+        key, lambda s: alive.set() if s.kind == zenoh.SampleKind.PUT else None, history=True)
+    with (tmp_path / "agent.log").open("w") as log:
+        agent = subprocess.Popen([sys.executable, "-m", "auvform.cli", "agent", "--mission", str(mission),
+                                  "--run-id", run_id, "--connect", endpoint, "--id", "f1", "--realtime",
+                                  "--rtf", "10"], stdin=subprocess.DEVNULL, stderr=log)
+    leftovers.append(psutil.Process(agent.pid))
+    try:
+        # The token is declared once its link is up: from then on it waits for the start.
+        _wait_for("the agent's liveliness token", alive.is_set)
+        agent.terminate()
+        try:
+            code = agent.wait(timeout=ORPHANS_GONE_S)
+        except subprocess.TimeoutExpired:
+            code = None
+    finally:
+        sub.undeclare()
+        session.close()
+    stderr = (tmp_path / "agent.log").read_text()
+    # Waiting out GRANT_TIMEOUT_S instead ends in an error: "no start time from the mission service".
+    assert code == 0, stderr
+    assert "no start time" not in stderr
