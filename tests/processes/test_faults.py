@@ -340,31 +340,51 @@ def _still_running_after(procs: list[psutil.Process], timeout: float) -> list[ps
     return left
 
 
+def _run_under_way(mission: Path, out: Path, runs, watch, leftovers) -> tuple[Run, dict[str, psutil.Process]]:
+    """A lockstep run whose vehicles fly, and its launcher's children by role (to be ended at teardown)."""
+    run = runs(mission, out, "--set", "timing.duration_s=450", *NO_CHANGES)
+    watch(run).wait_for_more(Counter())  # every process is up and the vehicles fly
+    children = psutil.Process(run.proc.pid).children()
+    leftovers.extend(children)
+    by_role = {_role(c): c for c in children}
+    assert sorted(by_role) == sorted(["router", "recorder", "mission", *(f"agent:{v}" for v in IDS)])
+    return run, by_role
+
+
 @pytest.mark.parametrize("router_first", [False, True], ids=["launcher", "router-then-launcher"])
 def test_kill_9_of_auvsim_run_leaves_no_process_of_the_run(
         router_first: bool, missions_dir: Path, tmp_path: Path, runs, watch, leftovers) -> None:
     # Mid-run, followers wait inside AgentLink.frames for frames of a leader that the launcher's
     # death stops too; with the router dead they also wait for frames nobody can deliver.
     mission = _copy_mission(missions_dir, tmp_path)
-    run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
-    watch(run).wait_for_more(Counter())  # every process is up and the vehicles fly
-    children = psutil.Process(run.proc.pid).children()
-    leftovers.extend(children)
-    roles = {c.pid: _role(c) for c in children}
-    assert sorted(roles.values()) == sorted(["router", "recorder", "mission", *(f"agent:{v}" for v in IDS)])
+    run, by_role = _run_under_way(mission, tmp_path / "run", runs, watch, leftovers)
     if router_first:
-        router = next(c for c in children if roles[c.pid] == "router")
-        router.kill()
-        _wait_for("the router to die", lambda: not _running([router]))
+        # Stopped, the launcher cannot stop the run itself when its router dies (that is the next
+        # test): the children are left to the SIGTERM of its death.
+        run.proc.send_signal(signal.SIGSTOP)
+        by_role["router"].kill()
         time.sleep(1.0)  # everyone notices the loss and starts retrying (as in _restart)
     run.proc.kill()
     run.wait()
-    left = _still_running_after(children, ORPHANS_GONE_S)
-    assert [roles[c.pid] for c in left] == [], run.stderr
+    left = _still_running_after(list(by_role.values()), ORPHANS_GONE_S)
+    assert [role for role, c in by_role.items() if c in left] == [], run.stderr
     # They stopped on the SIGTERM of PR_SET_PDEATHSIG, not by giving up on frames that never came
     # (an agent that does not stop waiting warns so after FRAME_WAIT_S), and the log is finished.
     assert "never arrived" not in run.stderr
     assert not load_run(run.out / "run.mcap").truncated
+
+
+def test_death_of_its_router_stops_auvsim_run_and_leaves_no_process(
+        missions_dir: Path, tmp_path: Path, runs, watch, leftovers) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    run, by_role = _run_under_way(mission, tmp_path / "run", runs, watch, leftovers)
+    by_role["router"].kill()
+    # Without the launcher's own check its clients wait for the router for good.
+    assert run.wait(timeout=ORPHANS_GONE_S) == 1, run.stderr
+    assert "the run's Zenoh router exited (code -9): run stopped" in run.stderr
+    left = _running(list(by_role.values()))
+    assert [role for role, c in by_role.items() if c in left] == []
+    assert "never arrived" not in run.stderr
 
 
 def test_sigterm_to_a_realtime_agent_waiting_for_the_start_ends_it(

@@ -3,7 +3,8 @@
 With the `zenoh` transport it starts a router (unless `--connect`), the recorder, the mission service
 and one agent process per vehicle, each a separate OS process talking over Zenoh on loopback. The
 mission is validated first: an invalid file starts nothing. Ctrl-C (or SIGTERM) stops every process;
-the recorder still finishes the MCAP file.
+the recorder still finishes the MCAP file. So does the death of the router it started (an error), and
+its own death (the children get SIGTERM, `auvform.subprocesses`).
 """
 
 from __future__ import annotations
@@ -98,6 +99,16 @@ def _sigterm_as_interrupt() -> dict[int, object]:
     return previous
 
 
+def _stop_in_order(group: ProcessGroup) -> None:
+    """Stop a run under way: agents and the mission first, then the recorder, so that it finishes the
+    file last (what is still running after that, `ProcessGroup.stop` ends)."""
+    services = [n for n in group.procs if n not in ("recorder", "router")]
+    group.signal_all(signal.SIGINT, services)
+    group.wait(services, KILL_TIMEOUT_S)
+    group.signal_all(signal.SIGTERM, ["recorder"])
+    group.wait(["recorder"], KILL_TIMEOUT_S)
+
+
 def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace) -> None:
     """Start and supervise every process of a Zenoh run."""
     from auvform.onboard.factory import prepare_fmus
@@ -108,6 +119,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
     group = ProcessGroup()
     interrupted = False
     previous = _sigterm_as_interrupt()
+    router: subprocess.Popen | None = None
     try:
         if args.connect:
             connect = args.connect
@@ -127,17 +139,18 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
         mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
         mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
         while mission_proc.poll() is None:
+            if router is not None and router.poll() is not None:
+                # Nobody restarts a router this command started: its clients would wait for it for
+                # good (a restart is waited for, see transport.presence), so the run ends here.
+                _stop_in_order(group)
+                raise AuvsimError(f"the run's Zenoh router exited (code {router.returncode}): run stopped")
             time.sleep(0.1)
         if mission_proc.returncode != 0:
             raise AuvsimError(f"the mission service failed (exit code {mission_proc.returncode})")
         group.wait([*agents, "recorder"], SHUTDOWN_TIMEOUT_S)
     except KeyboardInterrupt:
         interrupted = True
-        # Agents and the mission first, then the recorder, so that it finishes the file last.
-        group.signal_all(signal.SIGINT, [n for n in group.procs if n not in ("recorder", "router")])
-        group.wait([n for n in group.procs if n not in ("recorder", "router")], KILL_TIMEOUT_S)
-        group.signal_all(signal.SIGTERM, ["recorder"])
-        group.wait(["recorder"], KILL_TIMEOUT_S)
+        _stop_in_order(group)
     finally:
         group.stop()
         for s, h in previous.items():
