@@ -36,6 +36,9 @@ ACOUSTIC = "formation_change_acoustic.yaml"
 IDS = ["leader", "f1", "f2", "f3"]
 # No inflection points: the runs here are shorter than the shipped mission and about faults only.
 NO_CHANGES = ["--set", "inflection_points=[]"]
+# Simulated seconds of a run that a test stops: far more than it steps before the fault is injected,
+# even on an idle machine (lockstep runs many times faster than real time), so it is still under way.
+LONG_RUN_S = 7200.0
 
 
 def _copy_mission(missions_dir: Path, tmp_path: Path, name: str = ACOUSTIC) -> Path:
@@ -342,7 +345,7 @@ def _still_running_after(procs: list[psutil.Process], timeout: float) -> list[ps
 
 def _run_under_way(mission: Path, out: Path, runs, watch, leftovers) -> tuple[Run, dict[str, psutil.Process]]:
     """A lockstep run whose vehicles fly, and its launcher's children by role (to be ended at teardown)."""
-    run = runs(mission, out, "--set", "timing.duration_s=450", *NO_CHANGES)
+    run = runs(mission, out, "--set", f"timing.duration_s={LONG_RUN_S:g}", *NO_CHANGES)
     watch(run).wait_for_more(Counter())  # every process is up and the vehicles fly
     children = psutil.Process(run.proc.pid).children()
     leftovers.extend(children)
