@@ -1,4 +1,5 @@
-"""Faults in a running `auvsim run`: kill -9 of the leader and of the recorder, a router restart, Ctrl-C.
+"""Faults in a running `auvsim run`: kill -9 of the leader, of the recorder and of `auvsim run` itself
+(after its router's, too), a router restart, Ctrl-C.
 
 Each test runs the real command on its own copy of a mission file, so the orphan scan (every process
 whose command line names that file) sees only this test's processes. Ports are free ones; the
@@ -9,6 +10,7 @@ time instead would inject it during start-up on a loaded machine).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -21,6 +23,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 import zenoh
 
@@ -33,6 +36,9 @@ ACOUSTIC = "formation_change_acoustic.yaml"
 IDS = ["leader", "f1", "f2", "f3"]
 # No inflection points: the runs here are shorter than the shipped mission and about faults only.
 NO_CHANGES = ["--set", "inflection_points=[]"]
+# Simulated seconds of a run that a test stops: far more than it steps before the fault is injected,
+# even on an idle machine (lockstep runs many times faster than real time), so it is still under way.
+LONG_RUN_S = 7200.0
 
 
 def _copy_mission(missions_dir: Path, tmp_path: Path, name: str = ACOUSTIC) -> Path:
@@ -294,3 +300,124 @@ def test_router_restart_mid_run_in_lockstep_leaves_the_log_of_an_undisturbed_run
     assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
     assert "never arrived" not in run.stderr
     assert processes_with(str(mission)) == []
+
+
+# How long every process of a run may take to end once its launcher is gone. A liveness bound, not a
+# speed target: most end within a second or two; the recorder finishes the log at background priority.
+ORPHANS_GONE_S = 120.0
+
+
+@pytest.fixture
+def leftovers() -> Iterator[list[psutil.Process]]:
+    """Processes a test expects to end by themselves; SIGKILLed at its end if still there, so that a
+    failed test leaves nothing behind (psutil checks that a PID is still the same process)."""
+    procs: list[psutil.Process] = []
+    yield procs
+    for proc in procs:
+        with contextlib.suppress(psutil.Error):
+            proc.kill()
+
+
+def _role(proc: psutil.Process) -> str:
+    """A run's service process as `router`, `recorder`, `mission` or `agent:ID`."""
+    argv = proc.cmdline()
+    verb = argv[argv.index("auvform.cli") + 1]
+    return f"{verb}:{argv[argv.index('--id') + 1]}" if "--id" in argv else verb
+
+
+def _running(procs: list[psutil.Process]) -> list[psutil.Process]:
+    """Those of `procs` still running (a zombie has ended: only its exit status is left)."""
+    out = []
+    for proc in procs:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            if proc.is_running() and proc.status() != psutil.STATUS_ZOMBIE:
+                out.append(proc)
+    return out
+
+
+def _still_running_after(procs: list[psutil.Process], timeout: float) -> list[psutil.Process]:
+    """Polls until every one of `procs` has ended or `timeout` has passed; those still running."""
+    deadline = time.monotonic() + timeout
+    while (left := _running(procs)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return left
+
+
+def _run_under_way(mission: Path, out: Path, runs, watch, leftovers) -> tuple[Run, dict[str, psutil.Process]]:
+    """A lockstep run whose vehicles fly, and its launcher's children by role (to be ended at teardown)."""
+    run = runs(mission, out, "--set", f"timing.duration_s={LONG_RUN_S:g}", *NO_CHANGES)
+    watch(run).wait_for_more(Counter())  # every process is up and the vehicles fly
+    children = psutil.Process(run.proc.pid).children()
+    leftovers.extend(children)
+    by_role = {_role(c): c for c in children}
+    assert sorted(by_role) == sorted(["router", "recorder", "mission", *(f"agent:{v}" for v in IDS)])
+    return run, by_role
+
+
+@pytest.mark.parametrize("router_first", [False, True], ids=["launcher", "router-then-launcher"])
+def test_kill_9_of_auvsim_run_leaves_no_process_of_the_run(
+        router_first: bool, missions_dir: Path, tmp_path: Path, runs, watch, leftovers) -> None:
+    # Mid-run, followers wait inside AgentLink.frames for frames of a leader that the launcher's
+    # death stops too; with the router dead they also wait for frames nobody can deliver.
+    mission = _copy_mission(missions_dir, tmp_path)
+    run, by_role = _run_under_way(mission, tmp_path / "run", runs, watch, leftovers)
+    if router_first:
+        # Stopped, the launcher cannot stop the run itself when its router dies (that is the next
+        # test): the children are left to the SIGTERM of its death.
+        run.proc.send_signal(signal.SIGSTOP)
+        by_role["router"].kill()
+        time.sleep(1.0)  # everyone notices the loss and starts retrying (as in _restart)
+    run.proc.kill()
+    run.wait()
+    left = _still_running_after(list(by_role.values()), ORPHANS_GONE_S)
+    assert [role for role, c in by_role.items() if c in left] == [], run.stderr
+    # They stopped on the SIGTERM of PR_SET_PDEATHSIG, not by giving up on frames that never came
+    # (an agent that does not stop waiting warns so after FRAME_WAIT_S), and the log is finished.
+    assert "never arrived" not in run.stderr
+    assert not load_run(run.out / "run.mcap").truncated
+
+
+def test_death_of_its_router_stops_auvsim_run_and_leaves_no_process(
+        missions_dir: Path, tmp_path: Path, runs, watch, leftovers) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    run, by_role = _run_under_way(mission, tmp_path / "run", runs, watch, leftovers)
+    by_role["router"].kill()
+    # Without the launcher's own check its clients wait for the router for good.
+    assert run.wait(timeout=ORPHANS_GONE_S) == 1, run.stderr
+    assert "the run's Zenoh router exited (code -9): run stopped" in run.stderr
+    left = _running(list(by_role.values()))
+    assert [role for role, c in by_role.items() if c in left] == []
+    assert "never arrived" not in run.stderr
+
+
+def test_sigterm_to_a_realtime_agent_waiting_for_the_start_ends_it(
+        missions_dir: Path, tmp_path: Path, routers, leftovers) -> None:
+    # No mission service: the agent waits for the start time, which never comes.
+    mission = _copy_mission(missions_dir, tmp_path)
+    _, endpoint = routers()
+    run_id = f"start-wait-{tmp_path.name}"
+    alive = threading.Event()
+    session = open_session("client", connect=[endpoint])
+    key = RunKeys("auvsim", run_id).alive("agent", "f1")
+    sub = session.liveliness().declare_subscriber(
+        key, lambda s: alive.set() if s.kind == zenoh.SampleKind.PUT else None, history=True)
+    with (tmp_path / "agent.log").open("w") as log:
+        agent = subprocess.Popen([sys.executable, "-m", "auvform.cli", "agent", "--mission", str(mission),
+                                  "--run-id", run_id, "--connect", endpoint, "--id", "f1", "--realtime",
+                                  "--rtf", "10"], stdin=subprocess.DEVNULL, stderr=log)
+    leftovers.append(psutil.Process(agent.pid))
+    try:
+        # The token is declared once its link is up: from then on it waits for the start.
+        _wait_for("the agent's liveliness token", alive.is_set)
+        agent.terminate()
+        try:
+            code = agent.wait(timeout=ORPHANS_GONE_S)
+        except subprocess.TimeoutExpired:
+            code = None
+    finally:
+        sub.undeclare()
+        session.close()
+    stderr = (tmp_path / "agent.log").read_text()
+    # Waiting out GRANT_TIMEOUT_S instead ends in an error: "no start time from the mission service".
+    assert code == 0, stderr
+    assert "no start time" not in stderr
