@@ -5,6 +5,7 @@ comparer, an in-process run that returns the agents' telemetry."""
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -31,6 +32,18 @@ def _isolated_fmu_cache(tmp_path_factory: pytest.TempPathFactory):
     if "AUVFORM_CACHE_DIR" not in os.environ:
         os.environ["AUVFORM_CACHE_DIR"] = str(tmp_path_factory.mktemp("fmu-cache"))
     yield
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Let the Ctrl-C tests' children see SIGINT even when pytest runs as a background job.
+
+    A non-interactive shell starts `cmd &` with SIGINT ignored, and an ignored signal stays ignored
+    across exec: every `auvsim` the tests start would then ignore the SIGINT they send. A handled
+    signal is reset to the default on exec, so handling it here gives the children Python's usual
+    KeyboardInterrupt.
+    """
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
