@@ -265,7 +265,7 @@ def test_router_restart_mid_run_in_realtime_agents_reconnect_and_the_run_complet
 def test_sigint_to_auvsim_run_stops_everything_and_finishes_the_log(
         missions_dir: Path, tmp_path: Path, runs, watch, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
-    run = runs(mission, tmp_path / "run", "--set", "timing.duration_s=450", *NO_CHANGES)
+    run = runs(mission, tmp_path / "run", "--set", f"timing.duration_s={LONG_RUN_S:g}", *NO_CHANGES)
     watch(run).wait_for_more(Counter())
     run.proc.send_signal(signal.SIGINT)
     assert run.wait(timeout=60) == 130
@@ -274,7 +274,7 @@ def test_sigint_to_auvsim_run_stops_everything_and_finishes_the_log(
     rec = load_run(run.out / "run.mcap")
     assert not rec.truncated and rec.warnings == []
     assert rec.summary is not None and rec.summary["interrupted"] is True
-    assert 0 < rec.t_end < 449.0
+    assert 0 < rec.t_end < LONG_RUN_S - 1.0
 
 
 @pytest.mark.parametrize("name", [ACOUSTIC, "formation_change.yaml"])

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import threading
+
 import pytest
 
 from auvform.processes import recorder_process
@@ -33,3 +36,19 @@ def test_backlog_is_due_when_it_holds_too_much(monkeypatch: pytest.MonkeyPatch) 
     assert not backlog.due(stopped=False)
     backlog.add(("telemetry", "k", b"0"))
     assert backlog.due(stopped=False)
+
+
+def test_the_writing_thread_idles_during_the_run_and_gets_normal_priority_back_after_it() -> None:
+    seen: list[int] = []
+
+    def writer() -> None:
+        recorder_process._background_priority()
+        seen.append(os.sched_getscheduler(0))
+        recorder_process._normal_priority()
+        seen.append(os.sched_getscheduler(0))
+
+    thread = threading.Thread(target=writer)
+    thread.start()
+    thread.join()
+    assert seen == [os.SCHED_IDLE, os.SCHED_OTHER]
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # a thread's policy: the caller's is untouched

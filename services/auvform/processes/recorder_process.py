@@ -166,6 +166,16 @@ def _background_priority() -> None:
             os.nice(RECORDER_NICENESS)
 
 
+def _normal_priority() -> None:
+    """Back to normal scheduling once the stepping is over: what is still queued is then the only work
+    left, and on a machine loaded by others an idle-priority thread could take longer to write it
+    than the launcher waits before it kills the recorder. (Going back from SCHED_IDLE needs no
+    privilege; a raised niceness, the fallback, cannot be undone, so it stays.)"""
+    with contextlib.suppress(AttributeError, OSError):
+        if os.sched_getscheduler(0) == os.SCHED_IDLE:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim recorder`."""
     stop = StopFlag()
@@ -229,6 +239,7 @@ def main(args: argparse.Namespace) -> int:
                 receive(item)
             else:
                 write_backlog()
+        _normal_priority()
         # Zenoh keeps the order of messages on one key, not across keys: something published before
         # the end (a formation command, the last telemetry) can come after the end event. Take what
         # still comes until the subscriptions have been quiet for a moment.
@@ -239,6 +250,7 @@ def main(args: argparse.Namespace) -> int:
                 break
             receive(item)
     finally:
+        _normal_priority()
         token.undeclare()
         # Take what already arrived, then finish the file.
         while (item := inbox.get(timeout=0.0)) is not None:
