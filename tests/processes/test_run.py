@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import signal
 import subprocess
@@ -11,7 +12,9 @@ from pathlib import Path
 
 import pytest
 
+import auvform.transport.inproc
 from auvform.analysis.load import load_run
+from auvform.cli import main
 from auvform.messages import EventKind
 
 
@@ -149,6 +152,28 @@ def test_run_from_a_log_repeats_the_run(missions_dir: Path, tmp_path: Path, auvs
     assert again.returncode == 0, again.stderr
     assert payloads(tmp_path / "first" / "run.mcap") == payloads(tmp_path / "again" / "run.mcap")
     assert load_run(tmp_path / "again" / "run.mcap").metadata["auvsim"]["seed"] == "5"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_during_an_inproc_run_asks_it_to_stop_and_raises_nothing_inside_it(
+        sig: int, missions_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # An exception raised wherever the signal lands could cut the MCAP writer short mid-chunk; the
+    # run loop must only see stop() turn true, and the command exit 130 once the run has returned.
+    seen: list[str] = []
+
+    def fake_run(mission, out_path, *, stop, **kwargs) -> None:
+        assert not stop()
+        os.kill(os.getpid(), sig)
+        time.sleep(0.05)  # the handler has run by now (signals are handled between bytecodes)
+        seen.append(f"stop={stop()}")  # not reached if the signal raised here
+
+    monkeypatch.setattr(auvform.transport.inproc, "run_inproc", fake_run)
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    code = main(["run", str(_copy_mission(missions_dir, tmp_path)), "--out", str(tmp_path / "r"),
+                 "--transport", "inproc", "--quiet"])
+    assert seen == ["stop=True"]
+    assert code == 130
+    assert {s: signal.getsignal(s) for s in handlers} == handlers  # the command's handlers are gone
 
 
 def test_sigterm_of_an_inproc_run_still_leaves_a_finished_log(missions_dir: Path, tmp_path: Path) -> None:

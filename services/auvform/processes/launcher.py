@@ -23,6 +23,7 @@ from pathlib import Path
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError
+from auvform.processes.common import StopFlag
 from auvform.subprocesses import CHILD_PREEXEC
 
 # Wall-clock bounds on shutdown: after the mission ends, and after a signal to the children.
@@ -203,15 +204,22 @@ def run_command(args: argparse.Namespace) -> int:
         from auvform.progress import ProgressBar
         from auvform.transport.inproc import run_inproc
 
-        previous = _sigterm_as_interrupt()
+        # Ctrl-C and SIGTERM only ask the run to stop at its next window, where run_inproc finishes
+        # the log. A KeyboardInterrupt raised at an arbitrary point could land inside the MCAP
+        # writer's chunk finalisation: its last chunk was then lost from a file that still looked
+        # finished (footer, statistics, no summary record).
+        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        stop = StopFlag()
         bar = ProgressBar("run", mission.timing.duration_s, unit="sim s", enabled=not args.quiet)
-        try:  # run_inproc finishes the log when interrupted
+        try:
             run_inproc(mission, out / "run.mcap", mission_path=mission_path, overrides=tuple(args.overrides),
-                       progress=bar.update)
+                       progress=bar.update, stop=lambda: stop.is_set)
         finally:
             bar.close()
             for s, h in previous.items():
                 signal.signal(s, h)
+        if stop.is_set:
+            raise KeyboardInterrupt
     elif getattr(args, "ray_address", None):
         from auvform.processes.ray_placement import run_zenoh_on_ray
 
