@@ -205,9 +205,8 @@ def run_command(args: argparse.Namespace) -> int:
         from auvform.transport.inproc import run_inproc
 
         # Ctrl-C and SIGTERM only ask the run to stop at its next window, where run_inproc finishes
-        # the log. A KeyboardInterrupt raised at an arbitrary point could land inside the MCAP
-        # writer's chunk finalisation: its last chunk was then lost from a file that still looked
-        # finished (footer, statistics, no summary record).
+        # the log. A KeyboardInterrupt raised wherever the signal lands can cut the MCAP writer's
+        # chunk finalisation short and lose the last chunk from a file that still looks finished.
         previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
         stop = StopFlag()
         bar = ProgressBar("run", mission.timing.duration_s, unit="sim s", enabled=not args.quiet)

@@ -78,7 +78,11 @@ class _Output:
 def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = None,
                overrides: tuple[str, ...] = (), progress: Callable[[float], None] | None = None,
                stop: Callable[[], bool] | None = None) -> None:
-    """Run a whole mission in this process and write its MCAP log to `out_path`."""
+    """Run a whole mission in this process and write its MCAP log to `out_path`.
+
+    `progress` is called with the simulated time after each lockstep window. `stop` is asked before
+    each window: once it returns True the run ends there as interrupted, and the log is finished.
+    """
     vehicles = []
     agents: list[Agent] = []
     recording = RunRecording.open(out_path, mission, mission_path=mission_path, overrides=overrides)
