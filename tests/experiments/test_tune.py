@@ -107,3 +107,28 @@ def test_a_trial_cut_short_is_finished_on_the_next_call(missions_dir: Path, tmp_
     told = [t.params["controller.kv"] for t in trials if t.state == TrialState.COMPLETE]
     assert round(told[-1], 4) == point
     assert (point,) in second.objective.evaluations
+
+
+def test_nelder_mead_starts_at_the_reference_and_resumes_its_walk_exactly(missions_dir: Path,
+                                                                        tmp_path: Path) -> None:
+    def tune_into(out: Path, budget: int, seed: int = 0) -> tuple[dict, str]:
+        argv = [sys.executable, "-m", "auvform.cli", "tune", str(missions_dir / "paper" / "straight_1m.yaml"),
+                "--param", "controller.kv=0.5:3", "--param", "controller.kw=2:30", "--budget", str(budget),
+                "--set", "timing.duration_s=6", "--jobs", "2", "--sampler", "nelder-mead",
+                "--sampler-seed", str(seed), "--out", str(out), "--json"]
+        res = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+        assert res.returncode == 0, res.stderr
+        return json.loads(res.stdout), (out / "evaluations.csv").read_text()
+
+    first, csv_first = tune_into(tmp_path / "a", 5)
+    assert first["trials"] == 5 and first["runs_started"] == 5
+    rows = [[float(v) for v in line.split(",")[:2]] for line in csv_first.splitlines()[1:]]
+    # The reference, then the initial simplex 0.2 of each range away from it.
+    assert rows[:3] == [[1.0, 10.0], [1.5, 10.0], [1.0, 15.6]]
+    assert first["optimum_metric"] <= first["reference_metric"]
+    # Resumed to a larger budget (under another seed: the search has none), the walk goes on where it
+    # stopped: only the new points run, and the points are those of one uninterrupted search.
+    more, csv_more = tune_into(tmp_path / "a", 8, seed=5)
+    assert more["trials"] == 8 and more["runs_started"] == 3
+    _, csv_whole = tune_into(tmp_path / "b", 8)
+    assert csv_more == csv_whole and csv_more.startswith(csv_first)

@@ -9,6 +9,8 @@ import argparse
 from pathlib import Path
 
 DEFAULT_METRIC = "mean.rms_position_error_m"
+SAMPLERS = ("tpe", "cmaes", "nelder-mead")
+"""`auvsim tune --sampler`: two of Optuna's, and SciPy's Nelder-Mead run through the same stored study."""
 
 
 def _add_common(p: argparse.ArgumentParser, *, seeds_default: int | None) -> None:
@@ -74,11 +76,12 @@ def add_tune_arguments(p: argparse.ArgumentParser) -> None:
                    f"(default {DEFAULT_METRIC})")
     p.add_argument("--budget", type=int, default=30, metavar="N",
                    help="trials of the study, the reference point included (default 30)")
-    p.add_argument("--sampler", choices=("tpe", "cmaes"), default="tpe",
-                   help="Optuna sampler: tpe (default, tree-structured Parzen estimator) or cmaes "
-                   "(CMA-ES)")
+    p.add_argument("--sampler", choices=SAMPLERS, default="tpe",
+                   help="tpe (default; Optuna's tree-structured Parzen estimator), cmaes (Optuna's "
+                   "CMA-ES) or nelder-mead (SciPy's, a local search from the mission's own values)")
     p.add_argument("--sampler-seed", type=int, default=0, metavar="S",
-                   help="seed of the sampler (default 0): the same seed gives the same trials")
+                   help="seed of the sampler (default 0): the same seed gives the same trials "
+                   "(nelder-mead is deterministic and has none)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="the stored study and its runs (default runs/tune-<mission>); rerun to resume")
     p.add_argument("--json", action="store_true", help="print the result as JSON")

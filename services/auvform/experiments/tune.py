@@ -3,12 +3,15 @@
     auvsim tune mission/paper/remus/blended.yaml --scenario mission/paper/remus/curve_yaw_error.yaml \\
         --param controller.kv=0.2:5 --param controller.kw=1:40 --budget 30 --jobs 2 [--sampler cmaes]
 
-The search is an Optuna study (TPE by default, or CMA-ES; seeded by `--sampler-seed`) over the box
-of the `--param` bounds. Its first trial is the reference point; then trials are asked in batches
-that fill `--jobs` (each trial's runs are run together on the chosen backend) and told their
-objective. The study is stored in `OUT/study.journal` (Optuna's journal file): a repeated call with
-the same setup loads it and goes on to `--budget` trials, re-running none (a trial an interrupt cut
-short is finished first, from the runs it had already made).
+The search is an Optuna study over the box of the `--param` bounds. With Optuna's samplers (TPE by
+default, or CMA-ES; seeded by `--sampler-seed`) its first trial is the reference point; then trials
+are asked in batches that fill `--jobs` (each trial's runs are run together on the chosen backend)
+and told their objective. With `--sampler nelder-mead` SciPy's Nelder-Mead walks from the reference
+(`experiments.nelder_mead`) and each point it evaluates is added to the study as a finished trial.
+The study is stored in `OUT/study.journal` (Optuna's journal file): a repeated call with the same
+setup loads it and goes on to `--budget` trials, re-running none (a trial an interrupt cut short is
+finished first, from the runs it had already made; Nelder-Mead replays its walk over the stored
+trials and goes on where it stopped).
 
 The objective of a candidate point is the metric (default `mean.rms_position_error_m`) averaged over
 every scenario (the mission and each `--scenario`) and seed (mission seed + 0..N-1); each of those
@@ -36,6 +39,7 @@ from typing import Any
 
 from auvform.config.loader import load_mission, resolved_config
 from auvform.errors import AuvsimError, ConfigError
+from auvform.experiments.cli_options import SAMPLERS
 from auvform.experiments.grid import format_value, parse_value, safe_run_id, short_names
 from auvform.experiments.results import flatten_metrics, write_csv_atomic
 from auvform.experiments.runner import CpuMeter, CpuUsage, RunSpec, execute_runs
@@ -43,7 +47,6 @@ from auvform.experiments.sweep import check_backend, check_metric, prepare_fmus
 from auvform.progress import ProgressBar
 
 Point = tuple[float, ...]
-SAMPLERS = ("tpe", "cmaes")
 STUDY_FILE = "study.journal"
 
 _SHORTHAND = ("controller.", "estimator.")
@@ -251,9 +254,15 @@ def tune(scenarios: Sequence[Path], params: Sequence[TuneParam], *, out: Path, n
     objective = TuneObjective(tuple(scenarios), tuple(params), seeds, tuple(base_overrides), metric, out,
                               jobs, transport, band_m, backend, ray_address)
     out.mkdir(parents=True, exist_ok=True)
+    if sampler == "nelder-mead":
+        sampler_seed = 0  # deterministic: every seed is the same search, one stored study
     with _backend_session(backend, ray_address):
         study = _study(objective, sampler, sampler_seed, reference, out)
-        ref_eval = _search(study, objective, budget, _parallel_points(objective, jobs, backend), reference)
+        if sampler == "nelder-mead":
+            ref_eval = _search_nelder_mead(study, objective, budget, reference)
+        else:
+            ref_eval = _search(study, objective, budget, _parallel_points(objective, jobs, backend),
+                               reference)
     evaluated = [e for e in objective.evaluations.values() if math.isfinite(e.value)]
     if not evaluated:
         raise AuvsimError(f"every evaluated point failed (logs under {out / 'runs'})")
@@ -315,11 +324,13 @@ def _study(objective: TuneObjective, sampler: str, sampler_seed: int, reference:
     names = [p.name for p in objective.params]
     if sampler == "cmaes":
         chosen: Any = optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    elif sampler == "nelder-mead":
+        chosen = optuna.samplers.RandomSampler(seed=seed)  # never asked: the search adds its trials
     else:
         chosen = optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
     study = optuna.create_study(study_name=name, storage=storage, sampler=chosen, direction="minimize",
                                 load_if_exists=True)
-    if not study.trials and reference is not None:
+    if not study.trials and reference is not None and sampler != "nelder-mead":
         study.enqueue_trial(dict(zip(names, reference, strict=True)), user_attrs={"reference": True})
     return study
 
@@ -339,9 +350,9 @@ def _evaluated(study: Any) -> int:
     return sum(t.state.is_finished() and "per_scenario" in t.user_attrs for t in study.trials)
 
 
-def _search(study: Any, objective: TuneObjective, budget: int, batch: int,
-            reference: Point | None) -> Evaluation | None:
-    """Take over the stored trials, then ask and evaluate batches until `budget` trials have values."""
+def _take_over(study: Any, objective: TuneObjective) -> Evaluation | None:
+    """Earlier calls' trials into `objective.evaluations` (their values, without a run); the
+    reference's evaluation if among them."""
     from optuna.trial import TrialState
 
     dists = _distributions(objective)
@@ -362,6 +373,16 @@ def _search(study: Any, objective: TuneObjective, budget: int, batch: int,
             study.tell(t.number, state=TrialState.FAIL)
             study.enqueue_trial(t.params, user_attrs={k: v for k, v in t.user_attrs.items()
                                                       if k == "reference"})
+    return ref_eval
+
+
+def _search(study: Any, objective: TuneObjective, budget: int, batch: int,
+            reference: Point | None) -> Evaluation | None:
+    """Take over the stored trials, then ask and evaluate batches until `budget` trials have values."""
+    from optuna.trial import TrialState
+
+    dists = _distributions(objective)
+    ref_eval = _take_over(study, objective)
     progress = ProgressBar("tune", budget, unit="trial", initial=min(budget, _evaluated(study)))
     try:
         while (done := _evaluated(study)) < budget:
@@ -378,6 +399,50 @@ def _search(study: Any, objective: TuneObjective, budget: int, batch: int,
                     study.tell(trial, state=TrialState.FAIL)
             best = min((e.value for e in objective.evaluations.values()), default=math.inf)
             progress.update(done + len(asked), best=f"{best:.4g}")
+    finally:
+        progress.close()
+    if ref_eval is None and reference is not None:
+        ref_eval = objective.evaluations.get(reference)
+    return ref_eval
+
+
+def _search_nelder_mead(study: Any, objective: TuneObjective, budget: int,
+                        reference: Point | None) -> Evaluation | None:
+    """SciPy's Nelder-Mead from the reference (or the box centre), replayed over the stored trials;
+    each new point is added to the study as a finished trial once its runs are done."""
+    import optuna
+    from optuna.trial import TrialState
+
+    from auvform.experiments.nelder_mead import nelder_mead
+
+    dists = _distributions(objective)
+    names = [p.name for p in objective.params]
+    ref_eval = _take_over(study, objective)
+    progress = ProgressBar("tune", budget, unit="trial", initial=min(budget, _evaluated(study)))
+
+    def evaluate(points: list[Point]) -> list[float]:
+        objective(points)
+        for point in points:
+            e = objective.evaluations[point]
+            attrs: dict[str, Any] = {"per_scenario": e.per_scenario, "runs": e.runs}
+            if point == reference:
+                attrs["reference"] = True
+            finite = math.isfinite(e.value)
+            study.add_trial(optuna.trial.create_trial(
+                params=dict(zip(names, point, strict=True)), distributions=dists,
+                value=e.value if finite else None, state=TrialState.COMPLETE if finite else TrialState.FAIL,
+                user_attrs=attrs))
+        best = min((e.value for e in objective.evaluations.values()), default=math.inf)
+        progress.update(min(budget, _evaluated(study)), best=f"{best:.4g}")
+        return [objective.evaluations[p].value for p in points]
+
+    params = objective.params
+    start = reference or tuple(math.sqrt(p.lower * p.upper) if p.log else (p.lower + p.upper) / 2
+                               for p in params)
+    try:
+        nelder_mead(evaluate, start, [p.lower for p in params], [p.upper for p in params],
+                    [p.log for p in params], budget=budget, digits=DIGITS,
+                    known={pt: e.value for pt, e in objective.evaluations.items()})
     finally:
         progress.close()
     if ref_eval is None and reference is not None:
