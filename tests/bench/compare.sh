@@ -3,8 +3,8 @@
 #
 #     tests/bench/compare.sh BASE_REF [--rounds N] [auvsim bench options...]
 #
-# BASE_REF is checked out into a temporary git worktree with a virtual environment of its own (pip's
-# cache makes that quick); the working tree runs from the active environment. The two then take turns:
+# BASE_REF is checked out into a temporary git worktree; it and the working tree each get a fresh
+# virtual environment with the same install (pip's cache makes that quick). The two then take turns:
 # each round runs `auvsim bench` once for the base and once for the working tree (default 2 rounds,
 # base first in odd rounds, second in even ones), so that a machine that gets busier or quieter
 # during the invocation weighs on both. Every table is printed as it comes; compare the medians.
@@ -28,17 +28,27 @@ cleanup() {
 }
 trap cleanup EXIT
 git -C "$repo" worktree add --detach --quiet "$tmp/base" "$base_ref"
-python3 -m venv "$tmp/venv"
-"$tmp/venv/bin/python" -m pip install --quiet -e "$tmp/base"
+# Both arms get a fresh environment with the same (base) install: run from the developer's own
+# environment, with its extras, the same code stepped up to 30 % slower than from a fresh one.
+for arm in base work; do
+    python3 -m venv "$tmp/venv-$arm"
+done
+"$tmp/venv-base/bin/python" -m pip install --quiet -e "$tmp/base"
+"$tmp/venv-work/bin/python" -m pip install --quiet -e "$repo"
 base_commit=$(git -C "$tmp/base" rev-parse --short HEAD)
 work_commit=$(git -C "$repo" rev-parse --short HEAD)$(git -C "$repo" diff --quiet || echo "+changes")
 
+bench() {  # ARM [auvsim bench options...]: from the same directory, so that only the code differs
+    local arm=$1
+    shift
+    (cd "$tmp" && "$tmp/venv-$arm/bin/python" -m auvform.cli bench "$@")
+}
 for ((i = 1; i <= rounds; i++)); do
     if ((i % 2 == 1)); then
-        echo "== round $i: base $base_commit"; (cd "$tmp" && "$tmp/venv/bin/python" -m auvform.cli bench "$@")
-        echo "== round $i: working tree $work_commit"; (cd "$repo" && python -m auvform.cli bench "$@")
+        echo "== round $i: base $base_commit"; bench base "$@"
+        echo "== round $i: working tree $work_commit"; bench work "$@"
     else
-        echo "== round $i: working tree $work_commit"; (cd "$repo" && python -m auvform.cli bench "$@")
-        echo "== round $i: base $base_commit"; (cd "$tmp" && "$tmp/venv/bin/python" -m auvform.cli bench "$@")
+        echo "== round $i: working tree $work_commit"; bench work "$@"
+        echo "== round $i: base $base_commit"; bench base "$@"
     fi
 done
