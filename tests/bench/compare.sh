@@ -28,8 +28,7 @@ cleanup() {
 }
 trap cleanup EXIT
 git -C "$repo" worktree add --detach --quiet "$tmp/base" "$base_ref"
-# Both arms get a fresh environment with the same (base) install: run from the developer's own
-# environment, with its extras, the same code stepped up to 30 % slower than from a fresh one.
+# Both arms get a fresh environment with the same (base) install, so that only the code differs.
 for arm in base work; do
     python3 -m venv "$tmp/venv-$arm"
 done
