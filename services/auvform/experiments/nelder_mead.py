@@ -32,12 +32,11 @@ XATOL = 1e-3
 
 @dataclass(frozen=True)
 class NelderMeadResult:
-    """The best point met, its value, the distinct points met and whether the simplex converged."""
+    """The best point met, its value and the number of distinct points met."""
 
     x: Point
     fx: float
     points: int
-    converged: bool
 
 
 class _BudgetSpent(Exception):
@@ -104,16 +103,14 @@ def nelder_mead(evaluate: BatchEvaluate, start: Sequence[float], lower: Sequence
         step = np.zeros(n)
         step[i] = initial_step if u0[i] + initial_step <= 1.0 else -initial_step
         simplex.append(u0 + step)
-    converged = False
     try:
         batch(simplex)  # the initial simplex in one batch; SciPy then finds its values known
-        res = minimize(lambda u: batch([u])[0], u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * n,
-                       options={"initial_simplex": np.array(simplex), "xatol": XATOL, "fatol": 0.0,
-                                # Known points cost no budget: bound the iterations too, in case
-                                # clipping at the bounds makes the simplex cycle.
-                                "maxfev": 100 * budget, "maxiter": 100 * budget})
-        converged = bool(res.success)
+        minimize(lambda u: batch([u])[0], u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * n,
+                 options={"initial_simplex": np.array(simplex), "xatol": XATOL, "fatol": 0.0,
+                          # Known points cost no budget: bound the iterations too, in case
+                          # clipping at the bounds makes the simplex cycle.
+                          "maxfev": 100 * budget, "maxiter": 100 * budget})
     except _BudgetSpent:
         pass
     best = min(values, key=lambda x: values[x])
-    return NelderMeadResult(best, values[best], len(values), converged)
+    return NelderMeadResult(best, values[best], len(values))
