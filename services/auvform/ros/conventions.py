@@ -1,0 +1,159 @@
+"""ROS 2 names, topics and frames for the fleet, and the NED/FRD <-> ENU/FLU conversions (pure).
+
+The simulator works in NED with body frames FRD (Fossen's convention, like the FMUs); ROS 2 works in
+ENU with body frames FLU (REP 103), with a `map` world frame and one `<id>/base_link` per vehicle
+(REP 105). Everything that crosses into ROS 2 (live topics, exported bags) or comes back from it (a ROS 2
+vehicle's odometry, a field bag) goes through these functions, so the two directions cannot disagree.
+
+Conversions (REP 103): ENU position (east, north, up) = (y, x, -z) of NED; a FLU body's yaw is
+pi/2 - psi, its pitch is -theta and its roll phi; FLU body velocities are (u, -v, -w), body rates
+(p, -q, -r).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+MAP_FRAME = "map"
+"""The world frame of every pose we publish or read (REP 105), ENU."""
+
+CLOCK_TOPIC = "/clock"
+MARKERS_TOPIC = "/formation/markers"
+
+_INVALID = re.compile(r"[^A-Za-z0-9_]")
+_REPEATED_UNDERSCORES = re.compile(r"__+")
+
+
+def ros_name(vehicle_id: str) -> str:
+    """The ROS 2 name token for a vehicle id.
+
+    Mission ids are letters, digits, '-' and '_'; a ROS 2 name token is letters, digits and single
+    underscores, not starting with a digit. So '-' becomes '_', repeated underscores collapse to
+    one, a trailing underscore goes, and an id that starts with a digit gets a 'v' in front
+    ('2-b' -> 'v2_b'). `ros_names` checks that a fleet's names stay distinct.
+    """
+    name = _REPEATED_UNDERSCORES.sub("_", _INVALID.sub("_", vehicle_id)).strip("_")
+    if not name:
+        name = "v"
+    if name[0].isdigit():
+        name = "v" + name
+    return name
+
+
+def ros_names(vehicle_ids: Iterable[str]) -> dict[str, str]:
+    """`ros_name` of every id of a fleet; ValueError when two ids map to the same ROS 2 name."""
+    names: dict[str, str] = {}
+    taken: dict[str, str] = {}
+    for vid in vehicle_ids:
+        name = ros_name(vid)
+        if name in taken:
+            raise ValueError(
+                f"vehicles {taken[name]!r} and {vid!r} both become the ROS 2 name {name!r}: rename one"
+            )
+        taken[name] = vid
+        names[vid] = name
+    return names
+
+
+@dataclass(frozen=True)
+class VehicleTopics:
+    """The ROS 2 topics and frames of one vehicle of the fleet."""
+
+    name: str
+
+    @property
+    def odom(self) -> str:
+        """True pose and velocity, `nav_msgs/msg/Odometry`."""
+        return f"/{self.name}/odom"
+
+    @property
+    def believed_odom(self) -> str:
+        """What the vehicle's modelled navigation believes, `nav_msgs/msg/Odometry`."""
+        return f"/{self.name}/believed/odom"
+
+    @property
+    def leader_pose(self) -> str:
+        """Leader poses the follower's modem delivered, `geometry_msgs/msg/PoseStamped`, stamped with
+        the pose's own time (so stamp vs. receive time is the age of information)."""
+        return f"/{self.name}/leader_pose"
+
+    @property
+    def base_link(self) -> str:
+        """The vehicle's body frame (FLU)."""
+        return f"{self.name}/base_link"
+
+
+def topics_for(vehicle_id: str) -> VehicleTopics:
+    """The topics of a vehicle, by mission id."""
+    return VehicleTopics(ros_name(vehicle_id))
+
+
+# ------------------------------------------------------------------------------------------------
+# NED/FRD <-> ENU/FLU
+# ------------------------------------------------------------------------------------------------
+
+def ned_to_enu(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """A NED position (north, east, down) as ENU (east, north, up)."""
+    return y, x, -z
+
+
+def enu_to_ned(e: float, n: float, u: float) -> tuple[float, float, float]:
+    """An ENU position as NED."""
+    return n, e, -u
+
+
+def yaw_ned_to_enu(psi: float) -> float:
+    """A NED heading (clockwise from north) as an ENU yaw (counter-clockwise from east)."""
+    return math.pi / 2.0 - psi
+
+
+def yaw_enu_to_ned(yaw: float) -> float:
+    """An ENU yaw as a NED heading (not wrapped)."""
+    return math.pi / 2.0 - yaw
+
+
+def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of the rotation R = Rz(yaw) Ry(pitch) Rx(roll), as ROS's tf2 builds it."""
+    cr, sr = math.cos(roll / 2.0), math.sin(roll / 2.0)
+    cp, sp = math.cos(pitch / 2.0), math.sin(pitch / 2.0)
+    cy, sy = math.cos(yaw / 2.0), math.sin(yaw / 2.0)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+def rpy_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """Roll, pitch and yaw of a unit quaternion (x, y, z, w), the inverse of `quaternion_from_rpy`."""
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def attitude_ned_to_enu(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """The orientation quaternion (x, y, z, w) of an FLU body in ENU for NED/FRD Euler angles."""
+    return quaternion_from_rpy(phi, -theta, yaw_ned_to_enu(psi))
+
+
+def attitude_enu_to_ned(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """NED/FRD Euler angles (phi, theta, psi) of an FLU body's ENU orientation quaternion."""
+    roll, pitch, yaw = rpy_from_quaternion(x, y, z, w)
+    return roll, -pitch, yaw_enu_to_ned(yaw)
+
+
+def body_frd_to_flu(a: float, b: float, c: float) -> tuple[float, float, float]:
+    """A body-frame vector (velocity or rate) from FRD to FLU; the map is its own inverse."""
+    return a, -b, -c
+
+
+def yaw_enu_from_quaternions(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """ENU yaw of arrays of quaternions (array form of `rpy_from_quaternion`'s yaw, for bags)."""
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
