@@ -85,3 +85,25 @@ def test_run_of_a_file_that_is_not_text_is_exit_2_in_one_line(tmp_path: Path) ->
         f"auvsim run: error: {binary}: (file): not UTF-8 text (byte 128 is 0x80): "
         "a mission file is YAML text"]
     assert not out.exists()
+
+
+def _alias_bomb() -> str:
+    """Nine nested anchors of nine items each: a few lines that expand to 9**9 values."""
+    lines = ["a: &a [x, x, x, x, x, x, x, x, x]"]
+    for prev, name in zip("abcdefgh", "bcdefghi", strict=True):
+        lines.append(f"{name}: &{name} [{', '.join([f'*{prev}'] * 9)}]")
+    return "\n".join([*lines, "name: *i", ""])
+
+
+def test_an_alias_bomb_is_refused_at_once_by_validate_and_run(tmp_path: Path) -> None:
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text(_alias_bomb())
+    out = tmp_path / "out"
+    for verb, *extra in (("validate",), ("run", "--out", str(out))):
+        # Formatting or walking the expanded value took minutes: a bound on the subprocess, not a benchmark.
+        res = subprocess.run([sys.executable, "-m", "auvform.cli", verb, str(bomb), *extra],
+                             capture_output=True, text=True, timeout=2, cwd=ROOT)
+        assert res.returncode == 2
+        assert res.stderr.splitlines() == [
+            f"auvsim {verb}: error: {bomb}: line 6: refused: its aliases expand to more than 100000 values"]
+    assert not out.exists()

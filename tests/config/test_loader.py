@@ -12,6 +12,7 @@ from auvform.config.loader import (
     Problem,
     apply_overrides,
     load_mission,
+    load_mission_data,
     mission_from_data,
     mission_problems,
     parse_angle,
@@ -181,3 +182,30 @@ def test_a_file_that_is_not_utf8_or_not_yaml_is_one_config_error_naming_it(
     assert str(info.value).startswith(f"{path}: ") and "\n" not in str(info.value)
     problems = validate(path)
     assert len(problems) == 1 and message in problems[0].message
+
+
+def test_yaml_aliases_are_bounded_and_named_by_line() -> None:
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{n}: &{n} [{', '.join([f'*{p}'] * 10)}]\n" for p, n in zip("abcd", "bcde", strict=True))
+    with pytest.raises(ConfigError, match=r"^m.yaml: line 5: refused: its aliases expand to more than"):
+        load_mission_data(bomb + "name: *e\n", "m.yaml")
+    with pytest.raises(ConfigError, match=r"^m.yaml: line 1: an alias refers to the collection it is in"):
+        load_mission_data("a: &a [1, *a]\n", "m.yaml")
+    # Below the bound, a shared anchor is ordinary YAML.
+    assert load_mission_data("a: &a [1, 2]\nb: [*a, *a]\n")["b"] == [[1, 2], [1, 2]]
+
+
+def test_a_message_shows_a_bounded_form_of_a_large_value() -> None:
+    big = "a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nb: &b [" + ", ".join(["*a"] * 10) + "]\n"
+    bad = {**_raw(), "name": load_mission_data(big + "c: [" + ", ".join(["*b"] * 10) + "]\n")["c"]}
+    _, problems = mission_problems(bad)
+    [problem] = problems
+    assert problem.path == "name" and problem.message.startswith("expected a string, got [[[...], [...]")
+    assert len(problem.message) < 150
+
+
+def test_an_override_value_is_bounded_too() -> None:
+    inner = "&a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1], &b [" + ", ".join(["*a"] * 10) + "], &c [" + ", ".join(
+        ["*b"] * 10) + "], &d [" + ", ".join(["*c"] * 10) + "], &e [" + ", ".join(["*d"] * 10) + "], *e"
+    with pytest.raises(ConfigError, match=r"^<mission>: --set name: refused: its aliases expand"):
+        mission_from_data(_raw(), [f"name=[{inner}]"])

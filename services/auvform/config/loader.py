@@ -28,6 +28,7 @@ import yaml
 from auvform.comms.params import ChannelParams, preset
 from auvform.config import schema
 from auvform.errors import ConfigError
+from auvform.validation import YamlTooLarge, safe_yaml, shown
 from auvform.vehicle.model_spec import ModelMapping
 
 
@@ -75,7 +76,7 @@ _ANGLE_RE = re.compile(
 def parse_angle(value: Any, path: str) -> float:
     """An angle in radians from a number, "pi/2"-style text or "90deg"."""
     if isinstance(value, bool):
-        raise ConfigError(path, f"expected an angle, got {value!r}")
+        raise ConfigError(path, f"expected an angle, got {shown(value)}")
     if isinstance(value, int | float):
         return float(value)
     if isinstance(value, str):
@@ -96,7 +97,7 @@ def parse_angle(value: Any, path: str) -> float:
             return float(text)
         except ValueError:
             pass
-    raise ConfigError(path, f"expected an angle (radians, 'pi/2' or '90deg'), got {value!r}")
+    raise ConfigError(path, f"expected an angle (radians, 'pi/2' or '90deg'), got {shown(value)}")
 
 
 def _type_name(tp: Any) -> str:
@@ -123,13 +124,13 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
         return _build(non_none[0], raw, path, field_name, problems)
     if origin is typing.Literal:
         if raw not in args:
-            raise ConfigError(path, f"must be one of {', '.join(map(str, args))} (got {raw!r})")
+            raise ConfigError(path, f"must be one of {', '.join(map(str, args))} (got {shown(raw)})")
         return raw
     if dataclasses.is_dataclass(tp):
         return _build_dataclass(tp, raw, path, problems)
     if origin is tuple:
         if not isinstance(raw, list | tuple):
-            raise ConfigError(path, f"expected a list, got {raw!r}")
+            raise ConfigError(path, f"expected a list, got {shown(raw)}")
         if len(args) == 2 and args[1] is Ellipsis:
             item_types = [args[0]] * len(raw)
         elif len(raw) != len(args):
@@ -141,7 +142,7 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
             for i, (a, item) in enumerate(zip(item_types, raw, strict=True))], tuple)
     if origin is dict:
         if not isinstance(raw, Mapping):
-            raise ConfigError(path, f"expected a mapping, got {raw!r}")
+            raise ConfigError(path, f"expected a mapping, got {shown(raw)}")
         keys = [str(k) for k in raw]
         values = _all_or_invalid(problems, [
             (lambda k=k, v=v: _build(args[1], v, f"{path}.{k}", field_name, problems))
@@ -151,19 +152,19 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
         if field_name in _ANGLE_FIELDS:
             return parse_angle(raw, path)
         if isinstance(raw, bool) or not isinstance(raw, int | float):
-            raise ConfigError(path, f"expected a number, got {raw!r}")
+            raise ConfigError(path, f"expected a number, got {shown(raw)}")
         return float(raw)
     if tp is int:
         if isinstance(raw, bool) or not isinstance(raw, int):
-            raise ConfigError(path, f"expected an integer, got {raw!r}")
+            raise ConfigError(path, f"expected an integer, got {shown(raw)}")
         return raw
     if tp is str:
         if not isinstance(raw, str):
-            raise ConfigError(path, f"expected a string, got {raw!r}")
+            raise ConfigError(path, f"expected a string, got {shown(raw)}")
         return raw
     if tp is bool:
         if not isinstance(raw, bool):
-            raise ConfigError(path, f"expected true or false, got {raw!r}")
+            raise ConfigError(path, f"expected true or false, got {shown(raw)}")
         return raw
     raise TypeError(f"unsupported schema type {_type_name(tp)} at {path}")
 
@@ -178,7 +179,7 @@ def _all_or_invalid(problems: _Problems, builds: list[typing.Callable[[], Any]],
 
 def _build_dataclass(cls: Any, raw: Any, path: str, problems: _Problems) -> Any:
     if not isinstance(raw, Mapping):
-        raise ConfigError(path or cls.__name__, f"expected a mapping, got {raw!r}")
+        raise ConfigError(path or cls.__name__, f"expected a mapping, got {shown(raw)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     ok = True
@@ -225,7 +226,7 @@ def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
     if isinstance(raw, str):
         raw = {"preset": raw}
     if not isinstance(raw, Mapping):
-        raise ConfigError("channel", f"expected a mapping or a preset name, got {raw!r}")
+        raise ConfigError("channel", f"expected a mapping or a preset name, got {shown(raw)}")
     raw = dict(raw)
     name = raw.pop("preset", None)
     if name is not None:
@@ -240,7 +241,7 @@ def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
         tdma = dict(tdma)
         cycle = tdma.pop("cycle_s")
         if isinstance(cycle, bool) or not isinstance(cycle, int | float) or not cycle > 0:
-            raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {cycle!r})")
+            raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {shown(cycle)})")
         senders = len(tdma["order"]) if isinstance(tdma.get("order"), list) else n_vehicles
         tdma["slot_s"] = float(cycle) / max(senders, 1)
         raw["tdma"] = tdma
@@ -253,7 +254,8 @@ def channel_from_data(raw: Any, overrides: Iterable[str] = (), n_vehicles: int =
     Raises ConfigError with the first problem found."""
     unknown = [o for o in overrides if not o.strip().startswith("channel.")]
     if unknown:
-        raise ConfigError("--set", f"only channel.* fields apply to a channel alone (got {unknown[0]!r})")
+        raise ConfigError("--set", "only channel.* fields apply to a channel alone "
+                          f"(got {shown(unknown[0])})")
     data = apply_overrides({"channel": raw}, overrides)
     problems = _Problems()
     ok, channel = problems.collect(lambda: _channel(data["channel"], n_vehicles, problems))
@@ -375,13 +377,15 @@ def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: 
 
 def _parse_override(text: str) -> tuple[list[str], Any]:
     if "=" not in text:
-        raise ConfigError("--set", f"expected PATH=VALUE, got {text!r}")
+        raise ConfigError("--set", f"expected PATH=VALUE, got {shown(text)}")
     path, value = text.split("=", 1)
     parts = [p for p in re.split(r"\.", path.strip()) if p]
     if not parts:
-        raise ConfigError("--set", f"empty path in {text!r}")
+        raise ConfigError("--set", f"empty path in {shown(text)}")
     try:
-        parsed = yaml.safe_load(value) if value.strip() else ""
+        parsed = safe_yaml(value) if value.strip() else ""
+    except YamlTooLarge as exc:
+        raise ConfigError(f"--set {path.strip()}", str(exc.problem)) from None
     except yaml.YAMLError:
         parsed = value
     return parts, parsed
@@ -419,7 +423,7 @@ def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
                 node[idx] = copy.deepcopy(value)
         return
     if not isinstance(node, dict):
-        raise ConfigError(f"--set {where}", f"cannot descend into {node!r}")
+        raise ConfigError(f"--set {where}", f"cannot descend into {shown(node)}")
     if not rest:
         node[key] = copy.deepcopy(value)  # `*` sets it in several places: each gets its own copy
         return
@@ -436,7 +440,7 @@ def _list_index(items: list[Any], key: str, where: str) -> int:
     for i, item in enumerate(items):
         if isinstance(item, Mapping) and item.get("id") == key:
             return i
-    raise ConfigError(f"--set {where}", f"no list item with index or id {key!r}")
+    raise ConfigError(f"--set {where}", f"no list item with index or id {shown(key)}")
 
 
 def read_mission_text(path: Path | str) -> str:
@@ -456,7 +460,9 @@ def read_mission_text(path: Path | str) -> str:
 def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
     """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
     try:
-        raw = yaml.safe_load(text)
+        raw = safe_yaml(text)
+    except YamlTooLarge as exc:
+        raise ConfigError(f"line {exc.problem_mark.line + 1}", str(exc.problem), source=source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else "YAML"

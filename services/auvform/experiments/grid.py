@@ -25,6 +25,7 @@ from typing import Any
 import yaml
 
 from auvform.errors import ConfigError
+from auvform.validation import safe_yaml
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=,-]+")
 MAX_RUN_ID = 150
@@ -33,7 +34,7 @@ MAX_RUN_ID = 150
 def parse_value(text: str) -> Any:
     """A grid or override value as YAML reads it (2 -> int, 2.5 -> float, paper -> str)."""
     try:
-        value = yaml.safe_load(text) if text.strip() else ""
+        value = safe_yaml(text) if text.strip() else ""
     except yaml.YAMLError:
         return text
     return value

@@ -55,6 +55,7 @@ from auvform.experiments.sweep import (
     raise_for,
     validate,
 )
+from auvform.validation import safe_yaml
 
 _TOP_KEYS = {"name", "description", "mission", "seeds", "metric", "labels", "definitions", "sweeps"}
 _SWEEP_KEYS = {"name", "title", "mission", "set", "grid", "figures", "table"}
@@ -160,7 +161,7 @@ def load_study(path: Path, seeds: int | None = None) -> Study:
 
 def _load_study(path: Path, seeds: int | None) -> Study:
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = safe_yaml(path.read_text())
     except OSError as exc:
         raise ConfigError("(file)", f"cannot read the study file: {exc.strerror}") from None
     except yaml.YAMLError as exc:

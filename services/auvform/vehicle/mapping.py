@@ -251,8 +251,10 @@ def mission_fmu_overrides(mission_path: Path) -> list[str]:
     FMUs its `fmu:` paths name relative to the original file."""
     import yaml
 
+    from auvform.validation import safe_yaml
+
     try:
-        raw = yaml.safe_load(Path(mission_path).read_text())
+        raw = safe_yaml(Path(mission_path).read_text())
     except (OSError, yaml.YAMLError):
         return []  # the run itself reports the problem
     overrides = []
