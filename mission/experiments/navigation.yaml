@@ -32,19 +32,19 @@ definitions:
   quality: &quality
     levels:
       perfect: {}
-      ins: {vehicles.*.navigation.dvl_scale_sigma: 0.001, vehicles.*.navigation.heading_bias_sigma: 0.05deg,
-            vehicles.*.navigation.heading_noise: 0.01deg, vehicles.*.navigation.dvl_noise_mps: 0.003,
+      ins: {vehicles.role=follower.navigation.dvl_scale_sigma: 0.001, vehicles.role=follower.navigation.heading_bias_sigma: 0.05deg,
+            vehicles.role=follower.navigation.heading_noise: 0.01deg, vehicles.role=follower.navigation.dvl_noise_mps: 0.003,
             vehicles.leader.navigation.dvl_scale_sigma: 0.001,
             vehicles.leader.navigation.heading_bias_sigma: 0.05deg,
             vehicles.leader.navigation.heading_noise: 0.01deg, vehicles.leader.navigation.dvl_noise_mps: 0.003}
-      dvl-compass: {vehicles.*.navigation.dvl_scale_sigma: 0.002, vehicles.*.navigation.heading_bias_sigma: 0.3deg,
-                    vehicles.*.navigation.heading_noise: 0.5deg, vehicles.*.navigation.dvl_noise_mps: 0.01,
+      dvl-compass: {vehicles.role=follower.navigation.dvl_scale_sigma: 0.002, vehicles.role=follower.navigation.heading_bias_sigma: 0.3deg,
+                    vehicles.role=follower.navigation.heading_noise: 0.5deg, vehicles.role=follower.navigation.dvl_noise_mps: 0.01,
                     vehicles.leader.navigation.dvl_scale_sigma: 0.002,
                     vehicles.leader.navigation.heading_bias_sigma: 0.3deg,
                     vehicles.leader.navigation.heading_noise: 0.5deg,
                     vehicles.leader.navigation.dvl_noise_mps: 0.01}
-      dvl-poor: {vehicles.*.navigation.dvl_scale_sigma: 0.005, vehicles.*.navigation.heading_bias_sigma: 2deg,
-                 vehicles.*.navigation.heading_noise: 1deg, vehicles.*.navigation.dvl_noise_mps: 0.02,
+      dvl-poor: {vehicles.role=follower.navigation.dvl_scale_sigma: 0.005, vehicles.role=follower.navigation.heading_bias_sigma: 2deg,
+                 vehicles.role=follower.navigation.heading_noise: 1deg, vehicles.role=follower.navigation.dvl_noise_mps: 0.02,
                  vehicles.leader.navigation.dvl_scale_sigma: 0.005,
                  vehicles.leader.navigation.heading_bias_sigma: 2deg,
                  vehicles.leader.navigation.heading_noise: 1deg, vehicles.leader.navigation.dvl_noise_mps: 0.02}
@@ -58,12 +58,12 @@ sweeps:
           - {label: none, coords: {fix_interval_s: 0}, set: {}}
           - {label: 60 s, coords: {fix_interval_s: 60},
              set: {vehicles.leader.navigation.fixes.usbl.interval_s: 60,
-                   vehicles.*.navigation.fixes.usbl.source: leader,
-                   vehicles.*.navigation.fixes.usbl.interval_s: 60}}
+                   vehicles.role=follower.navigation.fixes.usbl.source: leader,
+                   vehicles.role=follower.navigation.fixes.usbl.interval_s: 60}}
           - {label: 20 s, coords: {fix_interval_s: 20},
              set: {vehicles.leader.navigation.fixes.usbl.interval_s: 20,
-                   vehicles.*.navigation.fixes.usbl.source: leader,
-                   vehicles.*.navigation.fixes.usbl.interval_s: 20}}
+                   vehicles.role=follower.navigation.fixes.usbl.source: leader,
+                   vehicles.role=follower.navigation.fixes.usbl.interval_s: 20}}
     figures:
       - {name: navigation_error_vs_quality, x: quality, hue: fixes, log_y: true,
          title: "RMS formation error against navigation quality (mean and 95 % CI over seeds)"}
@@ -76,7 +76,7 @@ sweeps:
       fusion:
         levels:
           "off": {}
-          "on": {vehicles.*.estimator.fuse_range: true}
+          "on": {vehicles.role=follower.estimator.fuse_range: true}
     figures:
       - {name: navigation_range_fusion, x: quality, hue: fusion, log_y: true,
          title: "RMS formation error with and without range fusion (no fixes; mean and 95 % CI)"}

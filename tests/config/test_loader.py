@@ -120,9 +120,50 @@ def test_exactly_one_leader() -> None:
                                    "vehicles.leader.formation.l_d=2", "vehicles.leader.formation.alpha_d=0"])
 
 
-def test_star_override_reaches_every_follower() -> None:
-    m = mission_from_data(_raw(), ["vehicles.*.estimator.kind=hold"])
-    assert {f.estimator.kind for f in m.followers} == {"hold"}
+def test_star_override_reaches_every_vehicle_the_leader_too() -> None:
+    m = mission_from_data(_raw(), ["vehicles.*.navigation.kind=dead_reckoning",
+                                   "vehicles.*.navigation.heading_bias_sigma=2deg"])
+    assert len(m.vehicles) == 4
+    assert [v.navigation.heading_bias_sigma for v in m.vehicles] == [pytest.approx(math.radians(2))] * 4
+
+
+def test_role_selector_reaches_the_vehicles_of_one_role() -> None:
+    m = mission_from_data(_raw(), ["vehicles.role=follower.estimator.kind=hold",
+                                   "vehicles.role=follower.navigation.kind=dead_reckoning",
+                                   "vehicles.role=leader.guidance=los"])
+    assert {f.estimator.kind for f in m.followers} == {"hold"} and len(m.followers) == 3
+    assert {f.navigation.kind for f in m.followers} == {"dead_reckoning"}
+    assert m.leader.navigation.kind == "perfect" and m.leader.estimator.kind == "paper"
+    assert m.leader.guidance == "los" and {f.guidance for f in m.followers} == {"ideal"}
+    with pytest.raises(ConfigError, match=r"--set vehicles.role=boss: no list item with role boss"):
+        mission_from_data(_raw(), ["vehicles.role=boss.estimator.kind=hold"])
+    with pytest.raises(ConfigError, match=r"--set timing.role=x: role=x selects items of a list"):
+        mission_from_data(_raw(), ["timing.role=x.duration_s=1"])
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("vehicles.*.estimator.kind=hold", "--set vehicles.*.estimator.kind: vehicles[leader] is the leader, "
+     "which has no estimator: select the followers with vehicles.role=follower.estimator.kind"),
+    ("vehicles.*.controller={kv: 2}", "--set vehicles.*.controller: vehicles[leader] is the leader, "
+     "which has no controller: select the followers with vehicles.role=follower.controller"),
+    ("vehicles.*.guidance=los", "--set vehicles.*.guidance: vehicles[f1] is a follower, "
+     "which has no guidance: select the leader with vehicles.role=leader.guidance"),
+])
+def test_star_setting_a_field_of_one_role_names_the_vehicle_and_the_role_selector(override: str,
+                                                                                    message: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        mission_from_data(_raw(), [override])
+    assert str(exc.value) == f"<mission>: {message}"
+
+
+def test_a_field_of_the_other_role_in_the_file_is_an_error() -> None:
+    raw = _raw()
+    raw["vehicles"][0]["estimator"] = {"kind": "hold"}
+    raw["vehicles"][1]["guidance"] = "los"
+    _, problems = mission_problems(raw)
+    assert [str(p) for p in problems] == [
+        "vehicles[leader].estimator: only a follower uses it (this vehicle is the leader)",
+        "vehicles[f1].guidance: only the leader uses it (this vehicle is a follower)"]
 
 
 def test_tdma_cycle_sets_the_slot_length() -> None:

@@ -29,7 +29,8 @@ sweeps:
           channel: micromodem_psk, channel.jitter_s: 0.1}
     grid:
       channel.tdma.cycle_s: [1, 2]
-      method: {levels: {paper: {vehicles.*.estimator.kind: paper}, hold: {vehicles.*.estimator.kind: hold}}}
+      method: {levels: {paper: {vehicles.role=follower.estimator.kind: paper},
+                        hold: {vehicles.role=follower.estimator.kind: hold}}}
     figures:
       - {name: error_vs_cycle, x: channel.tdma.cycle_s, hue: method}
     table: {rows: [channel.tdma.cycle_s], columns: method, also: [mean.mean_age_of_information_s]}
@@ -131,3 +132,21 @@ def test_markdown_table_cells_are_mean_and_interval() -> None:
     assert lines[2] == "| 1 | 0.60 | 1.23 ± 0.1 | 2.00 |"
     assert lines[3] == "| 3 | 0.50 | 8.41 ± 0.0047 | - |"
     assert lines[4] == "| 2 | - | - | - |"
+
+
+@pytest.mark.parametrize("name", ["link_degradation", "navigation", "spacing_physical"])
+def test_the_shipped_studies_set_what_they_set_when_star_meant_every_follower(missions_dir: Path,
+                                                                              name: str) -> None:
+    # `vehicles.role=follower.X` in the studies must give exactly the missions that `vehicles.*.X` gave
+    # when `*` reached every follower and not the leader: each follower's `vehicles.ID.X` spelled out.
+    study = load_study(missions_dir / "experiments" / f"{name}.yaml")
+    selected = 0
+    for s in study.sweeps:
+        followers, _ = validate(s.sweep)
+        for point in grid_points(s.sweep.axes):
+            overrides = [*s.sweep.base_overrides, *point.overrides]
+            by_id = [o.replace("vehicles.role=follower.", f"vehicles.{fid}.") for o in overrides
+                     for fid in (followers if o.startswith("vehicles.role=follower.") else [""])]
+            assert load_mission(s.sweep.mission, overrides) == load_mission(s.sweep.mission, by_id)
+            selected += len(by_id) > len(overrides)
+    assert selected or name == "spacing_physical"

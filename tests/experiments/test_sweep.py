@@ -25,7 +25,7 @@ from auvform.experiments.stats import mean_ci, t_quantile
 SHORT = ["--set", "timing.duration_s=20", "--set", "inflection_points.0.at.t=8",
          "--set", "inflection_points.1.at.t=14", "--set", "channel=micromodem_psk",
          "--set", "channel.jitter_s=0.1"]
-GRID = ["--grid", "channel.tdma.cycle_s=1,2", "--grid", "vehicles.*.estimator.kind=paper,hold"]
+GRID = ["--grid", "channel.tdma.cycle_s=1,2", "--grid", "vehicles.role=follower.estimator.kind=paper,hold"]
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -48,7 +48,8 @@ def test_results_have_one_row_per_run_with_its_parameters_and_every_metric(small
     out, _, stderr = small_sweep
     rows = _rows(out / "results.csv")
     assert len(rows) == 8
-    combos = {(r["channel.tdma.cycle_s"], r["vehicles.*.estimator.kind"], r["seed"]) for r in rows}
+    kind = "vehicles.role=follower.estimator.kind"
+    combos = {(r["channel.tdma.cycle_s"], r[kind], r["seed"]) for r in rows}
     assert combos == {(c, k, s) for c in ("1", "2") for k in ("paper", "hold") for s in ("1", "2")}
     assert len({r["run_id"] for r in rows}) == 8
     header = rows[0].keys()
@@ -78,7 +79,7 @@ def test_the_parameters_reach_the_runs(small_sweep) -> None:
     aoi = "mean.mean_age_of_information_s"
     assert mean_of(aoi, **{"channel.tdma.cycle_s": "2"}) > mean_of(aoi, **{"channel.tdma.cycle_s": "1"}) + 0.3
     rms = "mean.rms_position_error_m"
-    kind = "vehicles.*.estimator.kind"
+    kind = "vehicles.role=follower.estimator.kind"
     assert mean_of(rms, **{kind: "hold"}) != pytest.approx(mean_of(rms, **{kind: "paper"}), rel=1e-3)
     # Jitter is random: two seeds of a point give different runs.
     point = [r for r in rows if r["channel.tdma.cycle_s"] == "2" and r[kind] == "paper"]
@@ -89,7 +90,7 @@ def test_summary_has_one_row_per_point_with_mean_and_interval(small_sweep) -> No
     out, _, _ = small_sweep
     rows, summary = _rows(out / "results.csv"), _rows(out / "summary.csv")
     assert len(summary) == 4
-    kind = "vehicles.*.estimator.kind"
+    kind = "vehicles.role=follower.estimator.kind"
     for s in summary:
         members = [r for r in rows
                    if r["channel.tdma.cycle_s"] == s["channel.tdma.cycle_s"] and r[kind] == s[kind]]
@@ -204,12 +205,12 @@ def test_mean_ci_of_known_samples() -> None:
 
 def test_grid_axes_points_and_run_ids() -> None:
     cycle = parse_grid_option("channel.tdma.cycle_s=1,2.5")
-    kind = parse_grid_option("vehicles.*.estimator.kind=paper,hold")
+    kind = parse_grid_option("vehicles.role=follower.estimator.kind=paper,hold")
     assert [lv.overrides for lv in cycle.levels] == [("channel.tdma.cycle_s=1",),
                                                      ("channel.tdma.cycle_s=2.5",)]
     points = grid_points([cycle, kind])
     assert len(points) == 4
-    assert points[1].coords == {"channel.tdma.cycle_s": 1, "vehicles.*.estimator.kind": "hold"}
+    assert points[1].coords == {"channel.tdma.cycle_s": 1, "vehicles.role=follower.estimator.kind": "hold"}
     ids = {run_id(p, [cycle, kind], 3) for p in points}
     assert "cycle_s=2.5,kind=paper,seed=3" in ids and len(ids) == 4
     # Distinct axes with the same last part keep enough of their path to stay apart.
@@ -231,7 +232,8 @@ def test_labelled_axes_set_several_fields_and_carry_coordinates() -> None:
     (level,) = axis.levels
     assert level.overrides == ("channel.loss.model=gilbert_elliott", "channel.loss.p_good_to_bad=0.01")
     assert dict(level.coords) == {"loss": "ge-0.1", "mean_loss": 0.1}
-    method = axis_from_data("method", {"levels": {"desai": {"vehicles.*.controller.kind": "desai"}}}, "g")
+    desai = {"desai": {"vehicles.role=follower.controller.kind": "desai"}}
+    method = axis_from_data("method", {"levels": desai}, "g")
     assert method.columns == ("method",)
     with pytest.raises(ConfigError):
         grid_points([axis, axis_from_data("mean_loss", [1, 2], "g")])  # the column would be ambiguous

@@ -17,7 +17,7 @@ from auvform.experiments.tune import parse_param, resolved_value
 
 def test_param_shorthand_and_bounds() -> None:
     p = parse_param("controller.kv=0.2:5")
-    assert (p.path, p.lower, p.upper) == ("vehicles.*.controller.kv", 0.2, 5.0)
+    assert (p.path, p.lower, p.upper) == ("vehicles.role=follower.controller.kv", 0.2, 5.0)
     assert parse_param("vehicles.f1.controller.kw=1:40").path == "vehicles.f1.controller.kw"
     for bad in ("controller.kv=5:1", "controller.kv=1", "controller.kv=a:b"):
         with pytest.raises(ConfigError):
@@ -26,10 +26,10 @@ def test_param_shorthand_and_bounds() -> None:
 
 def test_reference_values_come_from_the_mission(missions_dir: Path) -> None:
     data = resolved_config(load_mission(missions_dir / "formation_change_acoustic.yaml"))
-    assert resolved_value(data, "vehicles.*.controller.kv") == 1.0
-    assert resolved_value(data, "vehicles.*.controller.horizon_s") == 5.0
+    assert resolved_value(data, "vehicles.role=follower.controller.kv") == 1.0
+    assert resolved_value(data, "vehicles.role=follower.controller.horizon_s") == 5.0
     assert resolved_value(data, "vehicles.f3.formation.l_d") == 20.0
-    assert resolved_value(data, "vehicles.*.controller.nothing") is None
+    assert resolved_value(data, "vehicles.role=follower.controller.nothing") is None
 
 
 def test_tune_end_to_end_on_a_short_mission(missions_dir: Path, tmp_path: Path) -> None:

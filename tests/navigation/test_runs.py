@@ -32,7 +32,7 @@ def _run(missions_dir: Path, path: Path, *overrides: str, mission: str = "format
 def test_dead_reckoning_with_every_error_zero_gives_the_run_of_perfect_navigation(missions_dir: Path,
                                                                                   tmp_path: Path) -> None:
     _, perfect = _run(missions_dir, tmp_path / "perfect.mcap")
-    m, zero = _run(missions_dir, tmp_path / "zero.mcap", f"vehicles.*.navigation={ZERO}",
+    m, zero = _run(missions_dir, tmp_path / "zero.mcap", f"vehicles.role=follower.navigation={ZERO}",
                    "vehicles.leader.navigation.kind=dead_reckoning")
     for vid in m.ids:
         assert zero.truth[vid].tobytes() == perfect.truth[vid].tobytes(), vid
@@ -106,7 +106,7 @@ def test_a_usbl_fix_lost_on_the_link_is_not_applied(missions_dir: Path, tmp_path
 
 def test_runs_with_navigation_errors_repeat_and_the_seed_changes_them(missions_dir: Path,
                                                                       tmp_path: Path) -> None:
-    args = (f"vehicles.*.navigation={ERRORS}",
+    args = (f"vehicles.role=follower.navigation={ERRORS}",
             "vehicles.f2.navigation.fixes.usbl={source: f1, interval_s: 5}")
     _, a = _run(missions_dir, tmp_path / "a.mcap", *args)
     _, b = _run(missions_dir, tmp_path / "b.mcap", *args)

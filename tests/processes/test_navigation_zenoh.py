@@ -19,7 +19,7 @@ def test_zenoh_and_inproc_agree_with_navigation_errors(missions_dir: Path, tmp_p
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
     shutil.copy(missions_dir / "formation_change_acoustic.yaml", mission)
     args = ["--set", "timing.duration_s=30", "--set", "inflection_points.0.at.t=10",
-            "--set", "inflection_points.1.at.t=20", "--set", f"vehicles.*.navigation={NAV}",
+            "--set", "inflection_points.1.at.t=20", "--set", f"vehicles.role=follower.navigation={NAV}",
             "--set", "vehicles.leader.navigation={kind: dead_reckoning, dvl_scale_sigma: 0.01}"]
     a = auvsim("run", str(mission), "--out", str(tmp_path / "a"), *args)
     b = auvsim("run", str(mission), "--out", str(tmp_path / "b"), *args)

@@ -375,17 +375,49 @@ def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: 
             cur = leader_of.get(cur)
 
 
-def _parse_override(text: str) -> tuple[list[str], Any]:
-    if "=" not in text:
-        raise ConfigError("--set", f"expected PATH=VALUE, got {shown(text)}")
-    path, value = text.split("=", 1)
-    parts = [p for p in re.split(r"\.", path.strip()) if p]
-    if not parts:
-        raise ConfigError("--set", f"empty path in {shown(text)}")
+# A path part that selects list items by a field's value (`role=follower`); never the first part,
+# so that `name=a.b=c` sets `name`.
+_SELECTOR = re.compile(r"(?P<field>[A-Za-z_]\w*)=(?P<value>[\w-]+)\.(?=.*=)")
+Part = str | tuple[str, str]
+
+
+def path_text(parts: list[Part]) -> str:
+    """Override path parts as the user writes them (`vehicles.role=follower.estimator`)."""
+    return ".".join(p if isinstance(p, str) else f"{p[0]}={p[1]}" for p in parts)
+
+
+def split_override(text: str, flag: str = "--set") -> tuple[list[Part], str]:
+    """`PATH=VALUE` as path parts (keys, and (field, value) selectors such as `role=follower`) and
+    the value's text: the `=` that ends the path is the first one not inside a selector."""
+    parts: list[Part] = []
+    pos = 0
+    while True:
+        dot, eq = text.find(".", pos), text.find("=", pos)
+        if eq < 0:
+            raise ConfigError(flag, f"expected PATH=VALUE, got {shown(text)}")
+        if 0 <= dot < eq:
+            parts.append(text[pos:dot].strip())
+            pos = dot + 1
+            continue
+        selector = _SELECTOR.match(text, pos) if parts else None
+        if selector:
+            parts.append((selector["field"], selector["value"]))
+            pos = selector.end()
+            continue
+        parts.append(text[pos:eq].strip())
+        parts = [p for p in parts if p]
+        if not parts:
+            raise ConfigError(flag, f"empty path in {shown(text)}")
+        return parts, text[eq + 1:]
+
+
+def _parse_override(text: str) -> tuple[list[Part], Any]:
+    """`PATH=VALUE` as path parts and the value as YAML reads it."""
+    parts, value = split_override(text)
     try:
         parsed = safe_yaml(value) if value.strip() else ""
     except YamlTooLarge as exc:
-        raise ConfigError(f"--set {path.strip()}", str(exc.problem)) from None
+        raise ConfigError(f"--set {path_text(parts)}", str(exc.problem)) from None
     except yaml.YAMLError:
         parsed = value
     return parts, parsed
@@ -395,9 +427,11 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
     """Apply `path=value` overrides to raw mission data (a copy is returned).
 
     Path parts are mapping keys; list items are selected by index, by id (for lists of mappings
-    with an `id`: `vehicles.f1.formation.l_d=3`) or all at once with `*`
-    (`vehicles.*.estimator.kind=hold`, which reaches every follower). Intermediate mappings are
-    created as needed.
+    with an `id`: `vehicles.f1.formation.l_d=3`), by a field's value (`vehicles.role=follower.
+    estimator.kind=hold`: every follower) or all at once with `*` (`vehicles.*.navigation.kind=
+    dead_reckoning`: every vehicle, the leader too). `*` over the vehicles may not set a field that
+    only one role uses (schema.ROLE_FIELDS): that is an error that names the vehicle and the role
+    selector. Intermediate mappings are created as needed.
     """
     out = copy.deepcopy(raw)
     for text in overrides:
@@ -406,14 +440,19 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
     return out
 
 
-def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
+def _set_path(node: Any, parts: list[Part], value: Any, full: list[Part]) -> None:
     key, rest = parts[0], parts[1:]
-    where = ".".join(full[: len(full) - len(rest)])
+    where = path_text(full[: len(full) - len(rest)])
     if isinstance(node, list):
         if key == "*":
-            followers = [i for i, item in enumerate(node)
-                         if not (isinstance(item, Mapping) and item.get("role") == "leader")]
-            targets = followers or list(range(len(node)))
+            targets = list(range(len(node)))
+            if full[0] == "vehicles" and len(full) - len(rest) == 2 and rest:
+                _check_roles(node, rest, full)
+        elif isinstance(key, tuple):
+            targets = [i for i, item in enumerate(node) if isinstance(item, Mapping)
+                       and str(item.get(key[0])) == key[1]]
+            if not targets:
+                raise ConfigError(f"--set {where}", f"no list item with {key[0]} {key[1]}")
         else:
             targets = [_list_index(node, key, where)]
         for idx in targets:
@@ -422,6 +461,8 @@ def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
             else:
                 node[idx] = copy.deepcopy(value)
         return
+    if isinstance(key, tuple):
+        raise ConfigError(f"--set {where}", f"{key[0]}={key[1]} selects items of a list, and this is not one")
     if not isinstance(node, dict):
         raise ConfigError(f"--set {where}", f"cannot descend into {shown(node)}")
     if not rest:
@@ -432,6 +473,22 @@ def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
     if not isinstance(node.get(key), dict | list):
         node[key] = {}
     _set_path(node[key], rest, value, full)
+
+
+def _check_roles(vehicles: list[Any], rest: list[Part], full: list[Part]) -> None:
+    """`vehicles.*.FIELD` with a field that only one role uses: an error naming a vehicle of the
+    other role and the selector that reaches the right ones."""
+    role = schema.ROLE_FIELDS.get(rest[0]) if isinstance(rest[0], str) else None
+    if role is None:
+        return
+    for i, item in enumerate(vehicles):
+        other = item.get("role") if isinstance(item, Mapping) else None
+        if other is not None and other != role:
+            article = "the" if other == "leader" else "a"
+            raise ConfigError(f"--set {path_text(full)}",
+                              f"{_vehicle_path(vehicles, i)} is {article} {other}, which has no {rest[0]}: "
+                              f"select the {role}{'s' if role == 'follower' else ''} with "
+                              f"vehicles.role={role}.{path_text(rest)}")
 
 
 def _list_index(items: list[Any], key: str, where: str) -> int:

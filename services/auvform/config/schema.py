@@ -10,6 +10,7 @@ Angles: fields documented as angles accept radians as a number, or strings such 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +24,14 @@ from auvform.validation import finite, non_negative, positive, require
 from auvform.vehicle.model_spec import ModelMapping, VehicleModel
 
 Role = Literal["leader", "follower"]
+
+ROLE_FIELDS: dict[str, Role] = {
+    "leader": "follower", "fallback_leader": "follower", "formation": "follower", "controller": "follower",
+    "estimator": "follower", "guidance": "leader", "los_lookahead_m": "leader",
+}
+"""The vehicle fields that only one role uses: a follower plans from its leader's pose (formation,
+controller, estimator), the leader follows the trajectory (guidance). Given to the other role, they
+would have no effect: an error."""
 
 
 @dataclass(frozen=True)
@@ -124,6 +133,14 @@ class VehicleSpec:
         for name, value in self.parameters.items():
             finite(f"parameters.{name}", value)
         positive("los_lookahead_m", self.los_lookahead_m)
+        defaults = {f.name: f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+                    for f in dataclasses.fields(self) if f.name in ROLE_FIELDS}
+        for name, role in ROLE_FIELDS.items():
+            require(self.role == role or getattr(self, name) == defaults[name], name,
+                    f"only a {role} uses it (this vehicle is the {self.role})"
+                    if self.role == "leader" else f"only the {role} uses it (this vehicle is a {self.role})")
+        require(self.guidance == "los" or self.los_lookahead_m == defaults["los_lookahead_m"],
+                "los_lookahead_m", f"only used with guidance: los (guidance is {self.guidance})")
         if self.role == "follower":
             require(self.leader is not None, "leader", "a follower must name its leader")
             require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")

@@ -39,11 +39,11 @@ _COLUMN_NAMES = {
     "channel.tdma.cycle_s": "TDMA cycle (s)",
     "channel.loss.p": "Bernoulli loss probability",
     "channel.jitter_s": "jitter (s)",
-    "vehicles.*.controller.kv": "Kv",
-    "vehicles.*.controller.kw": "Kw",
-    "vehicles.*.controller.horizon_s": "controller horizon (s)",
-    "vehicles.*.estimator.kind": "estimator",
-    "vehicles.*.controller.kind": "controller",
+    "vehicles.role=follower.controller.kv": "Kv",
+    "vehicles.role=follower.controller.kw": "Kw",
+    "vehicles.role=follower.controller.horizon_s": "controller horizon (s)",
+    "vehicles.role=follower.estimator.kind": "estimator",
+    "vehicles.role=follower.controller.kind": "controller",
 }
 
 

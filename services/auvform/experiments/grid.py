@@ -24,6 +24,7 @@ from typing import Any
 
 import yaml
 
+from auvform.config.loader import path_text, split_override
 from auvform.errors import ConfigError
 from auvform.validation import safe_yaml
 
@@ -92,7 +93,8 @@ def parse_grid_option(text: str) -> Axis:
     """An axis from `--grid PATH=V1,V2,...` (values as YAML scalars; no commas inside a value)."""
     if "=" not in text:
         raise ConfigError("--grid", f"expected PATH=V1,V2,..., got {text!r}")
-    path, values = text.split("=", 1)
+    parts, values = split_override(text, "--grid")
+    path = path_text(parts)
     items = [v.strip() for v in values.split(",")]
     if not values.strip() or any(not v for v in items):
         raise ConfigError("--grid", f"empty value in {text!r}")

@@ -19,10 +19,10 @@ runs is a sweep-style run (`auvsim run` subprocess, `OUT/runs/<run id>/`), so ev
 parallel, cached on disk and reused by a later call with the same `--out`. A failed run or a missing
 metric makes the point infinitely bad (the trial is told it failed).
 
-`controller.X` and `estimator.X` are shorthand for every follower's `vehicles.*.controller.X`; full
-paths are accepted. The reference is the first scenario's own value of each parameter (the file's,
-or the schema default: the paper's Kv = 1, Kw = 10); it is the first trial (clipped onto the
-bounds), and the report compares the optimum with it.
+`controller.X` and `estimator.X` are shorthand for every follower's
+`vehicles.role=follower.controller.X`; full paths are accepted. The reference is the first scenario's
+own value of each parameter (the file's, or the schema default: the paper's Kv = 1, Kw = 10); it is the
+first trial (clipped onto the bounds), and the report compares the optimum with it.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from auvform.config.loader import load_mission, resolved_config
+from auvform.config.loader import load_mission, path_text, resolved_config, split_override
 from auvform.errors import AuvsimError, ConfigError
 from auvform.experiments.cli_options import SAMPLERS
 from auvform.experiments.grid import format_value, parse_value, safe_run_id, short_names
@@ -74,11 +74,12 @@ class TuneParam:
 
 
 def parse_param(text: str) -> TuneParam:
-    """`controller.kv=0.2:5` -> TuneParam("controller.kv", "vehicles.*.controller.kv", 0.2, 5.0);
-    a `:log` suffix searches the range on a logarithmic scale."""
-    if "=" not in text or ":" not in text.split("=", 1)[1]:
+    """`controller.kv=0.2:5` -> TuneParam("controller.kv", "vehicles.role=follower.controller.kv", 0.2,
+    5.0); a `:log` suffix searches the range on a logarithmic scale."""
+    parts, bounds = split_override(text, "--param") if "=" in text else ([], "")
+    if ":" not in bounds:
         raise ConfigError("--param", f"expected PATH=LO:HI or PATH=LO:HI:log, got {text!r}")
-    name, bounds = (s.strip() for s in text.split("=", 1))
+    name, bounds = path_text(parts), bounds.strip()
     log = bounds.endswith(":log")
     if log:
         bounds = bounds[: -len(":log")]
@@ -86,17 +87,20 @@ def parse_param(text: str) -> TuneParam:
     lo, hi = parse_value(lo_text), parse_value(hi_text)
     if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in (lo, hi)):
         raise ConfigError(f"--param {name}", f"bounds must be numbers (got {bounds!r})")
-    path = f"vehicles.*.{name}" if name.startswith(_SHORTHAND) else name
+    path = f"vehicles.role=follower.{name}" if name.startswith(_SHORTHAND) else name
     return TuneParam(name, path, float(lo), float(hi), log)
 
 
 def resolved_value(data: Any, path: str) -> float | None:
-    """The numeric value at an override path in resolved mission data (`*`: the first follower's)."""
+    """The numeric value at an override path in resolved mission data (`*`: the first item's; a
+    selector such as `role=follower`: the first matching item's)."""
     node = data
     for part in path.split("."):
         if isinstance(node, list | tuple):
-            if part == "*":
-                items = [x for x in node if not (isinstance(x, dict) and x.get("role") == "leader")] or node
+            if part == "*" or "=" in part:
+                field, _, want = part.partition("=")
+                items = [x for x in node
+                         if part == "*" or (isinstance(x, dict) and str(x.get(field)) == want)]
                 node = items[0] if items else None
             else:
                 node = next((x for x in node if isinstance(x, dict) and x.get("id") == part),
