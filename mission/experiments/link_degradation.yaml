@@ -35,7 +35,7 @@ definitions:
       paper: {vehicles.role=follower.estimator.kind: paper, vehicles.role=follower.controller.kind: lalpha}
       hold: {vehicles.role=follower.estimator.kind: hold, vehicles.role=follower.controller.kind: lalpha}
       kalman: {vehicles.role=follower.estimator.kind: kalman, vehicles.role=follower.controller.kind: lalpha}
-      desai: {vehicles.role=follower.estimator.kind: paper, vehicles.role=follower.controller.kind: desai}
+      desai: {vehicles.role=follower.estimator.kind: paper, vehicles.role=follower.controller: {kind: desai}}
   ge: &ge {channel.loss.model: gilbert_elliott, channel.loss.loss_good: 0.03, channel.loss.loss_bad: 0.58,
            channel.loss.p_bad_to_good: 0.1}
 sweeps:

@@ -59,16 +59,21 @@ sweeps:
     title: Formation error and delivery ratio against spacing, two presets, two noise conditions
     grid:
       spacing: *spacing
-      preset:
+      # One axis for preset and noise: each preset's noise model has its own fields (DESERT's
+      # four-component spectrum: shipping, wind; UnetStack's flat level), and a field the model in
+      # force does not read is an error.
+      link:
         levels:
-          desert_bpsk: {channel.preset: desert_bpsk}
-          unetstack_basic: {channel.preset: unetstack_basic}
-      noise:
-        levels:
-          calm: {channel.propagation.noise.shipping: 0.5, channel.propagation.noise.wind_mps: 0,
-                 channel.propagation.noise.level_db: 60}
-          noisy: {channel.propagation.noise.shipping: 1, channel.propagation.noise.wind_mps: 10,
-                  channel.propagation.noise.level_db: 70}
+          - {label: desert_bpsk-calm, coords: {preset: desert_bpsk, noise: calm},
+             set: {channel.preset: desert_bpsk, channel.propagation.noise.shipping: 0.5,
+                   channel.propagation.noise.wind_mps: 0}}
+          - {label: desert_bpsk-noisy, coords: {preset: desert_bpsk, noise: noisy},
+             set: {channel.preset: desert_bpsk, channel.propagation.noise.shipping: 1,
+                   channel.propagation.noise.wind_mps: 10}}
+          - {label: unetstack_basic-calm, coords: {preset: unetstack_basic, noise: calm},
+             set: {channel.preset: unetstack_basic, channel.propagation.noise.level_db: 60}}
+          - {label: unetstack_basic-noisy, coords: {preset: unetstack_basic, noise: noisy},
+             set: {channel.preset: unetstack_basic, channel.propagation.noise.level_db: 70}}
     figures:
       - {name: spacing_pdr, x: spacing_m, hue: noise, panel: preset, metric: run.packet_delivery_ratio,
          title: "Packet delivery ratio against spacing (mean and 95 % CI over seeds)"}

@@ -6,8 +6,10 @@ alias bombs."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import reprlib
+from collections.abc import Collection, Mapping
 from typing import Any
 
 import yaml
@@ -43,6 +45,22 @@ def positive(name: str, value: float) -> None:
     """`value` of field `name` must be a finite number > 0."""
     finite(name, value)
     require(value > 0.0, name, f"must be > 0 (got {value})")
+
+
+def default_of(obj: Any, name: str) -> Any:
+    """The default of dataclass field `name` of `obj` (MISSING if it has none)."""
+    f = next(f for f in dataclasses.fields(obj) if f.name == name)
+    return f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+
+
+def only_with(obj: Any, selector: str, uses: Mapping[str, Collection[str]]) -> None:
+    """Fields of dataclass `obj` that only some values of its field `selector` (a model or kind) use
+    must keep their defaults under the other values: there a value would have no effect, which is
+    an error naming the model in force. `uses` maps each such field to the values that use it."""
+    current = getattr(obj, selector)
+    for name, users in uses.items():
+        require(current in users or getattr(obj, name) == default_of(obj, name), name,
+                f"only used with {selector}: {' or '.join(users)} ({selector} is {current})")
 
 
 def non_negative(name: str, value: float) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -33,9 +34,9 @@ def test_validate_checks_every_file_and_names_the_field(tmp_path: Path) -> None:
 
 
 def test_validate_states_the_analytic_mean_loss_of_a_lossy_link() -> None:
+    # The whole loss mapping is replaced: the file's Bernoulli p would have no effect under Gilbert-Elliott.
     res = _auvsim("validate", "mission/formation_change_acoustic.yaml",
-                  "--set", "channel.loss.model=gilbert_elliott", "--set", "channel.loss.p_good_to_bad=0.1",
-                  "--set", "channel.loss.p_bad_to_good=0.3")
+                  "--set", "channel.loss={model: gilbert_elliott, p_good_to_bad: 0.1, p_bad_to_good: 0.3}")
     assert res.returncode == 0, res.stderr
     # A quarter of the frames are sent in the bad state, where every frame is lost.
     assert "mean frame loss 25.0% (gilbert_elliott)" in res.stdout
@@ -100,10 +101,23 @@ def test_an_alias_bomb_is_refused_at_once_by_validate_and_run(tmp_path: Path) ->
     bomb.write_text(_alias_bomb())
     out = tmp_path / "out"
     for verb, *extra in (("validate",), ("run", "--out", str(out))):
-        # Formatting or walking the expanded value took minutes: a bound on the subprocess, not a benchmark.
+        # Formatting or walking the expanded value spun a CPU for minutes. The bound is on the CPU time
+        # the command takes (2 s, generous: it takes a few tenths), not on wall time, which a loaded
+        # machine stretches many times over; the wall timeout only keeps a regression from hanging.
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         res = subprocess.run([sys.executable, "-m", "auvform.cli", verb, str(bomb), *extra],
-                             capture_output=True, text=True, timeout=2, cwd=ROOT)
+                             capture_output=True, text=True, timeout=120, cwd=ROOT)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        assert (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime) < 2.0
         assert res.returncode == 2
         assert res.stderr.splitlines() == [
             f"auvsim {verb}: error: {bomb}: line 6: refused: its aliases expand to more than 100000 values"]
     assert not out.exists()
+
+
+def test_an_override_that_changes_nothing_is_refused_naming_the_model() -> None:
+    res = _auvsim("validate", "mission/paper/straight_1m.yaml", "--set", "channel.loss.p=0.3")
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == [
+        "auvsim validate: error: mission/paper/straight_1m.yaml: channel.loss.p: "
+        "only used with model: bernoulli (model is none)"]

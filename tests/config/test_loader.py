@@ -250,3 +250,58 @@ def test_an_override_value_is_bounded_too() -> None:
         ["*b"] * 10) + "], &d [" + ", ".join(["*c"] * 10) + "], &e [" + ", ".join(["*d"] * 10) + "], *e"
     with pytest.raises(ConfigError, match=r"^<mission>: --set name: refused: its aliases expand"):
         mission_from_data(_raw(), [f"name=[{inner}]"])
+
+
+def test_an_override_the_loss_model_in_force_does_not_read_is_an_error() -> None:
+    straight = Path(__file__).parents[2] / "mission" / "paper" / "straight_1m.yaml"
+    with pytest.raises(ConfigError) as exc:
+        load_mission(straight, ["channel.loss.p=0.3"])
+    assert str(exc.value) == f"{straight}: channel.loss.p: only used with model: bernoulli (model is none)"
+    lossy = load_mission(straight, ["channel.loss.model=bernoulli", "channel.loss.p=0.3"])
+    assert lossy.channel.loss.p == 0.3
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["channel.loss.model=bernoulli", "channel.loss.loss_bad=0.5"],
+     "channel.loss.loss_bad: only used with model: gilbert_elliott (model is bernoulli)"),
+    (["channel.loss.model=gilbert_elliott", "channel.loss.p=0.1"],
+     "channel.loss.p: only used with model: bernoulli (model is gilbert_elliott)"),
+    (["channel.propagation.spreading=2"],
+     "channel.propagation.spreading: only used with model: physical (model is statistical)"),
+    (["channel.preset=desert_bpsk", "channel.propagation.noise.level_db=70"],
+     "channel.propagation.noise.level_db: only used with model: flat (model is four_component)"),
+    (["channel.preset=unetstack_basic", "channel.propagation.noise.wind_mps=10"],
+     "channel.propagation.noise.wind_mps: only used with model: four_component (model is flat)"),
+    (["channel.preset=desert_bpsk", "channel.propagation.fading.k=3"],
+     "channel.propagation.fading.k: only used with model: rician (model is none)"),
+    (["channel.preset=desert_bpsk", "channel.propagation.water.temperature_c=10"],
+     "channel.propagation.water: only used with sound_speed: mackenzie or absorption: schulkin_marsh or "
+     "francois_garrison (sound_speed is constant, absorption is thorp)"),
+    (["vehicles.f1.estimator.process_noise=0.2"],
+     "vehicles[f1].estimator.process_noise: only used with kind: kalman (kind is paper)"),
+    (["vehicles.f1.controller.kind=desai", "vehicles.f1.controller.kv=2"],
+     "vehicles[f1].controller.kv: only used with kind: lalpha (kind is desai)"),
+    (["vehicles.f1.controller.desai_k1=2"],
+     "vehicles[f1].controller.desai_k1: only used with kind: desai (kind is lalpha)"),
+    (["vehicles.f1.navigation.heading_noise=1deg"],
+     "vehicles[f1].navigation.heading_noise: only used with kind: dead_reckoning (kind is perfect)"),
+    (["vehicles.leader.guidance=ideal", "vehicles.leader.los_lookahead_m=20"],
+     "vehicles[leader].los_lookahead_m: only used with guidance: los (guidance is ideal)"),
+    (["leader_trajectory.waypoints=[[0, 0], [10, 0]]"],
+     "leader_trajectory.waypoints: only used with type: waypoints (type is line)"),
+    (["leader_trajectory.type=blended", "leader_trajectory.segments=[{type: line, length: 10, radius: 5}]"],
+     "leader_trajectory.segments[0].radius: only used with type: curve or turn (type is line)"),
+    (["inflection_points.0.at.radius=10"],
+     "inflection_points[0].at.radius: only used with a place trigger (x, y), not with t"),
+])
+def test_a_field_the_model_in_force_does_not_read_is_an_error_naming_the_model(overrides: list[str],
+                                                                                message: str) -> None:
+    mission, problems = mission_problems(_raw(), overrides)
+    assert mission is None and [str(p) for p in problems] == [message]
+
+
+def test_a_field_the_model_does_not_read_is_an_error_in_the_file_too(tmp_path: Path) -> None:
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump({**_raw(), "channel": {"loss": {"model": "none", "p": 0.3}}}))
+    assert [str(p) for p in validate(path)] == [
+        "channel.loss.p: only used with model: bernoulli (model is none)"]

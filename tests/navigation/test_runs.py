@@ -132,8 +132,8 @@ def test_fixes_from_a_vehicle_that_is_not_the_leader_do_not_depend_on_when_frame
     # taking frames lazily must give the run that taking them all at every tick gives.
     m = load_mission(missions_dir / "formation_change_acoustic.yaml", [
         *SHORT, "channel.tdma.slot_s=0.6", "channel.tdma.guard_s=0.0", "channel.jitter_s=0.5",
-        "channel.loss.model=gilbert_elliott", "channel.loss.p_good_to_bad=0.1",
-        "channel.loss.p_bad_to_good=0.3", f"vehicles.f3.navigation={ERRORS}",
+        "channel.loss={model: gilbert_elliott, p_good_to_bad: 0.1, p_bad_to_good: 0.3}",
+        f"vehicles.f3.navigation={ERRORS}",
         "vehicles.f3.navigation.fixes.usbl={source: f2, interval_s: 3}"])
     lazy, eager = fly(m), fly(m, every_frame_every_tick)
     for kind in (BatchKind.TRUTH, BatchKind.NAVIGATION):

@@ -24,7 +24,7 @@ SHORT = ["timing.duration_s=60", "inflection_points.0.at.t=20", "inflection_poin
 CHANNELS = {
     "tdma": ["channel.tdma.slot_s=1.0", "channel.tdma.guard_s=0.2"],
     "crowded": ["channel.tdma.slot_s=0.36", "channel.tdma.guard_s=0.0", "channel.jitter_s=0.5",
-                "channel.loss.model=gilbert_elliott", "channel.loss.p_good_to_bad=0.1",
+                "channel.loss.model=gilbert_elliott", "channel.loss.p=0", "channel.loss.p_good_to_bad=0.1",
                 "channel.loss.p_bad_to_good=0.3", "channel.max_range=25"],
 }
 LEADER_CHANGE = ['inflection_points.1.leaders={"f2": "f1", "f3": "f1"}']

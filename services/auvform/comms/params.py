@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from auvform.errors import ConfigError
 from auvform.messages import FRAME_BITS
+from auvform.validation import default_of, only_with, require
 
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 
@@ -54,6 +55,9 @@ class LossParams:
             raise ConfigError("model", f"must be one of {', '.join(LOSS_MODELS)} (got {self.model!r})")
         for name in ("p", "p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
             _require_probability(name, getattr(self, name))
+        ge = ("gilbert_elliott",)
+        only_with(self, "model", {"p": ("bernoulli",), "p_good_to_bad": ge, "p_bad_to_good": ge,
+                                  "loss_good": ge, "loss_bad": ge})
         if self.model == "gilbert_elliott" and self.p_bad_to_good == 0.0 and self.p_good_to_bad > 0.0:
             raise ConfigError("p_bad_to_good", "must be > 0 for gilbert_elliott: the bad state would "
                               "never end (got 0.0)")
@@ -147,6 +151,8 @@ class NoiseParams:
         _require_probability("shipping", self.shipping)
         _require_range("wind_mps", self.wind_mps, 0.0, 60.0, " m/s")
         _require_range("level_db", self.level_db, -50.0, 200.0, " dB re 1 uPa/sqrt(Hz)")
+        only_with(self, "model", {"shipping": ("four_component",), "wind_mps": ("four_component",),
+                                  "level_db": ("flat",)})
 
 
 @dataclass(frozen=True)
@@ -193,6 +199,7 @@ class FadingParams:
 
         _require_choice("model", self.model, FADING_MODELS)
         _require_range("k", self.k, 0.0, 1000.0)
+        only_with(self, "model", {"k": ("rician",)})
 
     @property
     def rician_k(self) -> float | None:
@@ -234,6 +241,13 @@ class PropagationParams:
         _require_choice("sound_speed", self.sound_speed, SOUND_SPEED_MODELS)
         _require_range("spreading", self.spreading, 0.5, 3.0)
         _require_choice("absorption", self.absorption, ABSORPTION_MODELS)
+        # The statistical model is the loss dial alone: none of the physical model's fields is read.
+        physical_only = ("sound_speed", "water", "spreading", "absorption", "noise", "modem", "fading")
+        only_with(self, "model", {name: ("physical",) for name in physical_only})
+        require(self.sound_speed == "mackenzie" or self.absorption in ("schulkin_marsh", "francois_garrison")
+                or self.water == default_of(self, "water"), "water",
+                "only used with sound_speed: mackenzie or absorption: schulkin_marsh or francois_garrison "
+                f"(sound_speed is {self.sound_speed}, absorption is {self.absorption})")
 
     @property
     def physical(self) -> bool:

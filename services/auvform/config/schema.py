@@ -20,7 +20,7 @@ from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
-from auvform.validation import finite, non_negative, positive, require
+from auvform.validation import default_of, finite, non_negative, only_with, positive, require
 from auvform.vehicle.model_spec import ModelMapping, VehicleModel
 
 Role = Literal["leader", "follower"]
@@ -87,6 +87,8 @@ class ControllerSpec:
         for name in ("kv", "kw", "horizon_s", "desai_d", "desai_k1", "desai_k2"):
             non_negative(name, getattr(self, name))
         require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
+        only_with(self, "kind", {"kv": ("lalpha",), "kw": ("lalpha",), "horizon_s": ("lalpha",),
+                                 "desai_d": ("desai",), "desai_k1": ("desai",), "desai_k2": ("desai",)})
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,7 @@ class EstimatorSpec:
             positive(name, getattr(self, name))
         require(not self.fuse_range or self.kind == "kalman", "fuse_range",
                 f"needs kind: kalman (got {self.kind})")
+        only_with(self, "kind", {"process_noise": ("kalman",), "measurement_noise": ("kalman",)})
 
 
 @dataclass(frozen=True)
@@ -177,6 +180,10 @@ class SegmentSpec:
     angle: float = 0.0
     direction: Literal["starboard", "port"] = "starboard"
 
+    def __post_init__(self) -> None:
+        only_with(self, "type", {"length": ("line",), "radius": ("curve", "turn"), "angle": ("curve",),
+                                 "direction": ("turn",)})
+
 
 @dataclass(frozen=True)
 class TrajectorySpec:
@@ -207,6 +214,9 @@ class TrajectorySpec:
             require(len(self.segments) > 0, "segments", "a blended path needs at least one segment")
         if self.type == "waypoints":
             require(len(self.waypoints) >= 2, "waypoints", "needs at least two waypoints")
+        only_with(self, "type", {"start": ("line", "blended"), "heading": ("line", "blended"),
+                                 "speed": ("line", "blended", "waypoints"), "points": ("quintic",),
+                                 "segments": ("blended",), "waypoints": ("waypoints",)})
 
 
 @dataclass(frozen=True)
@@ -228,6 +238,8 @@ class Trigger:
         else:
             require(self.x is not None and self.y is not None, "at", "a place trigger needs both x and y")
             require(self.radius > 0.0, "radius", f"must be > 0 (got {self.radius})")
+        require(by_place or self.radius == default_of(self, "radius"), "radius",
+                "only used with a place trigger (x, y), not with t")
 
 
 @dataclass(frozen=True)
@@ -244,6 +256,8 @@ class InflectionPoint:
 
     def __post_init__(self) -> None:
         require(self.spacing > 0.0, "spacing", f"must be > 0 (got {self.spacing})")
+        require(self.shape is not None or self.spacing == default_of(self, "spacing"), "spacing",
+                "only used with shape (no shape is given)")
         require(self.shape is not None or bool(self.formations) or bool(self.leaders), "shape",
                 "an inflection point must change something: give shape, formations or leaders")
 
