@@ -305,3 +305,18 @@ def test_a_field_the_model_does_not_read_is_an_error_in_the_file_too(tmp_path: P
     path.write_text(yaml.safe_dump({**_raw(), "channel": {"loss": {"model": "none", "p": 0.3}}}))
     assert [str(p) for p in validate(path)] == [
         "channel.loss.p: only used with model: bernoulli (model is none)"]
+
+
+def test_an_angle_without_a_unit_beyond_a_full_turn_is_refused_suggesting_degrees() -> None:
+    _, problems = mission_problems(_raw(), ["vehicles.f1.formation.alpha_d=90"])
+    assert [str(p) for p in problems] == [
+        "vehicles[f1].formation.alpha_d: 90 without a unit is radians, more than a full turn (2 pi): "
+        "for degrees write 90deg"]
+    with pytest.raises(ConfigError, match=r"^a: -400 without a unit is radians.*write -400deg$"):
+        parse_angle("-400", "a")
+    # Within a turn a bare number is radians; larger angles say so with pi or a unit.
+    assert parse_angle(-6.0, "a") == -6.0
+    assert parse_angle("3*pi", "a") == pytest.approx(3 * math.pi)
+    assert parse_angle("540deg", "a") == pytest.approx(3 * math.pi)
+    assert mission_from_data(_raw(), ["vehicles.f1.formation.alpha_d=90deg"]).vehicle("f1").formation.alpha_d \\
+        == pytest.approx(math.pi / 2)

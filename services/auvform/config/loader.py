@@ -74,11 +74,15 @@ _ANGLE_RE = re.compile(
 
 
 def parse_angle(value: Any, path: str) -> float:
-    """An angle in radians from a number, "pi/2"-style text or "90deg"."""
+    """An angle in radians from a number, "pi/2"-style text or "90deg".
+
+    A bare number beyond one turn (2 pi) is refused: it is degrees written without their unit far
+    more often than a multi-turn angle in radians (`alpha_d: 90` would fly at 5156.62 degrees);
+    "3*pi" or "540deg" say a larger angle plainly."""
     if isinstance(value, bool):
         raise ConfigError(path, f"expected an angle, got {shown(value)}")
     if isinstance(value, int | float):
-        return float(value)
+        return _radians(float(value), value, path)
     if isinstance(value, str):
         text = value.strip()
         if text.endswith("deg"):
@@ -94,10 +98,19 @@ def parse_angle(value: Any, path: str) -> float:
             if den != 0.0:
                 return sign * num * math.pi / den
         try:
-            return float(text)
+            number = float(text)
         except ValueError:
             pass
+        else:
+            return _radians(number, text, path)
     raise ConfigError(path, f"expected an angle (radians, 'pi/2' or '90deg'), got {shown(value)}")
+
+
+def _radians(number: float, written: Any, path: str) -> float:
+    if math.isfinite(number) and abs(number) > 2.0 * math.pi:
+        raise ConfigError(path, f"{written} without a unit is radians, more than a full turn (2 pi): "
+                          f"for degrees write {written}deg")
+    return number
 
 
 def _type_name(tp: Any) -> str:
