@@ -318,5 +318,5 @@ def test_an_angle_without_a_unit_beyond_a_full_turn_is_refused_suggesting_degree
     assert parse_angle(-6.0, "a") == -6.0
     assert parse_angle("3*pi", "a") == pytest.approx(3 * math.pi)
     assert parse_angle("540deg", "a") == pytest.approx(3 * math.pi)
-    assert mission_from_data(_raw(), ["vehicles.f1.formation.alpha_d=90deg"]).vehicle("f1").formation.alpha_d \\
-        == pytest.approx(math.pi / 2)
+    f1 = mission_from_data(_raw(), ["vehicles.f1.formation.alpha_d=90deg"]).vehicle("f1")
+    assert f1.formation is not None and f1.formation.alpha_d == pytest.approx(math.pi / 2)
