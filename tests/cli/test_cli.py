@@ -121,3 +121,40 @@ def test_an_override_that_changes_nothing_is_refused_naming_the_model() -> None:
     assert res.stderr.splitlines() == [
         "auvsim validate: error: mission/paper/straight_1m.yaml: channel.loss.p: "
         "only used with model: bernoulli (model is none)"]
+
+
+def test_a_study_file_given_to_run_or_validate_and_a_mission_given_to_study_say_which_verb(
+        tmp_path: Path) -> None:
+    study, mission = "mission/experiments/navigation.yaml", "mission/paper/straight_1m.yaml"
+    out = tmp_path / "out"
+    for verb, *extra in (("validate",), ("run", "--out", str(out))):
+        res = _auvsim(verb, study, *extra)
+        assert res.returncode == 2
+        assert res.stderr.splitlines() == [
+            f"auvsim {verb}: error: {study}: (file): this is a study file: use `auvsim study {study}`"]
+    res = _auvsim("study", mission, "--out", str(out))
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == [
+        f"auvsim study: error: {mission}: (file): this is a mission file: use `auvsim run {mission}` or "
+        f"`auvsim validate {mission}`"]
+    assert not out.exists()
+
+
+def test_a_bad_override_of_a_rerun_names_the_log_and_leaves_nothing_behind(tmp_path: Path) -> None:
+    first = tmp_path / "first"
+    mission = str(ROOT / "mission" / "formation_change.yaml")
+    made = subprocess.run([sys.executable, "-m", "auvform.cli", "run", mission,
+                           "--transport", "inproc", "--set", "timing.duration_s=2",
+                           "--set", "inflection_points=[]", "--out", str(first)],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert made.returncode == 0, made.stderr
+    log = first / "run.mcap"
+    for out in (["--out", str(tmp_path / "again")], []):  # without --out: the default folder in the cwd
+        res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", "--from", str(log),
+                              "--set", "vehicles.f1.formation.l_d=-1", *out],
+                             capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        assert res.returncode == 2
+        assert res.stderr.splitlines() == [
+            f"auvsim run: error: {log} (the mission recorded in the log): vehicles[f1].formation.l_d: "
+            "must be > 0 (got -1.0)"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["first"]

@@ -115,7 +115,7 @@ def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_exactly_one_leader() -> None:
-    with pytest.raises(ConfigError, match="exactly one vehicle must have role leader"):
+    with pytest.raises(ConfigError, match="vehicles: exactly one vehicle must have role leader"):
         mission_from_data(_raw(), ["vehicles.leader.role=follower", "vehicles.leader.leader=f1",
                                    "vehicles.leader.formation.l_d=2", "vehicles.leader.formation.alpha_d=0"])
 
@@ -320,3 +320,34 @@ def test_an_angle_without_a_unit_beyond_a_full_turn_is_refused_suggesting_degree
     assert parse_angle("540deg", "a") == pytest.approx(3 * math.pi)
     f1 = mission_from_data(_raw(), ["vehicles.f1.formation.alpha_d=90deg"]).vehicle("f1")
     assert f1.formation is not None and f1.formation.alpha_d == pytest.approx(math.pi / 2)
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["channel.preset=micromodem_psk", "channel.tdma.cycl_s=4"],
+     "channel.tdma.cycl_s: unknown field (valid: slot_s, guard_s, order, cycle_s)"),
+    (["channel.lost=1"], "channel.lost: unknown field (valid: sound_speed, bit_rate, preamble_s, jitter_s, "
+     "max_range, tdma, loss, propagation, preset)"),
+    (["channel.preset=fsk600"], "channel.preset: unknown channel preset 'fsk600' (known: perfect, "
+     "micromodem_psk, fsk_600, fsk_80, unetstack_basic, desert_bpsk, micromodem_phy)"),
+    (["channel=fsk600"], "channel: unknown channel preset 'fsk600' (known: perfect, "
+     "micromodem_psk, fsk_600, fsk_80, unetstack_basic, desert_bpsk, micromodem_phy)"),
+])
+def test_channel_messages_list_every_accepted_key_and_name_the_path(overrides: list[str],
+                                                                   message: str) -> None:
+    _, problems = mission_problems(_raw(), overrides)
+    assert [str(p) for p in problems] == [message]
+
+
+def test_a_mission_without_a_leader_says_so_first() -> None:
+    _, problems = mission_problems(_raw(), ["vehicles.leader.role=follower"])
+    assert [str(p) for p in problems] == [
+        "vehicles: exactly one vehicle must have role leader (got none)",
+        "vehicles[leader].leader: a follower must name its leader"]
+    _, problems = mission_problems(_raw(), ["vehicles.f1.role=leader"])
+    assert str(problems[0]) == "vehicles: exactly one vehicle must have role leader (got ['leader', 'f1'])"
+
+
+def test_a_study_file_is_not_read_as_a_mission() -> None:
+    study = Path(__file__).parents[2] / "mission" / "experiments" / "navigation.yaml"
+    assert [str(p) for p in validate(study)] == [
+        f"(file): this is a study file: use `auvsim study {study}`"]

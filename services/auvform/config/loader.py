@@ -25,7 +25,7 @@ from typing import Any
 
 import yaml
 
-from auvform.comms.params import ChannelParams, preset
+from auvform.comms.params import ChannelParams, TdmaParams, preset
 from auvform.config import schema
 from auvform.errors import ConfigError
 from auvform.validation import YamlTooLarge, safe_yaml, shown
@@ -190,14 +190,20 @@ def _all_or_invalid(problems: _Problems, builds: list[typing.Callable[[], Any]],
     return container(value for _, value in results)
 
 
+# Keys that the loader turns into fields before building (see `_channel`): valid where they are
+# accepted, so an unknown key's message lists them with the fields.
+_DERIVED_KEYS: dict[type, tuple[str, ...]] = {ChannelParams: ("preset",), TdmaParams: ("cycle_s",)}
+
+
 def _build_dataclass(cls: Any, raw: Any, path: str, problems: _Problems) -> Any:
     if not isinstance(raw, Mapping):
         raise ConfigError(path or cls.__name__, f"expected a mapping, got {shown(raw)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
+    valid = ", ".join([*fields, *_DERIVED_KEYS.get(cls, ())])
     ok = True
     for name in sorted(set(raw) - set(fields), key=str):
-        problems.add(f"{path}.{name}" if path else str(name), f"unknown field (valid: {', '.join(fields)})")
+        problems.add(f"{path}.{name}" if path else str(name), f"unknown field (valid: {valid})")
         ok = False
     kwargs: dict[str, Any] = {}
     for name, f in fields.items():
@@ -236,14 +242,20 @@ def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]
 def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
     if raw is None:
         return ChannelParams.perfect()
+    where = "channel.preset"
     if isinstance(raw, str):
-        raw = {"preset": raw}
+        raw, where = {"preset": raw}, "channel"
     if not isinstance(raw, Mapping):
         raise ConfigError("channel", f"expected a mapping or a preset name, got {shown(raw)}")
     raw = dict(raw)
     name = raw.pop("preset", None)
     if name is not None:
-        base = preset(name)
+        if not isinstance(name, str):
+            raise ConfigError(where, f"expected a preset name, got {shown(name)}")
+        try:
+            base = preset(name)
+        except ConfigError as exc:
+            raise ConfigError(where, exc.detail) from None
         as_dict = dataclasses.asdict(base)
         if as_dict.get("tdma") is not None and isinstance(raw.get("tdma"), Mapping):
             raw["tdma"] = _deep_merge(as_dict["tdma"], raw["tdma"])
@@ -283,6 +295,13 @@ def _build_mission(raw: Mapping[str, Any], problems: _Problems) -> schema.Missio
     raw = dict(raw)
     vehicles_raw = raw.get("vehicles")
     n_vehicles = len(vehicles_raw) if isinstance(vehicles_raw, list) else 0
+    if n_vehicles:
+        # A mission-level fact, checked first: a vehicle turned follower by mistake also lacks a
+        # leader and a formation, and those problems would hide why.
+        leaders = [str(v.get("id")) for v in vehicles_raw
+                   if isinstance(v, Mapping) and v.get("role") == "leader"]
+        if len(leaders) != 1:
+            problems.add("vehicles", f"exactly one vehicle must have role leader (got {leaders or 'none'})")
     ok_channel, channel = problems.collect(lambda: _channel(raw.pop("channel", None), n_vehicles, problems))
     vehicles = []
     if not isinstance(vehicles_raw, list) or not vehicles_raw:
@@ -320,9 +339,6 @@ def _check_vehicles(m: schema.Mission, problems: _Problems) -> None:
         seen.add(v.id)
     if len(ids) > 255:
         problems.add("vehicles", f"at most 255 vehicles fit the modem address space (got {len(ids)})")
-    leaders = [v.id for v in m.vehicles if v.role == "leader"]
-    if len(leaders) != 1:
-        problems.add("vehicles", f"exactly one vehicle must have role leader (got {leaders or 'none'})")
     for v in m.vehicles:
         for name in ("leader", "fallback_leader"):
             target = getattr(v, name)
@@ -542,6 +558,8 @@ def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
         raise ConfigError("YAML", "not valid YAML: nested too deeply", source=source) from None
     if not isinstance(raw, dict):
         raise ConfigError("(top level)", "a mission file must be a mapping", source=source)
+    if "sweeps" in raw and "vehicles" not in raw:
+        raise ConfigError("(file)", f"this is a study file: use `auvsim study {source}`", source=source)
     return raw
 
 
@@ -573,6 +591,17 @@ def mission_from_data(raw: Mapping[str, Any], overrides: Iterable[str] = (), see
     if mission is None:
         raise _first(problems, source)
     return mission
+
+
+def load_mission_text(text: str, base_dir: Path, overrides: Iterable[str] = (), seed: int | None = None, *,
+                      source: str) -> schema.Mission:
+    """Parse, override and validate mission text that is not a file of its own (the mission recorded
+    in a run's log); FMU paths are relative to `base_dir`, and a ConfigError names `source`."""
+    mission = mission_from_data(load_mission_data(text, source), overrides, seed, source=source)
+    try:
+        return _check_vehicle_models(mission, base_dir / "mission.yaml")
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.detail, source=source) from None
 
 
 def load_mission(path: Path | str, overrides: Iterable[str] = (), seed: int | None = None) -> schema.Mission:

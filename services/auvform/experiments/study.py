@@ -166,6 +166,9 @@ def _load_study(path: Path, seeds: int | None) -> Study:
         raise ConfigError("(file)", f"cannot read the study file: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ConfigError("(file)", f"not valid YAML: {exc}") from None
+    if isinstance(raw, Mapping) and "vehicles" in raw and "sweeps" not in raw:
+        raise ConfigError("(file)", f"this is a mission file: use `auvsim run {path}` or "
+                          f"`auvsim validate {path}`")
     raw = _mapping(raw, "", _TOP_KEYS)
     n_seeds = seeds if seeds is not None else raw.get("seeds", 1)
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:

@@ -184,12 +184,29 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     return path
 
 
+def _check_rerun(args: argparse.Namespace) -> None:
+    """Validate the mission recorded in `--from RUN.mcap` with the overrides, before anything is
+    created; a problem names the log and its embedded mission (the copy written later is ours)."""
+    from auvform.config.loader import load_mission_text
+    from auvform.recording.run_log import read_run_info
+    from auvform.recording.run_recording import read_rerun
+    from auvform.vehicle.mapping import rerun_fmu_overrides
+
+    text, overrides, seed = read_rerun(args.from_run)
+    fmus = rerun_fmu_overrides(read_run_info(args.from_run).config_json)
+    load_mission_text(text, Path(args.from_run).parent, [*overrides, *fmus, *args.overrides],
+                      seed if args.seed is None else args.seed,
+                      source=f"{args.from_run} (the mission recorded in the log)")
+
+
 def run_command(args: argparse.Namespace) -> int:
     """`auvsim run`: validate, run (zenoh or inproc), print the summary."""
     if args.mission is not None and args.from_run is not None:
         raise ConfigError("--from", "give either a mission file or --from RUN.mcap, not both")
     if args.mission is not None:
         mission = load_mission(args.mission, args.overrides, args.seed)  # validate before creating anything
+    elif args.from_run is not None:
+        _check_rerun(args)
     out = args.out or Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
     mission_path = _mission_source(args, out)
