@@ -11,26 +11,26 @@ from dataclasses import dataclass, field
 
 from auvform.errors import ConfigError
 from auvform.messages import FRAME_BITS
-from auvform.validation import default_of, only_with, require
+from auvform.validation import default_of, only_with, require, shown
 
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 
 
 def _require_probability(name: str, value: float) -> None:
     if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
-        raise ConfigError(name, f"must be a probability in [0, 1] (got {value!r})")
+        raise ConfigError(name, f"must be a probability in [0, 1] (got {shown(value)})")
 
 
 def _require_positive(name: str, value: float | None, *, allow_none: bool = False) -> None:
     if value is None and allow_none:
         return
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
-        raise ConfigError(name, f"must be a finite number > 0 (got {value!r})")
+        raise ConfigError(name, f"must be a finite number > 0 (got {shown(value)})")
 
 
 def _require_non_negative(name: str, value: float) -> None:
     if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-        raise ConfigError(name, f"must be a finite number >= 0 (got {value!r})")
+        raise ConfigError(name, f"must be a finite number >= 0 (got {shown(value)})")
 
 
 @dataclass(frozen=True)
@@ -52,7 +52,7 @@ class LossParams:
 
     def __post_init__(self) -> None:
         if self.model not in LOSS_MODELS:
-            raise ConfigError("model", f"must be one of {', '.join(LOSS_MODELS)} (got {self.model!r})")
+            raise ConfigError("model", f"must be one of {', '.join(LOSS_MODELS)} (got {shown(self.model)})")
         for name in ("p", "p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
             _require_probability(name, getattr(self, name))
         ge = ("gilbert_elliott",)
@@ -107,12 +107,12 @@ class TdmaParams:
 def _require_range(name: str, value: float, low: float, high: float, unit: str = "") -> None:
     if not (isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
             and low <= value <= high):
-        raise ConfigError(name, f"must be a number in [{low:g}, {high:g}]{unit} (got {value!r})")
+        raise ConfigError(name, f"must be a number in [{low:g}, {high:g}]{unit} (got {shown(value)})")
 
 
 def _require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
-        raise ConfigError(name, f"must be one of {', '.join(choices)} (got {value!r})")
+        raise ConfigError(name, f"must be one of {', '.join(choices)} (got {shown(value)})")
 
 
 @dataclass(frozen=True)
@@ -178,7 +178,7 @@ class ModemPhyParams:
         _require_positive("bandwidth_hz", self.bandwidth_hz)
         if self.bandwidth_hz > self.carrier_hz:
             raise ConfigError("bandwidth_hz", f"must not exceed the carrier frequency {self.carrier_hz:g} Hz "
-                              f"(got {self.bandwidth_hz!r})")
+                              f"(got {shown(self.bandwidth_hz)})")
         _require_range("source_level_db", self.source_level_db, 0.0, 250.0, " dB re 1 uPa at 1 m")
         _require_choice("modulation", self.modulation, MODULATIONS)
         _require_choice("ebn0", self.ebn0, EBN0_MODELS)
@@ -381,5 +381,5 @@ def preset(name: str) -> ChannelParams:
     try:
         return _PRESETS[name]
     except KeyError:
-        raise ConfigError("preset", f"unknown channel preset {name!r} (known: {', '.join(PRESET_NAMES)})") \
-            from None
+        raise ConfigError("preset", f"unknown channel preset {shown(name)} "
+                          f"(known: {', '.join(PRESET_NAMES)})") from None

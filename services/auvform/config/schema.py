@@ -20,7 +20,7 @@ from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
-from auvform.validation import default_of, finite, non_negative, only_with, positive, require
+from auvform.validation import default_of, finite, non_negative, only_with, positive, require, shown
 from auvform.vehicle.model_spec import ModelMapping, VehicleModel
 
 Role = Literal["leader", "follower"]
@@ -132,7 +132,7 @@ class VehicleSpec:
 
     def __post_init__(self) -> None:
         require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
-                f"must be a non-empty name of letters, digits, '-' or '_' (got {self.id!r})")
+                f"must be a non-empty name of letters, digits, '-' or '_' (got {shown(self.id)})")
         for name, value in self.parameters.items():
             finite(f"parameters.{name}", value)
         positive("los_lookahead_m", self.los_lookahead_m)
@@ -338,7 +338,7 @@ class Mission:
         for v in self.vehicles:
             if v.id == vehicle_id:
                 return v
-        raise ConfigError("vehicles", f"no vehicle with id {vehicle_id!r} (have {', '.join(self.ids)})")
+        raise ConfigError("vehicles", f"no vehicle with id {shown(vehicle_id)} (have {', '.join(self.ids)})")
 
     @property
     def ids(self) -> tuple[str, ...]:

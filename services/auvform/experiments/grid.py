@@ -26,7 +26,7 @@ import yaml
 
 from auvform.config.loader import path_text, split_override
 from auvform.errors import ConfigError
-from auvform.validation import safe_yaml
+from auvform.validation import safe_yaml, shown
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9._+=,-]+")
 MAX_RUN_ID = 150
@@ -84,7 +84,7 @@ def path_axis(path: str, values: Sequence[Any], label: str = "") -> Axis:
     """An axis that sets one mission field (`path`) to each of `values`."""
     path = path.strip()
     if not path or any(not part for part in path.split(".")):
-        raise ConfigError("--grid", f"not a field path: {path!r}")
+        raise ConfigError("--grid", f"not a field path: {shown(path)}")
     levels = tuple(Level(format_value(v), (f"{path}={format_value(v)}",), ((path, v),)) for v in values)
     return Axis(path, levels, label)
 
@@ -92,18 +92,18 @@ def path_axis(path: str, values: Sequence[Any], label: str = "") -> Axis:
 def parse_grid_option(text: str) -> Axis:
     """An axis from `--grid PATH=V1,V2,...` (values as YAML scalars; no commas inside a value)."""
     if "=" not in text:
-        raise ConfigError("--grid", f"expected PATH=V1,V2,..., got {text!r}")
+        raise ConfigError("--grid", f"expected PATH=V1,V2,..., got {shown(text)}")
     parts, values = split_override(text, "--grid")
     path = path_text(parts)
     items = [v.strip() for v in values.split(",")]
     if not values.strip() or any(not v for v in items):
-        raise ConfigError("--grid", f"empty value in {text!r}")
+        raise ConfigError("--grid", f"empty value in {shown(text)}")
     return path_axis(path, [parse_value(v) for v in items])
 
 
 def _overrides_of(mapping: Any, where: str) -> tuple[str, ...]:
     if not isinstance(mapping, Mapping):
-        raise ConfigError(where, f"expected a mapping of field paths to values, got {mapping!r}")
+        raise ConfigError(where, f"expected a mapping of field paths to values, got {shown(mapping)}")
     return tuple(f"{path}={format_value(value)}" for path, value in mapping.items())
 
 
@@ -117,7 +117,7 @@ def axis_from_data(name: str, raw: Any, where: str) -> Axis:
     if isinstance(raw, list):
         return path_axis(name, raw)
     if not isinstance(raw, Mapping):
-        raise ConfigError(where, f"expected a list of values or a mapping, got {raw!r}")
+        raise ConfigError(where, f"expected a list of values or a mapping, got {shown(raw)}")
     unknown = sorted(set(raw) - {"values", "levels", "label"})
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}", "unknown key (valid: values, levels, label)")
@@ -126,7 +126,7 @@ def axis_from_data(name: str, raw: Any, where: str) -> Axis:
         raise ConfigError(where, "give either values (a field path axis) or levels (a labelled axis)")
     if "values" in raw:
         if not isinstance(raw["values"], list):
-            raise ConfigError(f"{where}.values", f"expected a list, got {raw['values']!r}")
+            raise ConfigError(f"{where}.values", f"expected a list, got {shown(raw['values'])}")
         return path_axis(name, raw["values"], label)
     levels_raw = raw["levels"]
     levels: list[Level] = []
@@ -137,18 +137,18 @@ def axis_from_data(name: str, raw: Any, where: str) -> Axis:
         for i, item in enumerate(levels_raw):
             w = f"{where}.levels[{i}]"
             if not isinstance(item, Mapping) or "label" not in item:
-                raise ConfigError(w, f"expected a mapping with label, set and coords, got {item!r}")
+                raise ConfigError(w, f"expected a mapping with label, set and coords, got {shown(item)}")
             bad = sorted(set(item) - {"label", "set", "coords"})
             if bad:
                 raise ConfigError(f"{w}.{bad[0]}", "unknown key (valid: label, set, coords)")
             coords = item.get("coords", {})
             if not isinstance(coords, Mapping):
-                raise ConfigError(f"{w}.coords", f"expected a mapping, got {coords!r}")
+                raise ConfigError(f"{w}.coords", f"expected a mapping, got {shown(coords)}")
             lab = str(item["label"])
             levels.append(Level(lab, _overrides_of(item.get("set", {}), f"{w}.set"),
                                 ((name, lab), *((str(k), v) for k, v in coords.items()))))
     else:
-        raise ConfigError(f"{where}.levels", f"expected a mapping or a list, got {levels_raw!r}")
+        raise ConfigError(f"{where}.levels", f"expected a mapping or a list, got {shown(levels_raw)}")
     return Axis(name, tuple(levels), label)
 
 
@@ -181,7 +181,7 @@ def check_columns(axes: Sequence[Axis]) -> None:
     for a in axes:
         for col in a.columns:
             if col in seen:
-                raise ConfigError(a.name, f"column {col!r} is also given by axis {seen[col]!r}")
+                raise ConfigError(a.name, f"column {shown(col)} is also given by axis {shown(seen[col])}")
             seen[col] = a.name
 
 

@@ -55,7 +55,7 @@ from auvform.experiments.sweep import (
     raise_for,
     validate,
 )
-from auvform.validation import safe_yaml
+from auvform.validation import safe_yaml, shown
 
 _TOP_KEYS = {"name", "description", "mission", "seeds", "metric", "labels", "definitions", "sweeps"}
 _SWEEP_KEYS = {"name", "title", "mission", "set", "grid", "figures", "table"}
@@ -113,7 +113,7 @@ class Study:
 
 def _mapping(raw: Any, where: str, allowed: set[str]) -> Mapping[str, Any]:
     if not isinstance(raw, Mapping):
-        raise ConfigError(where, f"expected a mapping, got {raw!r}")
+        raise ConfigError(where, f"expected a mapping, got {shown(raw)}")
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}" if where else unknown[0],
@@ -124,7 +124,7 @@ def _mapping(raw: Any, where: str, allowed: set[str]) -> Mapping[str, Any]:
 def _str_or_none(raw: Any, where: str) -> str | None:
     if raw is None or isinstance(raw, str):
         return raw
-    raise ConfigError(where, f"expected a column name, got {raw!r}")
+    raise ConfigError(where, f"expected a column name, got {shown(raw)}")
 
 
 def _figure(raw: Any, where: str, index: int, sweep_name: str) -> FigureSpec:
@@ -143,10 +143,10 @@ def _table(raw: Any, where: str) -> TableSpec:
     rows = raw.get("rows")
     rows = [rows] if isinstance(rows, str) else rows
     if not isinstance(rows, list) or not rows:
-        raise ConfigError(f"{where}.rows", f"expected a list of column names, got {raw.get('rows')!r}")
+        raise ConfigError(f"{where}.rows", f"expected a list of column names, got {shown(raw.get('rows'))}")
     also = raw.get("also", [])
     if not isinstance(also, list):
-        raise ConfigError(f"{where}.also", f"expected a list of metrics, got {also!r}")
+        raise ConfigError(f"{where}.also", f"expected a list of metrics, got {shown(also)}")
     return TableSpec(tuple(str(r) for r in rows), _str_or_none(raw.get("columns"), f"{where}.columns"),
                      tuple(str(a) for a in also), _str_or_none(raw.get("metric"), f"{where}.metric"))
 
@@ -172,7 +172,7 @@ def _load_study(path: Path, seeds: int | None) -> Study:
     raw = _mapping(raw, "", _TOP_KEYS)
     n_seeds = seeds if seeds is not None else raw.get("seeds", 1)
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
-        raise ConfigError("seeds", f"must be an integer >= 1 (got {n_seeds!r})")
+        raise ConfigError("seeds", f"must be an integer >= 1 (got {shown(n_seeds)})")
     labels_raw = raw.get("labels") or {}
     labels = {str(k): str(v) for k, v in _mapping(labels_raw, "labels", set(labels_raw)).items()}
     metric = str(raw.get("metric", "mean.rms_position_error_m"))
@@ -194,7 +194,7 @@ def _sweep_from_data(raw: Any, where: str, index: int, default_mission: Any, pat
     raw = _mapping(raw, where, _SWEEP_KEYS)
     name = str(raw.get("name", f"sweep{index + 1}"))
     if not name.replace("-", "").replace("_", "").isalnum():
-        raise ConfigError(f"{where}.name", f"must be letters, digits, '-' or '_' (got {name!r})")
+        raise ConfigError(f"{where}.name", f"must be letters, digits, '-' or '_' (got {shown(name)})")
     mission = raw.get("mission", default_mission)
     if not isinstance(mission, str):
         raise ConfigError(f"{where}.mission", "give the sweep's mission file (or a study-level mission)")
@@ -214,7 +214,7 @@ def _sweep_from_data(raw: Any, where: str, index: int, default_mission: Any, pat
     used += [(f"{where}.table", c) for c in ((*table.rows, table.columns) if table else ())]
     for spec_where, col in used:
         if col is not None and col not in columns:
-            raise ConfigError(spec_where, f"{col!r} is not a parameter column of the sweep "
+            raise ConfigError(spec_where, f"{shown(col)} is not a parameter column of the sweep "
                               f"(have {', '.join(sorted(columns))})")
     return StudySweep(name, str(raw.get("title", name)), sweep, figures, table)
 
@@ -277,7 +277,7 @@ def run_study(study: Study, out: Path, *, jobs: int | None, transport: str = "in
 
     unknown = sorted(set(only) - {s.name for s in study.sweeps})
     if unknown:
-        raise ConfigError("--only", f"no sweep {unknown[0]!r} in the study (have "
+        raise ConfigError("--only", f"no sweep {shown(unknown[0])} in the study (have "
                           f"{', '.join(s.name for s in study.sweeps)})")
     chosen = [s for s in study.sweeps if not only or s.name in only]
     plans: dict[str, list[PlannedRun]] = {}
