@@ -4,7 +4,8 @@ This module is the one place where mission fields, their types and their default
 README's "Mission files" section describes them for users. `auvform.config.loader` turns YAML into
 these objects (and applies `--set path=value` overrides first); nothing else reads raw mission dicts.
 
-Angles: fields documented as angles accept radians as a number, or strings such as "pi/2",
+Angles: fields documented as angles accept radians as a number (at most a full turn, 2 pi: a larger
+bare number is taken for degrees without their unit and refused), or strings such as "pi/2",
 "-3*pi/4" or "90deg".
 """
 
