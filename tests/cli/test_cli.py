@@ -158,3 +158,15 @@ def test_a_bad_override_of_a_rerun_names_the_log_and_leaves_nothing_behind(tmp_p
             f"auvsim run: error: {log} (the mission recorded in the log): vehicles[f1].formation.l_d: "
             "must be > 0 (got -1.0)"]
         assert sorted(p.name for p in tmp_path.iterdir()) == ["first"]
+
+
+def test_star_on_a_follower_field_names_the_leader_and_the_role_selector() -> None:
+    res = _auvsim("validate", "mission/paper/straight_1m.yaml", "--set", "vehicles.*.estimator.kind=hold")
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == [
+        "auvsim validate: error: mission/paper/straight_1m.yaml: --set vehicles.*.estimator.kind: "
+        "vehicles[leader] is the leader, which has no estimator: select the followers with "
+        "vehicles.role=follower.estimator.kind"]
+    ok = _auvsim("validate", "mission/paper/straight_1m.yaml",
+                 "--set", "vehicles.role=follower.estimator.kind=hold")
+    assert ok.returncode == 0, ok.stderr
