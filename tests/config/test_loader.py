@@ -12,6 +12,7 @@ from auvform.config.loader import (
     Problem,
     apply_overrides,
     load_mission,
+    load_mission_data,
     mission_from_data,
     mission_problems,
     parse_angle,
@@ -114,14 +115,55 @@ def test_missing_file_is_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_exactly_one_leader() -> None:
-    with pytest.raises(ConfigError, match="exactly one vehicle must have role leader"):
+    with pytest.raises(ConfigError, match="vehicles: exactly one vehicle must have role leader"):
         mission_from_data(_raw(), ["vehicles.leader.role=follower", "vehicles.leader.leader=f1",
                                    "vehicles.leader.formation.l_d=2", "vehicles.leader.formation.alpha_d=0"])
 
 
-def test_star_override_reaches_every_follower() -> None:
-    m = mission_from_data(_raw(), ["vehicles.*.estimator.kind=hold"])
-    assert {f.estimator.kind for f in m.followers} == {"hold"}
+def test_star_override_reaches_every_vehicle_the_leader_too() -> None:
+    m = mission_from_data(_raw(), ["vehicles.*.navigation.kind=dead_reckoning",
+                                   "vehicles.*.navigation.heading_bias_sigma=2deg"])
+    assert len(m.vehicles) == 4
+    assert [v.navigation.heading_bias_sigma for v in m.vehicles] == [pytest.approx(math.radians(2))] * 4
+
+
+def test_role_selector_reaches_the_vehicles_of_one_role() -> None:
+    m = mission_from_data(_raw(), ["vehicles.role=follower.estimator.kind=hold",
+                                   "vehicles.role=follower.navigation.kind=dead_reckoning",
+                                   "vehicles.role=leader.guidance=los"])
+    assert {f.estimator.kind for f in m.followers} == {"hold"} and len(m.followers) == 3
+    assert {f.navigation.kind for f in m.followers} == {"dead_reckoning"}
+    assert m.leader.navigation.kind == "perfect" and m.leader.estimator.kind == "paper"
+    assert m.leader.guidance == "los" and {f.guidance for f in m.followers} == {"ideal"}
+    with pytest.raises(ConfigError, match=r"--set vehicles.role=boss: no list item with role boss"):
+        mission_from_data(_raw(), ["vehicles.role=boss.estimator.kind=hold"])
+    with pytest.raises(ConfigError, match=r"--set timing.role=x: role=x selects items of a list"):
+        mission_from_data(_raw(), ["timing.role=x.duration_s=1"])
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("vehicles.*.estimator.kind=hold", "--set vehicles.*.estimator.kind: vehicles[leader] is the leader, "
+     "which has no estimator: select the followers with vehicles.role=follower.estimator.kind"),
+    ("vehicles.*.controller={kv: 2}", "--set vehicles.*.controller: vehicles[leader] is the leader, "
+     "which has no controller: select the followers with vehicles.role=follower.controller"),
+    ("vehicles.*.guidance=los", "--set vehicles.*.guidance: vehicles[f1] is a follower, "
+     "which has no guidance: select the leader with vehicles.role=leader.guidance"),
+])
+def test_star_setting_a_field_of_one_role_names_the_vehicle_and_the_role_selector(override: str,
+                                                                                    message: str) -> None:
+    with pytest.raises(ConfigError) as exc:
+        mission_from_data(_raw(), [override])
+    assert str(exc.value) == f"<mission>: {message}"
+
+
+def test_a_field_of_the_other_role_in_the_file_is_an_error() -> None:
+    raw = _raw()
+    raw["vehicles"][0]["estimator"] = {"kind": "hold"}
+    raw["vehicles"][1]["guidance"] = "los"
+    _, problems = mission_problems(raw)
+    assert [str(p) for p in problems] == [
+        "vehicles[leader].estimator: only a follower uses it (this vehicle is the leader)",
+        "vehicles[f1].guidance: only the leader uses it (this vehicle is a follower)"]
 
 
 def test_tdma_cycle_sets_the_slot_length() -> None:
@@ -181,3 +223,131 @@ def test_a_file_that_is_not_utf8_or_not_yaml_is_one_config_error_naming_it(
     assert str(info.value).startswith(f"{path}: ") and "\n" not in str(info.value)
     problems = validate(path)
     assert len(problems) == 1 and message in problems[0].message
+
+
+def test_yaml_aliases_are_bounded_and_named_by_line() -> None:
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{n}: &{n} [{', '.join([f'*{p}'] * 10)}]\n" for p, n in zip("abcd", "bcde", strict=True))
+    with pytest.raises(ConfigError, match=r"^m.yaml: line 5: refused: its aliases expand to more than"):
+        load_mission_data(bomb + "name: *e\n", "m.yaml")
+    with pytest.raises(ConfigError, match=r"^m.yaml: line 1: an alias refers to the collection it is in"):
+        load_mission_data("a: &a [1, *a]\n", "m.yaml")
+    # Below the bound, a shared anchor is ordinary YAML.
+    assert load_mission_data("a: &a [1, 2]\nb: [*a, *a]\n")["b"] == [[1, 2], [1, 2]]
+
+
+def test_a_message_shows_a_bounded_form_of_a_large_value() -> None:
+    big = "a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\nb: &b [" + ", ".join(["*a"] * 10) + "]\n"
+    bad = {**_raw(), "name": load_mission_data(big + "c: [" + ", ".join(["*b"] * 10) + "]\n")["c"]}
+    _, problems = mission_problems(bad)
+    [problem] = problems
+    assert problem.path == "name" and problem.message.startswith("expected a string, got [[[...], [...]")
+    assert len(problem.message) < 150
+
+
+def test_an_override_value_is_bounded_too() -> None:
+    inner = "&a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1], &b [" + ", ".join(["*a"] * 10) + "], &c [" + ", ".join(
+        ["*b"] * 10) + "], &d [" + ", ".join(["*c"] * 10) + "], &e [" + ", ".join(["*d"] * 10) + "], *e"
+    with pytest.raises(ConfigError, match=r"^<mission>: --set name: refused: its aliases expand"):
+        mission_from_data(_raw(), [f"name=[{inner}]"])
+
+
+def test_an_override_the_loss_model_in_force_does_not_read_is_an_error() -> None:
+    straight = Path(__file__).parents[2] / "mission" / "paper" / "straight_1m.yaml"
+    with pytest.raises(ConfigError) as exc:
+        load_mission(straight, ["channel.loss.p=0.3"])
+    assert str(exc.value) == f"{straight}: channel.loss.p: only used with model: bernoulli (model is none)"
+    lossy = load_mission(straight, ["channel.loss.model=bernoulli", "channel.loss.p=0.3"])
+    assert lossy.channel.loss.p == 0.3
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["channel.loss.model=bernoulli", "channel.loss.loss_bad=0.5"],
+     "channel.loss.loss_bad: only used with model: gilbert_elliott (model is bernoulli)"),
+    (["channel.loss.model=gilbert_elliott", "channel.loss.p=0.1"],
+     "channel.loss.p: only used with model: bernoulli (model is gilbert_elliott)"),
+    (["channel.propagation.spreading=2"],
+     "channel.propagation.spreading: only used with model: physical (model is statistical)"),
+    (["channel.preset=desert_bpsk", "channel.propagation.noise.level_db=70"],
+     "channel.propagation.noise.level_db: only used with model: flat (model is four_component)"),
+    (["channel.preset=unetstack_basic", "channel.propagation.noise.wind_mps=10"],
+     "channel.propagation.noise.wind_mps: only used with model: four_component (model is flat)"),
+    (["channel.preset=desert_bpsk", "channel.propagation.fading.k=3"],
+     "channel.propagation.fading.k: only used with model: rician (model is none)"),
+    (["channel.preset=desert_bpsk", "channel.propagation.water.temperature_c=10"],
+     "channel.propagation.water: only used with sound_speed: mackenzie or absorption: schulkin_marsh or "
+     "francois_garrison (sound_speed is constant, absorption is thorp)"),
+    (["vehicles.f1.estimator.process_noise=0.2"],
+     "vehicles[f1].estimator.process_noise: only used with kind: kalman (kind is paper)"),
+    (["vehicles.f1.controller.kind=desai", "vehicles.f1.controller.kv=2"],
+     "vehicles[f1].controller.kv: only used with kind: lalpha (kind is desai)"),
+    (["vehicles.f1.controller.desai_k1=2"],
+     "vehicles[f1].controller.desai_k1: only used with kind: desai (kind is lalpha)"),
+    (["vehicles.f1.navigation.heading_noise=1deg"],
+     "vehicles[f1].navigation.heading_noise: only used with kind: dead_reckoning (kind is perfect)"),
+    (["vehicles.leader.guidance=ideal", "vehicles.leader.los_lookahead_m=20"],
+     "vehicles[leader].los_lookahead_m: only used with guidance: los (guidance is ideal)"),
+    (["leader_trajectory.waypoints=[[0, 0], [10, 0]]"],
+     "leader_trajectory.waypoints: only used with type: waypoints (type is line)"),
+    (["leader_trajectory.type=blended", "leader_trajectory.segments=[{type: line, length: 10, radius: 5}]"],
+     "leader_trajectory.segments[0].radius: only used with type: curve or turn (type is line)"),
+    (["inflection_points.0.at.radius=10"],
+     "inflection_points[0].at.radius: only used with a place trigger (x, y), not with t"),
+])
+def test_a_field_the_model_in_force_does_not_read_is_an_error_naming_the_model(overrides: list[str],
+                                                                                message: str) -> None:
+    mission, problems = mission_problems(_raw(), overrides)
+    assert mission is None and [str(p) for p in problems] == [message]
+
+
+def test_a_field_the_model_does_not_read_is_an_error_in_the_file_too(tmp_path: Path) -> None:
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump({**_raw(), "channel": {"loss": {"model": "none", "p": 0.3}}}))
+    assert [str(p) for p in validate(path)] == [
+        "channel.loss.p: only used with model: bernoulli (model is none)"]
+
+
+def test_an_angle_without_a_unit_beyond_a_full_turn_is_refused_suggesting_degrees() -> None:
+    _, problems = mission_problems(_raw(), ["vehicles.f1.formation.alpha_d=90"])
+    assert [str(p) for p in problems] == [
+        "vehicles[f1].formation.alpha_d: 90 without a unit is radians, more than a full turn (2 pi): "
+        "for degrees write 90deg"]
+    with pytest.raises(ConfigError, match=r"^a: -400 without a unit is radians.*write -400deg$"):
+        parse_angle("-400", "a")
+    # Within a turn a bare number is radians; larger angles say so with pi or a unit.
+    assert parse_angle(-6.0, "a") == -6.0
+    assert parse_angle("3*pi", "a") == pytest.approx(3 * math.pi)
+    assert parse_angle("540deg", "a") == pytest.approx(3 * math.pi)
+    f1 = mission_from_data(_raw(), ["vehicles.f1.formation.alpha_d=90deg"]).vehicle("f1")
+    assert f1.formation is not None and f1.formation.alpha_d == pytest.approx(math.pi / 2)
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    (["channel.preset=micromodem_psk", "channel.tdma.cycl_s=4"],
+     "channel.tdma.cycl_s: unknown field (valid: slot_s, guard_s, order, cycle_s)"),
+    (["channel.lost=1"], "channel.lost: unknown field (valid: sound_speed, bit_rate, preamble_s, jitter_s, "
+     "max_range, tdma, loss, propagation, preset)"),
+    (["channel.preset=fsk600"], "channel.preset: unknown channel preset 'fsk600' (known: perfect, "
+     "micromodem_psk, fsk_600, fsk_80, unetstack_basic, desert_bpsk, micromodem_phy)"),
+    (["channel=fsk600"], "channel: unknown channel preset 'fsk600' (known: perfect, "
+     "micromodem_psk, fsk_600, fsk_80, unetstack_basic, desert_bpsk, micromodem_phy)"),
+])
+def test_channel_messages_list_every_accepted_key_and_name_the_path(overrides: list[str],
+                                                                   message: str) -> None:
+    _, problems = mission_problems(_raw(), overrides)
+    assert [str(p) for p in problems] == [message]
+
+
+def test_a_mission_without_a_leader_says_so_first() -> None:
+    _, problems = mission_problems(_raw(), ["vehicles.leader.role=follower"])
+    assert [str(p) for p in problems] == [
+        "vehicles: exactly one vehicle must have role leader (got none)",
+        "vehicles[leader].leader: a follower must name its leader"]
+    _, problems = mission_problems(_raw(), ["vehicles.f1.role=leader"])
+    assert str(problems[0]) == "vehicles: exactly one vehicle must have role leader (got ['leader', 'f1'])"
+
+
+def test_a_study_file_is_not_read_as_a_mission() -> None:
+    study = Path(__file__).parents[2] / "mission" / "experiments" / "navigation.yaml"
+    assert [str(p) for p in validate(study)] == [
+        f"(file): this is a study file: use `auvsim study {study}`"]

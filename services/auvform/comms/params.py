@@ -11,25 +11,26 @@ from dataclasses import dataclass, field
 
 from auvform.errors import ConfigError
 from auvform.messages import FRAME_BITS
+from auvform.validation import default_of, only_with, require, shown
 
 LOSS_MODELS = ("none", "bernoulli", "gilbert_elliott")
 
 
 def _require_probability(name: str, value: float) -> None:
     if not (isinstance(value, int | float) and 0.0 <= value <= 1.0):
-        raise ConfigError(name, f"must be a probability in [0, 1] (got {value!r})")
+        raise ConfigError(name, f"must be a probability in [0, 1] (got {shown(value)})")
 
 
 def _require_positive(name: str, value: float | None, *, allow_none: bool = False) -> None:
     if value is None and allow_none:
         return
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
-        raise ConfigError(name, f"must be a finite number > 0 (got {value!r})")
+        raise ConfigError(name, f"must be a finite number > 0 (got {shown(value)})")
 
 
 def _require_non_negative(name: str, value: float) -> None:
     if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-        raise ConfigError(name, f"must be a finite number >= 0 (got {value!r})")
+        raise ConfigError(name, f"must be a finite number >= 0 (got {shown(value)})")
 
 
 @dataclass(frozen=True)
@@ -51,9 +52,12 @@ class LossParams:
 
     def __post_init__(self) -> None:
         if self.model not in LOSS_MODELS:
-            raise ConfigError("model", f"must be one of {', '.join(LOSS_MODELS)} (got {self.model!r})")
+            raise ConfigError("model", f"must be one of {', '.join(LOSS_MODELS)} (got {shown(self.model)})")
         for name in ("p", "p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
             _require_probability(name, getattr(self, name))
+        ge = ("gilbert_elliott",)
+        only_with(self, "model", {"p": ("bernoulli",), "p_good_to_bad": ge, "p_bad_to_good": ge,
+                                  "loss_good": ge, "loss_bad": ge})
         if self.model == "gilbert_elliott" and self.p_bad_to_good == 0.0 and self.p_good_to_bad > 0.0:
             raise ConfigError("p_bad_to_good", "must be > 0 for gilbert_elliott: the bad state would "
                               "never end (got 0.0)")
@@ -103,12 +107,12 @@ class TdmaParams:
 def _require_range(name: str, value: float, low: float, high: float, unit: str = "") -> None:
     if not (isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
             and low <= value <= high):
-        raise ConfigError(name, f"must be a number in [{low:g}, {high:g}]{unit} (got {value!r})")
+        raise ConfigError(name, f"must be a number in [{low:g}, {high:g}]{unit} (got {shown(value)})")
 
 
 def _require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
     if value not in choices:
-        raise ConfigError(name, f"must be one of {', '.join(choices)} (got {value!r})")
+        raise ConfigError(name, f"must be one of {', '.join(choices)} (got {shown(value)})")
 
 
 @dataclass(frozen=True)
@@ -147,6 +151,8 @@ class NoiseParams:
         _require_probability("shipping", self.shipping)
         _require_range("wind_mps", self.wind_mps, 0.0, 60.0, " m/s")
         _require_range("level_db", self.level_db, -50.0, 200.0, " dB re 1 uPa/sqrt(Hz)")
+        only_with(self, "model", {"shipping": ("four_component",), "wind_mps": ("four_component",),
+                                  "level_db": ("flat",)})
 
 
 @dataclass(frozen=True)
@@ -172,7 +178,7 @@ class ModemPhyParams:
         _require_positive("bandwidth_hz", self.bandwidth_hz)
         if self.bandwidth_hz > self.carrier_hz:
             raise ConfigError("bandwidth_hz", f"must not exceed the carrier frequency {self.carrier_hz:g} Hz "
-                              f"(got {self.bandwidth_hz!r})")
+                              f"(got {shown(self.bandwidth_hz)})")
         _require_range("source_level_db", self.source_level_db, 0.0, 250.0, " dB re 1 uPa at 1 m")
         _require_choice("modulation", self.modulation, MODULATIONS)
         _require_choice("ebn0", self.ebn0, EBN0_MODELS)
@@ -193,6 +199,7 @@ class FadingParams:
 
         _require_choice("model", self.model, FADING_MODELS)
         _require_range("k", self.k, 0.0, 1000.0)
+        only_with(self, "model", {"k": ("rician",)})
 
     @property
     def rician_k(self) -> float | None:
@@ -234,6 +241,13 @@ class PropagationParams:
         _require_choice("sound_speed", self.sound_speed, SOUND_SPEED_MODELS)
         _require_range("spreading", self.spreading, 0.5, 3.0)
         _require_choice("absorption", self.absorption, ABSORPTION_MODELS)
+        # The statistical model is the loss dial alone: none of the physical model's fields is read.
+        physical_only = ("sound_speed", "water", "spreading", "absorption", "noise", "modem", "fading")
+        only_with(self, "model", {name: ("physical",) for name in physical_only})
+        require(self.sound_speed == "mackenzie" or self.absorption in ("schulkin_marsh", "francois_garrison")
+                or self.water == default_of(self, "water"), "water",
+                "only used with sound_speed: mackenzie or absorption: schulkin_marsh or francois_garrison "
+                f"(sound_speed is {self.sound_speed}, absorption is {self.absorption})")
 
     @property
     def physical(self) -> bool:
@@ -367,5 +381,5 @@ def preset(name: str) -> ChannelParams:
     try:
         return _PRESETS[name]
     except KeyError:
-        raise ConfigError("preset", f"unknown channel preset {name!r} (known: {', '.join(PRESET_NAMES)})") \
-            from None
+        raise ConfigError("preset", f"unknown channel preset {shown(name)} "
+                          f"(known: {', '.join(PRESET_NAMES)})") from None

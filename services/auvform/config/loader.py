@@ -25,9 +25,10 @@ from typing import Any
 
 import yaml
 
-from auvform.comms.params import ChannelParams, preset
+from auvform.comms.params import ChannelParams, TdmaParams, preset
 from auvform.config import schema
 from auvform.errors import ConfigError
+from auvform.validation import YamlTooLarge, safe_yaml, shown
 from auvform.vehicle.model_spec import ModelMapping
 
 
@@ -73,11 +74,15 @@ _ANGLE_RE = re.compile(
 
 
 def parse_angle(value: Any, path: str) -> float:
-    """An angle in radians from a number, "pi/2"-style text or "90deg"."""
+    """An angle in radians from a number, "pi/2"-style text or "90deg".
+
+    A bare number beyond one turn (2 pi) is refused: it is degrees written without their unit far
+    more often than a multi-turn angle in radians (`alpha_d: 90` would fly at 5156.62 degrees);
+    "3*pi" or "540deg" say a larger angle plainly."""
     if isinstance(value, bool):
-        raise ConfigError(path, f"expected an angle, got {value!r}")
+        raise ConfigError(path, f"expected an angle, got {shown(value)}")
     if isinstance(value, int | float):
-        return float(value)
+        return _radians(float(value), value, path)
     if isinstance(value, str):
         text = value.strip()
         if text.endswith("deg"):
@@ -93,10 +98,19 @@ def parse_angle(value: Any, path: str) -> float:
             if den != 0.0:
                 return sign * num * math.pi / den
         try:
-            return float(text)
+            number = float(text)
         except ValueError:
             pass
-    raise ConfigError(path, f"expected an angle (radians, 'pi/2' or '90deg'), got {value!r}")
+        else:
+            return _radians(number, text, path)
+    raise ConfigError(path, f"expected an angle (radians, 'pi/2' or '90deg'), got {shown(value)}")
+
+
+def _radians(number: float, written: Any, path: str) -> float:
+    if math.isfinite(number) and abs(number) > 2.0 * math.pi:
+        raise ConfigError(path, f"{written} without a unit is radians, more than a full turn (2 pi): "
+                          f"for degrees write {written}deg")
+    return number
 
 
 def _type_name(tp: Any) -> str:
@@ -123,13 +137,13 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
         return _build(non_none[0], raw, path, field_name, problems)
     if origin is typing.Literal:
         if raw not in args:
-            raise ConfigError(path, f"must be one of {', '.join(map(str, args))} (got {raw!r})")
+            raise ConfigError(path, f"must be one of {', '.join(map(str, args))} (got {shown(raw)})")
         return raw
     if dataclasses.is_dataclass(tp):
         return _build_dataclass(tp, raw, path, problems)
     if origin is tuple:
         if not isinstance(raw, list | tuple):
-            raise ConfigError(path, f"expected a list, got {raw!r}")
+            raise ConfigError(path, f"expected a list, got {shown(raw)}")
         if len(args) == 2 and args[1] is Ellipsis:
             item_types = [args[0]] * len(raw)
         elif len(raw) != len(args):
@@ -141,7 +155,7 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
             for i, (a, item) in enumerate(zip(item_types, raw, strict=True))], tuple)
     if origin is dict:
         if not isinstance(raw, Mapping):
-            raise ConfigError(path, f"expected a mapping, got {raw!r}")
+            raise ConfigError(path, f"expected a mapping, got {shown(raw)}")
         keys = [str(k) for k in raw]
         values = _all_or_invalid(problems, [
             (lambda k=k, v=v: _build(args[1], v, f"{path}.{k}", field_name, problems))
@@ -151,19 +165,19 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
         if field_name in _ANGLE_FIELDS:
             return parse_angle(raw, path)
         if isinstance(raw, bool) or not isinstance(raw, int | float):
-            raise ConfigError(path, f"expected a number, got {raw!r}")
+            raise ConfigError(path, f"expected a number, got {shown(raw)}")
         return float(raw)
     if tp is int:
         if isinstance(raw, bool) or not isinstance(raw, int):
-            raise ConfigError(path, f"expected an integer, got {raw!r}")
+            raise ConfigError(path, f"expected an integer, got {shown(raw)}")
         return raw
     if tp is str:
         if not isinstance(raw, str):
-            raise ConfigError(path, f"expected a string, got {raw!r}")
+            raise ConfigError(path, f"expected a string, got {shown(raw)}")
         return raw
     if tp is bool:
         if not isinstance(raw, bool):
-            raise ConfigError(path, f"expected true or false, got {raw!r}")
+            raise ConfigError(path, f"expected true or false, got {shown(raw)}")
         return raw
     raise TypeError(f"unsupported schema type {_type_name(tp)} at {path}")
 
@@ -176,14 +190,20 @@ def _all_or_invalid(problems: _Problems, builds: list[typing.Callable[[], Any]],
     return container(value for _, value in results)
 
 
+# Keys that the loader turns into fields before building (see `_channel`): valid where they are
+# accepted, so an unknown key's message lists them with the fields.
+_DERIVED_KEYS: dict[type, tuple[str, ...]] = {ChannelParams: ("preset",), TdmaParams: ("cycle_s",)}
+
+
 def _build_dataclass(cls: Any, raw: Any, path: str, problems: _Problems) -> Any:
     if not isinstance(raw, Mapping):
-        raise ConfigError(path or cls.__name__, f"expected a mapping, got {raw!r}")
+        raise ConfigError(path or cls.__name__, f"expected a mapping, got {shown(raw)}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
+    valid = ", ".join([*fields, *_DERIVED_KEYS.get(cls, ())])
     ok = True
     for name in sorted(set(raw) - set(fields), key=str):
-        problems.add(f"{path}.{name}" if path else str(name), f"unknown field (valid: {', '.join(fields)})")
+        problems.add(f"{path}.{name}" if path else str(name), f"unknown field (valid: {valid})")
         ok = False
     kwargs: dict[str, Any] = {}
     for name, f in fields.items():
@@ -222,14 +242,20 @@ def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]
 def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
     if raw is None:
         return ChannelParams.perfect()
+    where = "channel.preset"
     if isinstance(raw, str):
-        raw = {"preset": raw}
+        raw, where = {"preset": raw}, "channel"
     if not isinstance(raw, Mapping):
-        raise ConfigError("channel", f"expected a mapping or a preset name, got {raw!r}")
+        raise ConfigError("channel", f"expected a mapping or a preset name, got {shown(raw)}")
     raw = dict(raw)
     name = raw.pop("preset", None)
     if name is not None:
-        base = preset(name)
+        if not isinstance(name, str):
+            raise ConfigError(where, f"expected a preset name, got {shown(name)}")
+        try:
+            base = preset(name)
+        except ConfigError as exc:
+            raise ConfigError(where, exc.detail) from None
         as_dict = dataclasses.asdict(base)
         if as_dict.get("tdma") is not None and isinstance(raw.get("tdma"), Mapping):
             raw["tdma"] = _deep_merge(as_dict["tdma"], raw["tdma"])
@@ -240,7 +266,7 @@ def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
         tdma = dict(tdma)
         cycle = tdma.pop("cycle_s")
         if isinstance(cycle, bool) or not isinstance(cycle, int | float) or not cycle > 0:
-            raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {cycle!r})")
+            raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {shown(cycle)})")
         senders = len(tdma["order"]) if isinstance(tdma.get("order"), list) else n_vehicles
         tdma["slot_s"] = float(cycle) / max(senders, 1)
         raw["tdma"] = tdma
@@ -253,7 +279,8 @@ def channel_from_data(raw: Any, overrides: Iterable[str] = (), n_vehicles: int =
     Raises ConfigError with the first problem found."""
     unknown = [o for o in overrides if not o.strip().startswith("channel.")]
     if unknown:
-        raise ConfigError("--set", f"only channel.* fields apply to a channel alone (got {unknown[0]!r})")
+        raise ConfigError("--set", "only channel.* fields apply to a channel alone "
+                          f"(got {shown(unknown[0])})")
     data = apply_overrides({"channel": raw}, overrides)
     problems = _Problems()
     ok, channel = problems.collect(lambda: _channel(data["channel"], n_vehicles, problems))
@@ -268,6 +295,13 @@ def _build_mission(raw: Mapping[str, Any], problems: _Problems) -> schema.Missio
     raw = dict(raw)
     vehicles_raw = raw.get("vehicles")
     n_vehicles = len(vehicles_raw) if isinstance(vehicles_raw, list) else 0
+    if n_vehicles:
+        # A mission-level fact, checked first: a vehicle turned follower by mistake also lacks a
+        # leader and a formation, and those problems would hide why.
+        leaders = [str(v.get("id")) for v in vehicles_raw
+                   if isinstance(v, Mapping) and v.get("role") == "leader"]
+        if len(leaders) != 1:
+            problems.add("vehicles", f"exactly one vehicle must have role leader (got {leaders or 'none'})")
     ok_channel, channel = problems.collect(lambda: _channel(raw.pop("channel", None), n_vehicles, problems))
     vehicles = []
     if not isinstance(vehicles_raw, list) or not vehicles_raw:
@@ -305,9 +339,6 @@ def _check_vehicles(m: schema.Mission, problems: _Problems) -> None:
         seen.add(v.id)
     if len(ids) > 255:
         problems.add("vehicles", f"at most 255 vehicles fit the modem address space (got {len(ids)})")
-    leaders = [v.id for v in m.vehicles if v.role == "leader"]
-    if len(leaders) != 1:
-        problems.add("vehicles", f"exactly one vehicle must have role leader (got {leaders or 'none'})")
     for v in m.vehicles:
         for name in ("leader", "fallback_leader"):
             target = getattr(v, name)
@@ -373,15 +404,49 @@ def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: 
             cur = leader_of.get(cur)
 
 
-def _parse_override(text: str) -> tuple[list[str], Any]:
-    if "=" not in text:
-        raise ConfigError("--set", f"expected PATH=VALUE, got {text!r}")
-    path, value = text.split("=", 1)
-    parts = [p for p in re.split(r"\.", path.strip()) if p]
-    if not parts:
-        raise ConfigError("--set", f"empty path in {text!r}")
+# A path part that selects list items by a field's value (`role=follower`); never the first part,
+# so that `name=a.b=c` sets `name`.
+_SELECTOR = re.compile(r"(?P<field>[A-Za-z_]\w*)=(?P<value>[\w-]+)\.(?=.*=)")
+Part = str | tuple[str, str]
+
+
+def path_text(parts: list[Part]) -> str:
+    """Override path parts as the user writes them (`vehicles.role=follower.estimator`)."""
+    return ".".join(p if isinstance(p, str) else f"{p[0]}={p[1]}" for p in parts)
+
+
+def split_override(text: str, flag: str = "--set") -> tuple[list[Part], str]:
+    """`PATH=VALUE` as path parts (keys, and (field, value) selectors such as `role=follower`) and
+    the value's text: the `=` that ends the path is the first one not inside a selector."""
+    parts: list[Part] = []
+    pos = 0
+    while True:
+        dot, eq = text.find(".", pos), text.find("=", pos)
+        if eq < 0:
+            raise ConfigError(flag, f"expected PATH=VALUE, got {shown(text)}")
+        if 0 <= dot < eq:
+            parts.append(text[pos:dot].strip())
+            pos = dot + 1
+            continue
+        selector = _SELECTOR.match(text, pos) if parts else None
+        if selector:
+            parts.append((selector["field"], selector["value"]))
+            pos = selector.end()
+            continue
+        parts.append(text[pos:eq].strip())
+        parts = [p for p in parts if p]
+        if not parts:
+            raise ConfigError(flag, f"empty path in {shown(text)}")
+        return parts, text[eq + 1:]
+
+
+def _parse_override(text: str) -> tuple[list[Part], Any]:
+    """`PATH=VALUE` as path parts and the value as YAML reads it."""
+    parts, value = split_override(text)
     try:
-        parsed = yaml.safe_load(value) if value.strip() else ""
+        parsed = safe_yaml(value) if value.strip() else ""
+    except YamlTooLarge as exc:
+        raise ConfigError(f"--set {path_text(parts)}", str(exc.problem)) from None
     except yaml.YAMLError:
         parsed = value
     return parts, parsed
@@ -391,9 +456,11 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
     """Apply `path=value` overrides to raw mission data (a copy is returned).
 
     Path parts are mapping keys; list items are selected by index, by id (for lists of mappings
-    with an `id`: `vehicles.f1.formation.l_d=3`) or all at once with `*`
-    (`vehicles.*.estimator.kind=hold`, which reaches every follower). Intermediate mappings are
-    created as needed.
+    with an `id`: `vehicles.f1.formation.l_d=3`), by a field's value (`vehicles.role=follower.
+    estimator.kind=hold`: every follower) or all at once with `*` (`vehicles.*.navigation.kind=
+    dead_reckoning`: every vehicle, the leader too). `*` over the vehicles may not set a field that
+    only one role uses (schema.ROLE_FIELDS): that is an error that names the vehicle and the role
+    selector. Intermediate mappings are created as needed.
     """
     out = copy.deepcopy(raw)
     for text in overrides:
@@ -402,14 +469,19 @@ def apply_overrides(raw: dict[str, Any], overrides: Iterable[str]) -> dict[str, 
     return out
 
 
-def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
+def _set_path(node: Any, parts: list[Part], value: Any, full: list[Part]) -> None:
     key, rest = parts[0], parts[1:]
-    where = ".".join(full[: len(full) - len(rest)])
+    where = path_text(full[: len(full) - len(rest)])
     if isinstance(node, list):
         if key == "*":
-            followers = [i for i, item in enumerate(node)
-                         if not (isinstance(item, Mapping) and item.get("role") == "leader")]
-            targets = followers or list(range(len(node)))
+            targets = list(range(len(node)))
+            if full[0] == "vehicles" and len(full) - len(rest) == 2 and rest:
+                _check_roles(node, rest, full)
+        elif isinstance(key, tuple):
+            targets = [i for i, item in enumerate(node) if isinstance(item, Mapping)
+                       and str(item.get(key[0])) == key[1]]
+            if not targets:
+                raise ConfigError(f"--set {where}", f"no list item with {key[0]} {key[1]}")
         else:
             targets = [_list_index(node, key, where)]
         for idx in targets:
@@ -418,8 +490,10 @@ def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
             else:
                 node[idx] = copy.deepcopy(value)
         return
+    if isinstance(key, tuple):
+        raise ConfigError(f"--set {where}", f"{key[0]}={key[1]} selects items of a list, and this is not one")
     if not isinstance(node, dict):
-        raise ConfigError(f"--set {where}", f"cannot descend into {node!r}")
+        raise ConfigError(f"--set {where}", f"cannot descend into {shown(node)}")
     if not rest:
         node[key] = copy.deepcopy(value)  # `*` sets it in several places: each gets its own copy
         return
@@ -430,13 +504,29 @@ def _set_path(node: Any, parts: list[str], value: Any, full: list[str]) -> None:
     _set_path(node[key], rest, value, full)
 
 
+def _check_roles(vehicles: list[Any], rest: list[Part], full: list[Part]) -> None:
+    """`vehicles.*.FIELD` with a field that only one role uses: an error naming a vehicle of the
+    other role and the selector that reaches the right ones."""
+    role = schema.ROLE_FIELDS.get(rest[0]) if isinstance(rest[0], str) else None
+    if role is None:
+        return
+    for i, item in enumerate(vehicles):
+        other = item.get("role") if isinstance(item, Mapping) else None
+        if other is not None and other != role:
+            article = "the" if other == "leader" else "a"
+            raise ConfigError(f"--set {path_text(full)}",
+                              f"{_vehicle_path(vehicles, i)} is {article} {other}, which has no {rest[0]}: "
+                              f"select the {role}{'s' if role == 'follower' else ''} with "
+                              f"vehicles.role={role}.{path_text(rest)}")
+
+
 def _list_index(items: list[Any], key: str, where: str) -> int:
     if key.isdigit() and int(key) < len(items):
         return int(key)
     for i, item in enumerate(items):
         if isinstance(item, Mapping) and item.get("id") == key:
             return i
-    raise ConfigError(f"--set {where}", f"no list item with index or id {key!r}")
+    raise ConfigError(f"--set {where}", f"no list item with index or id {shown(key)}")
 
 
 def read_mission_text(path: Path | str) -> str:
@@ -456,7 +546,9 @@ def read_mission_text(path: Path | str) -> str:
 def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
     """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
     try:
-        raw = yaml.safe_load(text)
+        raw = safe_yaml(text)
+    except YamlTooLarge as exc:
+        raise ConfigError(f"line {exc.problem_mark.line + 1}", str(exc.problem), source=source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else "YAML"
@@ -466,6 +558,8 @@ def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
         raise ConfigError("YAML", "not valid YAML: nested too deeply", source=source) from None
     if not isinstance(raw, dict):
         raise ConfigError("(top level)", "a mission file must be a mapping", source=source)
+    if "sweeps" in raw and "vehicles" not in raw:
+        raise ConfigError("(file)", f"this is a study file: use `auvsim study {source}`", source=source)
     return raw
 
 
@@ -497,6 +591,17 @@ def mission_from_data(raw: Mapping[str, Any], overrides: Iterable[str] = (), see
     if mission is None:
         raise _first(problems, source)
     return mission
+
+
+def load_mission_text(text: str, base_dir: Path, overrides: Iterable[str] = (), seed: int | None = None, *,
+                      source: str) -> schema.Mission:
+    """Parse, override and validate mission text that is not a file of its own (the mission recorded
+    in a run's log); FMU paths are relative to `base_dir`, and a ConfigError names `source`."""
+    mission = mission_from_data(load_mission_data(text, source), overrides, seed, source=source)
+    try:
+        return _check_vehicle_models(mission, base_dir / "mission.yaml")
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.detail, source=source) from None
 
 
 def load_mission(path: Path | str, overrides: Iterable[str] = (), seed: int | None = None) -> schema.Mission:

@@ -4,12 +4,14 @@ This module is the one place where mission fields, their types and their default
 README's "Mission files" section describes them for users. `auvform.config.loader` turns YAML into
 these objects (and applies `--set path=value` overrides first); nothing else reads raw mission dicts.
 
-Angles: fields documented as angles accept radians as a number, or strings such as "pi/2",
+Angles: fields documented as angles accept radians as a number (at most a full turn, 2 pi: a larger
+bare number is taken for degrees without their unit and refused), or strings such as "pi/2",
 "-3*pi/4" or "90deg".
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,10 +21,18 @@ from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
-from auvform.validation import finite, non_negative, positive, require
+from auvform.validation import default_of, finite, non_negative, only_with, positive, require, shown
 from auvform.vehicle.model_spec import ModelMapping, VehicleModel
 
 Role = Literal["leader", "follower"]
+
+ROLE_FIELDS: dict[str, Role] = {
+    "leader": "follower", "fallback_leader": "follower", "formation": "follower", "controller": "follower",
+    "estimator": "follower", "guidance": "leader", "los_lookahead_m": "leader",
+}
+"""The vehicle fields that only one role uses: a follower plans from its leader's pose (formation,
+controller, estimator), the leader follows the trajectory (guidance). Given to the other role, they
+would have no effect: an error."""
 
 
 @dataclass(frozen=True)
@@ -78,6 +88,8 @@ class ControllerSpec:
         for name in ("kv", "kw", "horizon_s", "desai_d", "desai_k1", "desai_k2"):
             non_negative(name, getattr(self, name))
         require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
+        only_with(self, "kind", {"kv": ("lalpha",), "kw": ("lalpha",), "horizon_s": ("lalpha",),
+                                 "desai_d": ("desai",), "desai_k1": ("desai",), "desai_k2": ("desai",)})
 
 
 @dataclass(frozen=True)
@@ -98,6 +110,7 @@ class EstimatorSpec:
             positive(name, getattr(self, name))
         require(not self.fuse_range or self.kind == "kalman", "fuse_range",
                 f"needs kind: kalman (got {self.kind})")
+        only_with(self, "kind", {"process_noise": ("kalman",), "measurement_noise": ("kalman",)})
 
 
 @dataclass(frozen=True)
@@ -120,10 +133,18 @@ class VehicleSpec:
 
     def __post_init__(self) -> None:
         require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
-                f"must be a non-empty name of letters, digits, '-' or '_' (got {self.id!r})")
+                f"must be a non-empty name of letters, digits, '-' or '_' (got {shown(self.id)})")
         for name, value in self.parameters.items():
             finite(f"parameters.{name}", value)
         positive("los_lookahead_m", self.los_lookahead_m)
+        defaults = {f.name: f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+                    for f in dataclasses.fields(self) if f.name in ROLE_FIELDS}
+        for name, role in ROLE_FIELDS.items():
+            require(self.role == role or getattr(self, name) == defaults[name], name,
+                    f"only a {role} uses it (this vehicle is the {self.role})"
+                    if self.role == "leader" else f"only the {role} uses it (this vehicle is a {self.role})")
+        require(self.guidance == "los" or self.los_lookahead_m == defaults["los_lookahead_m"],
+                "los_lookahead_m", f"only used with guidance: los (guidance is {self.guidance})")
         if self.role == "follower":
             require(self.leader is not None, "leader", "a follower must name its leader")
             require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")
@@ -160,6 +181,10 @@ class SegmentSpec:
     angle: float = 0.0
     direction: Literal["starboard", "port"] = "starboard"
 
+    def __post_init__(self) -> None:
+        only_with(self, "type", {"length": ("line",), "radius": ("curve", "turn"), "angle": ("curve",),
+                                 "direction": ("turn",)})
+
 
 @dataclass(frozen=True)
 class TrajectorySpec:
@@ -190,6 +215,9 @@ class TrajectorySpec:
             require(len(self.segments) > 0, "segments", "a blended path needs at least one segment")
         if self.type == "waypoints":
             require(len(self.waypoints) >= 2, "waypoints", "needs at least two waypoints")
+        only_with(self, "type", {"start": ("line", "blended"), "heading": ("line", "blended"),
+                                 "speed": ("line", "blended", "waypoints"), "points": ("quintic",),
+                                 "segments": ("blended",), "waypoints": ("waypoints",)})
 
 
 @dataclass(frozen=True)
@@ -211,6 +239,8 @@ class Trigger:
         else:
             require(self.x is not None and self.y is not None, "at", "a place trigger needs both x and y")
             require(self.radius > 0.0, "radius", f"must be > 0 (got {self.radius})")
+        require(by_place or self.radius == default_of(self, "radius"), "radius",
+                "only used with a place trigger (x, y), not with t")
 
 
 @dataclass(frozen=True)
@@ -227,6 +257,8 @@ class InflectionPoint:
 
     def __post_init__(self) -> None:
         require(self.spacing > 0.0, "spacing", f"must be > 0 (got {self.spacing})")
+        require(self.shape is not None or self.spacing == default_of(self, "spacing"), "spacing",
+                "only used with shape (no shape is given)")
         require(self.shape is not None or bool(self.formations) or bool(self.leaders), "shape",
                 "an inflection point must change something: give shape, formations or leaders")
 
@@ -307,7 +339,7 @@ class Mission:
         for v in self.vehicles:
             if v.id == vehicle_id:
                 return v
-        raise ConfigError("vehicles", f"no vehicle with id {vehicle_id!r} (have {', '.join(self.ids)})")
+        raise ConfigError("vehicles", f"no vehicle with id {shown(vehicle_id)} (have {', '.join(self.ids)})")
 
     @property
     def ids(self) -> tuple[str, ...]:
