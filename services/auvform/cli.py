@@ -144,6 +144,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from auvform.config.loader import load_mission, validate
     from auvform.errors import ConfigError
+    from auvform.onboard.factory import check_vehicles
 
     failed = 0
     for path in args.missions:
@@ -154,6 +155,12 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             failed += 1
             continue
         mission = load_mission(path, args.overrides)
+        try:
+            check_vehicles(mission)  # what every agent checks at its start-up (and `run` before)
+        except ConfigError as exc:
+            print(f"auvsim validate: error: {path}: {exc.field}: {exc.detail}", file=sys.stderr)
+            failed += 1
+            continue
         loss = mission.channel.loss
         lossy = f", mean frame loss {loss.mean_loss:.1%} ({loss.model})" if loss.model != "none" else ""
         print(f"{path}: ok ({len(mission.vehicles)} vehicles, {mission.timing.duration_s:g} s{lossy})")

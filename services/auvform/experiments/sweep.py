@@ -178,11 +178,12 @@ def finish(sweep: Sweep, out: Path, runs: Sequence[PlannedRun], execution: Execu
 
 
 def prepare_fmus(missions: Sequence[Path], overrides: Sequence[str] = ()) -> None:
-    """Build the missions' FMUs once, here: parallel runs would otherwise all build them at once."""
-    from auvform.onboard.factory import prepare_fmus as prepare_mission_fmus
+    """Build the missions' FMUs once, here (parallel runs would otherwise all build them at once), and
+    check that every vehicle can start (`onboard.factory.check_vehicles`)."""
+    from auvform.onboard.factory import check_vehicles
 
     for m in missions:
-        prepare_mission_fmus(load_mission(m, overrides))
+        check_vehicles(load_mission(m, overrides))
 
 
 def raise_for(execution: Execution, total: int) -> None:

@@ -46,7 +46,6 @@ from auvform.messages import (
     WindowReport,
 )
 from auvform.onboard import factory
-from auvform.onboard.navigation import make_onboard_navigation
 from auvform.state import Pose
 
 REALTIME_LATE_BOUND_S = 2.0
@@ -91,7 +90,9 @@ class Agent:
     """
 
     def __init__(self, mission: Mission, vehicle_id: str, vehicle: Vehicle,
-                 receiver: Receiver | None = None) -> None:
+                 receiver: Receiver | None = None, start: factory.VehicleStart | None = None) -> None:
+        """`start`: the vehicle's checked pieces (`factory.vehicle_start`, built here if not given)."""
+        start = start if start is not None else factory.vehicle_start(mission, vehicle_id)
         self.mission = mission
         self.spec = mission.vehicle(vehicle_id)
         self.id = vehicle_id
@@ -104,18 +105,14 @@ class Agent:
         self.frames_sent = 0
         self._truth: list[tuple[float, ...]] = []
         self._controller_rows: list[tuple[float, ...]] = []
-        self.guidance = None
-        self.controller = None
-        if self.spec.role == "leader":
-            self.guidance = factory.make_guidance(mission, self.spec,
-                                                  factory.make_trajectory(mission.leader_trajectory))
-        else:
-            self.controller = factory.make_follower(mission, self.spec)
+        self.guidance = start.guidance
+        self.controller = start.controller
+        if self.controller is not None:
             self.receiver.follow(mission.address(self.spec.leader))
         # What the vehicle believes of its own pose (None: it knows it exactly): the controller,
         # guidance and transmitted frames use that; the truth goes to telemetry only. It hears every
         # frame the receiver takes and every delivery (ranges, USBL fixes from another vehicle).
-        self.nav = make_onboard_navigation(mission, vehicle_id)
+        self.nav = start.navigation
         if self.nav is not None:
             self.receiver.observe(self.nav, self.nav.fix_source)
         est = self.spec.estimator

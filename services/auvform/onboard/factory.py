@@ -1,10 +1,20 @@
 """Build the onboard pieces (trajectory, guidance, follower controller, FMU parameters) from the
-typed mission: the single place where mission specs meet the control library."""
+typed mission: the single place where mission specs meet the control library.
+
+`vehicle_start` builds everything a vehicle needs to start except the FMU instance itself (its FMU
+description and role mapping, planner limits, parameters, navigation, guidance or controller); the
+agent builds its vehicle from it, and `auvsim validate` and `auvsim run` (before it starts any
+process) call it for every vehicle through `check_vehicles`, so the three cannot disagree about
+whether a vehicle can start.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from auvform.config.schema import Mission, TrajectorySpec, VehicleSpec
 from auvform.control import FormationParams, Gains, VehicleLimits, make_follower_controller
+from auvform.control.base import FollowerController
 from auvform.control.estimators import make_estimator
 from auvform.control.guidance import IdealTrajectoryFollower, LineOfSightGuidance
 from auvform.control.trajectory import (
@@ -17,6 +27,7 @@ from auvform.control.trajectory import (
     turn,
 )
 from auvform.errors import ConfigError
+from auvform.onboard.navigation import OnboardNavigation, make_onboard_navigation
 from auvform.vehicle.mapping import ResolvedModel, read_description, resolve_model
 from auvform.vehicle.model_spec import ModelMapping
 
@@ -86,12 +97,6 @@ def make_vehicle(spec: VehicleSpec):
     i = spec.initial
     return MappedVehicle(resolved_model(spec), spec.parameters, instance_name=spec.id,
                          initial={"x": i.x, "y": i.y, "z": i.z, "psi": i.psi, "u": i.u})
-
-
-def prepare_fmus(mission: Mission) -> None:
-    """Build every built-in FMU the mission uses, once, before processes that need them start."""
-    for spec in mission.vehicles:
-        resolved_model(spec)
 
 
 def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
@@ -180,3 +185,45 @@ def spec_model(spec: VehicleSpec) -> ModelMapping:
     """The vehicle's model as a mapping (a built-in name is the built-in FMI 2 FMU, roles by name)."""
     model = spec.model
     return ModelMapping(builtin=model) if isinstance(model, str) else model
+
+
+@dataclass
+class VehicleStart:
+    """What one vehicle starts with (`vehicle_start`): each piece checked against the mission and its FMU.
+
+    `limits` is None for a leader on ideal guidance (it follows its trajectory exactly and plans
+    nothing); `guidance` is the leader's, `controller` a follower's; `navigation` None when the
+    vehicle knows its pose exactly and measures no ranges.
+    """
+
+    spec: VehicleSpec
+    model: ResolvedModel
+    parameters: dict[str, float]
+    limits: VehicleLimits | None
+    guidance: IdealTrajectoryFollower | LineOfSightGuidance | None
+    controller: FollowerController | None
+    navigation: OnboardNavigation | None
+
+
+def vehicle_start(mission: Mission, vehicle_id: str) -> VehicleStart:
+    """Everything vehicle `vehicle_id` needs to start but its FMU instance; a ConfigError naming the
+    vehicle's field if it cannot start (the one check `validate`, `run` and the agent share)."""
+    spec = mission.vehicle(vehicle_id)
+    model = resolved_model(spec)
+    guidance = controller = None
+    if spec.role == "leader":
+        guidance = make_guidance(mission, spec, make_trajectory(mission.leader_trajectory))
+        limits = guidance.limits if isinstance(guidance, LineOfSightGuidance) else None
+    else:
+        controller = make_follower(mission, spec)
+        limits = vehicle_limits(spec)
+    return VehicleStart(spec=spec, model=model, parameters=fmu_parameters(spec), limits=limits,
+                        guidance=guidance, controller=controller,
+                        navigation=make_onboard_navigation(mission, vehicle_id))
+
+
+def check_vehicles(mission: Mission) -> None:
+    """Check that every vehicle of the mission can start (`vehicle_start`), building every built-in FMU
+    it uses once; the first problem is raised as a ConfigError naming the vehicle's field."""
+    for spec in mission.vehicles:
+        vehicle_start(mission, spec.id)

@@ -374,12 +374,13 @@ def main(args: argparse.Namespace) -> int:
     stop = StopFlag()
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
+    start = factory.vehicle_start(mission, spec.id)  # the check `validate` and `run` make too
     vehicle = factory.make_vehicle(spec)
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
                            batch_size=AGENT_BATCH_SIZE)
     link = None
     try:
-        agent = Agent(mission, spec.id, vehicle)
+        agent = Agent(mission, spec.id, vehicle, start=start)
         link = AgentLink(session, keys, mission, agent, stop.event)
         cpu_started = time.process_time()
         thread_started = time.thread_time()

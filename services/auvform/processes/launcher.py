@@ -112,10 +112,8 @@ def _stop_in_order(group: ProcessGroup) -> None:
 
 def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace) -> None:
     """Start and supervise every process of a Zenoh run."""
-    from auvform.onboard.factory import prepare_fmus
     from auvform.processes.router_process import spawn_router
 
-    prepare_fmus(mission)  # build once here rather than in every agent at once
     run_id = new_run_id(mission)
     group = ProcessGroup()
     interrupted = False
@@ -184,16 +182,30 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     return path
 
 
+def _startup_mission(path: Path, args: argparse.Namespace) -> Mission:
+    """The mission, validated, with every vehicle checked as its agent will check it at start-up (and
+    the built-in FMUs built once here rather than in every agent at once): what cannot start starts
+    no process."""
+    from auvform.onboard.factory import check_vehicles
+
+    mission = load_mission(path, args.overrides, args.seed)
+    try:
+        check_vehicles(mission)
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.detail, source=exc.source or str(path)) from None
+    return mission
+
+
 def run_command(args: argparse.Namespace) -> int:
     """`auvsim run`: validate, run (zenoh or inproc), print the summary."""
     if args.mission is not None and args.from_run is not None:
         raise ConfigError("--from", "give either a mission file or --from RUN.mcap, not both")
     if args.mission is not None:
-        mission = load_mission(args.mission, args.overrides, args.seed)  # validate before creating anything
+        _startup_mission(args.mission, args)  # validate before creating anything
     out = args.out or Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
     mission_path = _mission_source(args, out)
-    mission = load_mission(mission_path, args.overrides, args.seed)
+    mission = _startup_mission(mission_path, args)
     if args.realtime and args.transport == "inproc":
         raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):

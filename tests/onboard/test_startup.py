@@ -1,0 +1,119 @@
+"""One start-up check (`onboard.factory.vehicle_start`): `auvsim validate`, `auvsim run` (both
+transports, before any process starts) and the agent refuse the same vehicle with the same message.
+
+The vehicle is a bring-your-own FMU (PythonFMU's KinAuv, tests/data/byo) that has no planner-limit
+parameters, in a mission that gives no `model.limits`: only the vehicle's own start-up can tell.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from auvform.config.loader import load_mission
+from auvform.errors import ConfigError
+from auvform.onboard import factory
+from auvform.onboard.agent import Agent
+
+DATA = Path(__file__).parents[1] / "data" / "byo"
+# The KinAuv mapping without its `limits:` line: the FMU has no plan_u_max / u_max parameter.
+MAPPING = "".join(line for line in (DATA / "KinAuv.model.yaml").read_text().splitlines(keepends=True)
+                  if not line.startswith("limits:"))
+KIN = "\n" + textwrap.indent(MAPPING, " " * 6)
+MESSAGE = ("vehicles[skim].model.limits.u_max: the FMU has no parameter plan_u_max or u_max: "
+           "give the limit in the mission")
+
+MISSION = f"""
+name: no-limits
+seed: 1
+timing: {{duration_s: 20, control_dt_s: 0.1}}
+vehicles:
+  - id: leader
+    role: leader
+    model: Remus100
+    initial: {{x: 0, y: 0, z: 5, psi: 0, u: 1.0}}
+  - id: skim
+    role: follower
+    model:{KIN}
+    leader: leader
+    initial: {{x: -2, y: 5, z: 5, psi: 0, u: 1.0}}
+    formation: {{l_d: 4, alpha_d: pi/2}}
+leader_trajectory: {{type: line, start: [0, 0], heading: 0, speed: 1.0, depth: 5}}
+channel: perfect
+"""
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("byo-models")
+    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / "KinAuv.py"),
+                             "-d", str(folder)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return folder
+
+
+@pytest.fixture
+def no_limits(models: Path, tmp_path: Path) -> Path:
+    """The mission, in a folder of this test's own (its path marks the test's processes)."""
+    (tmp_path / "models").symlink_to(models)
+    path = tmp_path / f"mission-{tmp_path.name}.yaml"
+    path.write_text(MISSION)
+    return path
+
+
+def test_validate_refuses_the_vehicle_naming_model_limits(no_limits: Path, auvsim) -> None:
+    res = auvsim("validate", str(no_limits))
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert res.stderr.strip() == f"auvsim validate: error: {no_limits}: {MESSAGE}"
+    assert "ok" not in res.stdout
+
+
+def test_the_same_mission_with_the_limits_given_validates(no_limits: Path, auvsim) -> None:
+    res = auvsim("validate", str(no_limits), "--set", "vehicles.1.model.limits.u_max=2",
+                 "--set", "vehicles.1.model.limits.r_max=0.17")
+    assert res.returncode == 0, res.stderr
+    assert ": ok (2 vehicles" in res.stdout
+
+
+@pytest.mark.parametrize("transport", ["zenoh", "inproc"])
+def test_run_refuses_it_before_starting_any_process(transport: str, no_limits: Path, tmp_path: Path,
+                                                    auvsim, processes_with) -> None:
+    out = tmp_path / "run"
+    started = time.monotonic()
+    res = auvsim("run", str(no_limits), "--out", str(out), "--quiet", "--transport", transport, timeout=60)
+    elapsed = time.monotonic() - started
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip() == f"auvsim run: error: {no_limits}: {MESSAGE}"
+    assert elapsed < 15.0
+    assert not out.exists()  # nothing written
+    assert processes_with(str(no_limits)) == []
+
+
+def test_the_agent_makes_the_same_check(no_limits: Path) -> None:
+    # The agent process calls vehicle_start before it opens a session; Agent() without one calls it too.
+    mission = load_mission(no_limits)
+    with pytest.raises(ConfigError) as raised:
+        factory.vehicle_start(mission, "skim")
+    assert str(raised.value) == MESSAGE
+    with pytest.raises(ConfigError) as raised:
+        Agent(mission, "skim", vehicle=None)  # fails before it looks at the vehicle
+    assert str(raised.value) == MESSAGE
+
+
+def test_an_agent_flies_the_pieces_vehicle_start_built(missions_dir: Path) -> None:
+    mission = load_mission(missions_dir / "formation_change_acoustic.yaml")
+    start = factory.vehicle_start(mission, "f1")
+    vehicle = factory.make_vehicle(start.spec)
+    try:
+        agent = Agent(mission, "f1", vehicle, start=start)
+        assert agent.controller is start.controller and agent.guidance is None
+        assert start.limits is not None and start.limits.u_max > 0
+        leader = factory.vehicle_start(mission, "leader")
+        assert leader.controller is None and leader.guidance is not None
+    finally:
+        vehicle.close()
