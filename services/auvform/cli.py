@@ -371,7 +371,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     prof.dump_stats(str(Path(profile_dir) / name))
         return int(args.func(args) or 0)
     except AuvsimError as exc:
+        from auvform.subprocesses import report_error
+
         print(f"auvsim {args.verb}: error: {exc}", file=sys.stderr)
+        report_error(str(exc))
         return exc.exit_code
     except KeyboardInterrupt:
         print(f"auvsim {args.verb}: interrupted", file=sys.stderr)

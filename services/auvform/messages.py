@@ -379,6 +379,15 @@ class MissionEvent:
 
 
 @dataclass(frozen=True, slots=True)
+class ProcessExit:
+    """A vehicle's agent process is known to have exited (`control/exited/<id>`, from whoever started it
+    and saw it end): `code` is its exit status, negative for the signal that killed it."""
+
+    vehicle: str
+    code: int
+
+
+@dataclass(frozen=True, slots=True)
 class StartMessage:
     """Realtime: the wall-clock time (s since the Unix epoch) at which simulation time 0 begins."""
 
@@ -580,3 +589,8 @@ def decode_mission_event(data: bytes) -> MissionEvent:
 def decode_start(data: bytes) -> StartMessage:
     """The realtime start message (`clock/start`)."""
     return decode_json(StartMessage, data)
+
+
+def decode_process_exit(data: bytes) -> ProcessExit:
+    """A process exit notice (`control/exited/<id>`)."""
+    return decode_json(ProcessExit, data)

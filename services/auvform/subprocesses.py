@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 import signal
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 _PR_SET_PDEATHSIG = 1
 
@@ -21,3 +23,25 @@ def die_with_parent() -> None:
 
 CHILD_PREEXEC: Callable[[], None] | None = die_with_parent if sys.platform.startswith("linux") else None
 """The `preexec_fn` of every child process we start (None where the kernel has no such switch)."""
+
+ERROR_FILE_ENV = "AUVSIM_ERROR_FILE"
+"""The environment variable that names where a child process writes the one-line error it ends with,
+so that whoever started it can give that error as its own (`auvsim run` does, `processes.launcher`)."""
+
+
+def report_error(message: str) -> None:
+    """Write the error this process ends with where its parent asked for it (ERROR_FILE_ENV), if it did."""
+    path = os.environ.get(ERROR_FILE_ENV)
+    if path:
+        with contextlib.suppress(OSError):
+            Path(path).write_text(message + "\n")
+
+
+def describe_exit(code: int) -> str:
+    """A process's exit status for people: `exit code 2`, `killed by SIGKILL`."""
+    if code >= 0:
+        return f"exit code {code}"
+    try:
+        return f"killed by {signal.Signals(-code).name}"
+    except ValueError:
+        return f"killed by signal {-code}"

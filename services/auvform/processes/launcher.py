@@ -2,9 +2,18 @@
 
 With the `zenoh` transport it starts a router (unless `--connect`), the recorder, the mission service
 and one agent process per vehicle, each a separate OS process talking over Zenoh on loopback. The
-mission is validated first: an invalid file starts nothing. Ctrl-C (or SIGTERM) stops every process;
-the recorder still finishes the MCAP file. So does the death of the router it started (an error), and
-its own death (the children get SIGTERM, `auvform.subprocesses`).
+mission is validated first, and every vehicle checked as its agent will check it at start-up
+(`onboard.factory.check_vehicles`): what cannot start starts nothing. Ctrl-C (or SIGTERM) stops every
+process; the recorder still finishes the MCAP file. So does the death of the router it started (an
+error), and its own death (the children get SIGTERM, `auvform.subprocesses`).
+
+It watches every process it started. One that ends with an error of its own (a non-zero exit code:
+an FMU that fails, a mission error) ends the run at once, with that process's own error message as
+the run's error and its exit code (each child writes its message to the file named by
+`subprocesses.ERROR_FILE_ENV`). An agent killed by a signal (`kill -9`, the kernel's OOM killer) is
+a vehicle lost, not a failed run: the launcher tells the mission service at once on the run's
+`control/exited/<id>` key, so that the vehicle is dropped now and not taken for one that is only
+unreachable (`processes.mission_process`).
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -24,7 +34,7 @@ from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError
 from auvform.processes.common import StopFlag
-from auvform.subprocesses import CHILD_PREEXEC
+from auvform.subprocesses import CHILD_PREEXEC, ERROR_FILE_ENV, describe_exit
 
 # Wall-clock bounds on shutdown: after the mission ends, and after a signal to the children.
 SHUTDOWN_TIMEOUT_S = 30.0
@@ -37,18 +47,49 @@ def new_run_id(mission: Mission) -> str:
     return f"{safe}-{uuid.uuid4().hex[:10]}"
 
 
+class ProcessFailed(AuvsimError):
+    """A process of the run ended with an error of its own: the run's error, with that exit code."""
+
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
 @dataclass
 class ProcessGroup:
-    """Child processes of a run, stopped together."""
+    """Child processes of a run, stopped together. With `error_dir`, each child writes the error it
+    ends with into a file of its own there (`subprocesses.ERROR_FILE_ENV`), read back by `failure`."""
 
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+    error_dir: Path | None = None
 
     def start(self, name: str, argv: list[str], *, stderr=None) -> subprocess.Popen:
+        env = None
+        if self.error_dir is not None:
+            env = {**os.environ, ERROR_FILE_ENV: str(self._error_file(name))}
         # A session of its own: our own Ctrl-C handling signals them; and they die with us.
         proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stderr=stderr, start_new_session=True,
-                                preexec_fn=CHILD_PREEXEC)
+                                preexec_fn=CHILD_PREEXEC, env=env)
         self.procs[name] = proc
         return proc
+
+    def _error_file(self, name: str) -> Path:
+        assert self.error_dir is not None
+        return self.error_dir / (name.replace(":", "-") + ".err")
+
+    def failure(self, name: str) -> ProcessFailed:
+        """The run's error for child `name`, which has exited: its own error message if it wrote one."""
+        proc = self.procs[name]
+        who = name.replace(":", " ")
+        message = ""
+        if self.error_dir is not None:
+            with contextlib.suppress(OSError):
+                message = self._error_file(name).read_text().strip()
+        code = proc.returncode
+        if message:
+            return ProcessFailed(f"{who}: {message}", code if code > 0 else 1)
+        return ProcessFailed(f"{who} failed ({describe_exit(code)}; see its output above)",
+                             code if code > 0 else 1)
 
     def signal_all(self, sig: int, names: list[str] | None = None) -> None:
         for name, proc in self.procs.items():
@@ -110,15 +151,67 @@ def _stop_in_order(group: ProcessGroup) -> None:
     group.wait(["recorder"], KILL_TIMEOUT_S)
 
 
+class ExitNotices:
+    """The launcher's Zenoh side: it tells the mission service which agents it saw exit."""
+
+    def __init__(self, connect: str, keys, vehicle_ids: list[str]) -> None:
+        from auvform.transport.zenoh_session import open_session, reliable_publisher
+
+        self.session = open_session("client", connect=[connect])
+        # Declared before any agent starts: a notice then never goes out before its route is known.
+        self._pubs = {vid: reliable_publisher(self.session, keys.exited(vid), express=True)
+                      for vid in vehicle_ids}
+
+    def exited(self, vehicle_id: str, code: int) -> None:
+        from auvform.messages import ProcessExit, encode_json
+
+        self._pubs[vehicle_id].put(encode_json(ProcessExit(vehicle=vehicle_id, code=code)))
+
+    def close(self) -> None:
+        for pub in self._pubs.values():
+            pub.undeclare()
+        self.session.close()
+
+
+def _supervise(group: ProcessGroup, mission_proc: subprocess.Popen, router: subprocess.Popen | None,
+               notices: ExitNotices) -> None:
+    """Until the mission service exits: a child's own error ends the run (ProcessFailed, everything
+    stopped); an agent's exit is told to the mission service at once (an agent killed by a signal is a
+    vehicle lost: the run goes on without it, as without a recorder killed so)."""
+    seen: set[str] = set()
+    while mission_proc.poll() is None:
+        if router is not None and router.poll() is not None:
+            # Nobody restarts a router this command started: its clients would wait for it for
+            # good (a restart is waited for, see transport.presence), so the run ends here.
+            _stop_in_order(group)
+            raise AuvsimError(f"the run's Zenoh router exited (code {router.returncode}): run stopped")
+        for name, proc in group.procs.items():
+            if name in seen or name in ("router", "mission") or proc.poll() is None:
+                continue
+            seen.add(name)
+            if name.startswith("agent:"):
+                notices.exited(name.removeprefix("agent:"), proc.returncode)
+            if proc.returncode > 0:
+                _stop_in_order(group)
+                raise group.failure(name)
+            if proc.returncode < 0:
+                print(f"auvsim run: {name.replace(':', ' ')} {describe_exit(proc.returncode)}",
+                      file=sys.stderr, flush=True)
+        time.sleep(0.1)
+
+
 def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace) -> None:
     """Start and supervise every process of a Zenoh run."""
     from auvform.processes.router_process import spawn_router
+    from auvform.transport.keys import RunKeys
 
     run_id = new_run_id(mission)
-    group = ProcessGroup()
+    errors = tempfile.TemporaryDirectory(prefix="auvsim-run-")
+    group = ProcessGroup(error_dir=Path(errors.name))
     interrupted = False
     previous = _sigterm_as_interrupt()
     router: subprocess.Popen | None = None
+    notices: ExitNotices | None = None
     try:
         if args.connect:
             connect = args.connect
@@ -126,6 +219,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             # The router binds a port the system picks and says which: concurrent runs never race.
             router, connect = spawn_router()
             group.procs["router"] = router
+        notices = ExitNotices(connect, RunKeys("auvsim", run_id), list(mission.ids))
         rec = [*_service_argv("recorder", mission_path, args, run_id, connect),
                "--out", str(out / "run.mcap")]
         if args.live is not None:
@@ -137,28 +231,32 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             group.start(f"agent:{v.id}", argv)
         mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
         mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
-        while mission_proc.poll() is None:
-            if router is not None and router.poll() is not None:
-                # Nobody restarts a router this command started: its clients would wait for it for
-                # good (a restart is waited for, see transport.presence), so the run ends here.
-                _stop_in_order(group)
-                raise AuvsimError(f"the run's Zenoh router exited (code {router.returncode}): run stopped")
-            time.sleep(0.1)
+        _supervise(group, mission_proc, router, notices)
         if mission_proc.returncode != 0:
-            raise AuvsimError(f"the mission service failed (exit code {mission_proc.returncode})")
+            _stop_in_order(group)
+            raise group.failure("mission")
         group.wait([*agents, "recorder"], SHUTDOWN_TIMEOUT_S)
+        # An error of an agent or the recorder at the very end (after the mission service's) is the
+        # run's error too: the log may lack what it was to write.
+        for name in [*agents, "recorder"]:
+            code = group.procs[name].returncode
+            if code is not None and code > 0:
+                raise group.failure(name)
     except KeyboardInterrupt:
         interrupted = True
         _stop_in_order(group)
     finally:
         group.stop()
+        if notices is not None:
+            notices.close()
+        errors.cleanup()
         for s, h in previous.items():
             signal.signal(s, h)
     if interrupted:
         raise KeyboardInterrupt
-    failed = [n for n, p in group.procs.items() if n.startswith("agent:") and p.returncode not in (0, None)]
-    if failed:
-        print(f"auvsim run: warning: {', '.join(failed)} ended abnormally (see the mission events)",
+    killed = [n for n, p in group.procs.items() if n.startswith("agent:") and p.returncode not in (0, None)]
+    if killed:
+        print(f"auvsim run: warning: {', '.join(killed)} ended abnormally (see the mission events)",
               file=sys.stderr)
 
 

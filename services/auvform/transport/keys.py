@@ -82,6 +82,14 @@ class RunKeys:
     def events(self) -> str:
         return f"{self.root}/events"
 
+    # what the process that started an agent saw of its exit (the launcher publishes it): a vehicle
+    # whose exit is known is dead, one whose token merely went may be back (processes.mission_process)
+    def exited(self, vehicle_id: str) -> str:
+        return f"{self.root}/control/exited/{vehicle_id}"
+
+    def exited_all(self) -> str:
+        return f"{self.root}/control/exited/*"
+
     # liveliness tokens: alive/<role>/<id>, role in agent | mission | recorder
     def alive(self, role: str, name: str) -> str:
         return f"{self.root}/alive/{role}/{name}"

@@ -1,0 +1,134 @@
+"""A process of a Zenoh run that fails ends the run within seconds, with its own error as the run's
+error and exit code, and no process of the run left; an agent killed by a signal is a vehicle lost,
+seen at once (the launcher tells the mission service), and the run goes on.
+
+The failing vehicle is a real third-party FMU (PythonFMU, tests/data/byo/Failing.py) whose doStep
+returns an error at simulated time `fail_at`, or whose initialisation fails (`fail_at` < 0).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from auvform.analysis.load import load_run
+
+DATA = Path(__file__).parents[1] / "data" / "byo"
+
+MISSION = """
+name: failing-fmu
+seed: 1
+timing: {{duration_s: {duration}, control_dt_s: 0.1}}
+vehicles:
+  - id: leader
+    role: leader
+    model: Remus100
+    initial: {{x: 0, y: 0, z: 5, psi: 0, u: 1.0}}
+  - id: faulty
+    role: follower
+    model: {{fmu: models/Failing.fmu}}
+    parameters: {{fail_at: {fail_at}}}
+    leader: leader
+    initial: {{x: -2, y: 5, z: 5, psi: 0, u: 1.0}}
+    formation: {{l_d: 4, alpha_d: pi/2}}
+  - id: f2
+    role: follower
+    model: Remus100
+    leader: leader
+    initial: {{x: -2, y: -5, z: 5, psi: 0, u: 1.0}}
+    formation: {{l_d: 4, alpha_d: -pi/2}}
+leader_trajectory: {{type: line, start: [0, 0], heading: 0, speed: 1.0, depth: 5}}
+channel: perfect
+"""
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("failing-models")
+    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / "Failing.py"),
+                             "-d", str(folder)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return folder
+
+
+def _mission(models: Path, tmp_path: Path, *, fail_at: float, duration: float = 60.0) -> Path:
+    (tmp_path / "models").symlink_to(models)
+    path = tmp_path / f"mission-{tmp_path.name}.yaml"
+    path.write_text(MISSION.format(fail_at=fail_at, duration=duration))
+    return path
+
+
+def _last_line(stderr: str) -> str:
+    return stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("fail_at", [5.0, -1.0], ids=["mid-run", "before-joining"])
+def test_an_agent_that_fails_ends_the_run_with_its_own_error(fail_at: float, models: Path, tmp_path: Path,
+                                                             auvsim, processes_with) -> None:
+    mission = _mission(models, tmp_path, fail_at=fail_at)
+    inproc = auvsim("run", str(mission), "--out", str(tmp_path / "inproc"), "--quiet",
+                    "--transport", "inproc")
+    started = time.monotonic()
+    res = auvsim("run", str(mission), "--out", str(tmp_path / "zenoh"), "--quiet", timeout=120)
+    elapsed = time.monotonic() - started
+    # The FMU's error (FmuError, exit 3), as the in-process run gives it, and named by its agent.
+    assert inproc.returncode == 3, inproc.stderr
+    error = _last_line(inproc.stderr).removeprefix("auvsim run: error: ")
+    assert "Failing" in error or "faulty" in error, error
+    assert res.returncode == 3, res.stderr
+    assert _last_line(res.stderr) == f"auvsim run: error: agent faulty: {error}"
+    assert "not everyone joined" not in res.stderr
+    # Process start-up takes a few seconds on a loaded machine; the join timeout (120 s) is far off.
+    assert elapsed < 60.0
+    assert processes_with(str(mission)) == []
+
+
+def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
+        models: Path, tmp_path: Path, processes_with) -> None:
+    # A liveliness timeout far longer than the run: only the launcher's notice can make the loss fast.
+    mission = _mission(models, tmp_path, fail_at=1.0e9, duration=3000.0)
+    out = tmp_path / "run"
+    argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet",
+            "--set", "timing.liveliness_timeout_s=1000", "--set", "timing.rejoin_grace_s=1000"]
+    with (tmp_path / "stderr.txt").open("w") as err:
+        run = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        victim = None
+        while victim is None and time.monotonic() < deadline:
+            for pid in processes_with(str(mission)):
+                argv_of = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+                if b"agent" in argv_of and b"faulty" in argv_of:
+                    victim = pid
+            time.sleep(0.2)
+        assert victim is not None
+        # Wait until the log holds truth of every vehicle: the run is under way.
+        while time.monotonic() < deadline:
+            if (out / "run.mcap").exists():
+                try:
+                    if len(load_run(out / "run.mcap").truth) == 3:
+                        break
+                except Exception:  # a log being written may not be readable yet
+                    pass
+            time.sleep(0.5)
+        os.kill(victim, signal.SIGKILL)
+        code = run.wait(timeout=300)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    stderr = (tmp_path / "stderr.txt").read_text()
+    assert code == 0, stderr
+    assert "agent faulty killed by SIGKILL" in stderr
+    rec = load_run(out / "run.mcap")
+    lost = [e for e in rec.mission_events if e.kind == "vehicle_lost"]
+    assert [(e.vehicle, e.detail) for e in lost] == [("faulty", "process exited (killed by SIGKILL)")]
+    for vid in ("leader", "f2"):
+        assert rec.truth[vid]["t"][-1] == pytest.approx(2999.9, abs=0.01)
+    assert processes_with(str(mission)) == []
