@@ -298,7 +298,7 @@ def test_router_restart_mid_run_in_lockstep_leaves_the_log_of_an_undisturbed_run
     assert [e for e in rec.mission_events if e.kind == "vehicle_lost"] == []
     assert [e.detail.split(";")[0] for e in rec.mission_events if e.kind == "mission_end"] == ["completed"]
     assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
-    assert "never arrived" not in run.stderr
+    assert "for frames of" not in run.stderr
     assert processes_with(str(mission)) == []
 
 
@@ -371,9 +371,10 @@ def test_kill_9_of_auvsim_run_leaves_no_process_of_the_run(
     run.wait()
     left = _still_running_after(list(by_role.values()), ORPHANS_GONE_S)
     assert [role for role, c in by_role.items() if c in left] == [], run.stderr
-    # They stopped on the SIGTERM of PR_SET_PDEATHSIG, not by giving up on frames that never came
-    # (an agent that does not stop waiting warns so after FRAME_WAIT_S), and the log is finished.
-    assert "never arrived" not in run.stderr
+    # They stopped on the SIGTERM of PR_SET_PDEATHSIG (an agent never gives up on the frames of a
+    # sender the mission service has not declared lost: it says so every FRAME_NOTE_S while it
+    # waits), and the log is finished.
+    assert "for frames of" not in run.stderr
     assert not load_run(run.out / "run.mcap").truncated
 
 
@@ -387,7 +388,7 @@ def test_death_of_its_router_stops_auvsim_run_and_leaves_no_process(
     assert "the run's Zenoh router exited (code -9): run stopped" in run.stderr
     left = _running(list(by_role.values()))
     assert [role for role, c in by_role.items() if c in left] == []
-    assert "never arrived" not in run.stderr
+    assert "for frames of" not in run.stderr
 
 
 def test_sigterm_to_a_realtime_agent_waiting_for_the_start_ends_it(
@@ -421,3 +422,90 @@ def test_sigterm_to_a_realtime_agent_waiting_for_the_start_ends_it(
     # Waiting out GRANT_TIMEOUT_S instead ends in an error: "no start time from the mission service".
     assert code == 0, stderr
     assert "no start time" not in stderr
+
+
+# --- Slow is not dead (lockstep): a stopped or starved agent is waited for, not dropped -------------
+
+# f3 follows f1, which a stop makes unreachable: f3 waits for f1's frames, the barrier for f1's reports.
+CHAIN = ["--set", "vehicles.3.leader=f1", *NO_CHANGES]
+# Longer than Zenoh's session lease (10 s): the router closes the stopped agent's session and its
+# liveliness token goes, as if it had died.
+STOPPED_S = 30.0
+
+
+def test_sigstop_of_a_followed_follower_for_30_s_leaves_the_log_of_an_undisturbed_run(
+        missions_dir: Path, tmp_path: Path, runs, watch, processes_with, payloads) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    args = [*CHAIN, "--set", "timing.duration_s=900"]
+    run = runs(mission, tmp_path / "run", *args)
+    watch(run).wait_for_more(Counter())  # everyone is connected and flying
+    f1 = _service_pid(processes_with, mission, "--id", "f1")
+    os.kill(f1, signal.SIGSTOP)
+    try:
+        time.sleep(STOPPED_S)
+    finally:
+        os.kill(f1, signal.SIGCONT)
+    assert run.wait(timeout=600) == 0, run.stderr
+    # Its session was lost (not merely slow), and the run waited for it to come back.
+    assert "vehicle f1 unreachable" in run.stderr and "vehicle f1 is back" in run.stderr, run.stderr
+    reference = runs(mission, tmp_path / "undisturbed", "--transport", "inproc", *args)
+    assert reference.wait() == 0, reference.stderr
+    rec = load_run(run.out / "run.mcap")
+    assert not rec.truncated and rec.warnings == []
+    assert [e for e in rec.mission_events if e.kind == "vehicle_lost"] == []
+    assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
+    assert processes_with(str(mission)) == []
+
+
+def test_an_agent_unreachable_beyond_the_rejoin_grace_is_dropped_and_the_run_goes_on(
+        missions_dir: Path, tmp_path: Path, runs, watch, processes_with) -> None:
+    mission = _copy_mission(missions_dir, tmp_path)
+    run = runs(mission, tmp_path / "run", *CHAIN, "--set", "timing.duration_s=900",
+               "--set", "timing.rejoin_grace_s=5")
+    watch(run).wait_for_more(Counter())
+    f1 = _service_pid(processes_with, mission, "--id", "f1")
+    os.kill(f1, signal.SIGSTOP)
+    try:
+        # The lease (10 s) and then the grace (5 s) expire; the others go on without f1 meanwhile.
+        _wait_for("f1 dropped", lambda: "vehicle f1 lost" in run.stderr, timeout=120)
+    finally:
+        os.kill(f1, signal.SIGCONT)
+    assert run.wait(timeout=600) == 0, run.stderr
+    rec = load_run(run.out / "run.mcap")
+    lost = [(e.vehicle, e.detail) for e in rec.mission_events if e.kind == "vehicle_lost"]
+    assert lost == [("f1", "unreachable for 5 s")]
+    for vid in ("leader", "f2", "f3"):
+        assert rec.truth[vid]["t"][-1] == pytest.approx(899.9, abs=0.01)
+    # Back after being dropped, f1 learns it from the next grant and ends by itself, not as a failure.
+    assert "dropped from the run by the mission service" in run.stderr
+    assert processes_with(str(mission)) == []
+
+
+@pytest.fixture
+def cpu_hogs() -> Iterator[int]:
+    """Four busy-looping processes per core, for the length of a test."""
+    n = 4 * (os.cpu_count() or 1)
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"], stdin=subprocess.DEVNULL)
+            for _ in range(n)]
+    yield n
+    for hog in hogs:
+        hog.kill()
+        hog.wait()
+
+
+def test_a_lockstep_run_beside_cpu_hogs_gives_the_log_of_an_unloaded_run(
+        missions_dir: Path, tmp_path: Path, runs, processes_with, payloads, cpu_hogs) -> None:
+    # The tightest liveliness timeout: a window that takes longer than 1 s of wall time used to drop
+    # the vehicle that was late.
+    mission = _copy_mission(missions_dir, tmp_path, "formation_change.yaml")
+    args = ["--set", "timing.duration_s=60", "--set", "timing.liveliness_timeout_s=1",
+            "--set", "timing.max_window_s=5", "--set", "inflection_points.0.at.t=20",
+            "--set", "inflection_points.1.at.t=40"]
+    run = runs(mission, tmp_path / "run", *args)
+    assert run.wait(timeout=900) == 0, run.stderr
+    reference = runs(mission, tmp_path / "reference", "--transport", "inproc", *args)
+    assert reference.wait(timeout=900) == 0, reference.stderr
+    rec = load_run(run.out / "run.mcap")
+    assert [e for e in rec.mission_events if e.kind == "vehicle_lost"] == []
+    assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
+    assert processes_with(str(mission)) == []

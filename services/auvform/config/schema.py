@@ -237,10 +237,15 @@ class TimingSpec:
 
     `mode` lockstep (deterministic) or realtime (paced to the wall clock times `rtf`).
     `max_window_s` caps a lockstep window: agents report to the mission service at least that often
-    in simulation time (each window costs a round trip; a window must take less than
-    `liveliness_timeout_s` of wall time, the time after which a silent agent is dropped from the
-    barrier). While an inflection point waits for the leader to reach a place, windows are at most
-    `place_check_s`: the leader's position is checked at the end of each.
+    in simulation time (each window costs a round trip). While an inflection point waits for the
+    leader to reach a place, windows are at most `place_check_s`: the leader's position is checked at
+    the end of each.
+
+    Losses (wall-clock seconds): a vehicle whose process is known to have exited is lost at once. In
+    lockstep a vehicle whose Zenoh session is lost with no exit known (a stopped or starved process,
+    a network cut) is unreachable: the run waits `rejoin_grace_s` for it to come back and go on
+    where it was, and only then drops it; a slow vehicle is never dropped. In realtime, where the
+    others fly on meanwhile, a vehicle whose liveliness token stays away `liveliness_timeout_s` is lost.
     """
 
     duration_s: float = 120.0
@@ -250,11 +255,12 @@ class TimingSpec:
     max_window_s: float = 20.0
     place_check_s: float = 5.0
     liveliness_timeout_s: float = 10.0
+    rejoin_grace_s: float = 120.0
     telemetry_batch_ticks: int = 100
 
     def __post_init__(self) -> None:
         for name in ("duration_s", "control_dt_s", "rtf", "max_window_s", "place_check_s",
-                     "liveliness_timeout_s"):
+                     "liveliness_timeout_s", "rejoin_grace_s"):
             positive(name, getattr(self, name))
         require(self.control_dt_s <= 1.0, "control_dt_s", f"must be <= 1 s (got {self.control_dt_s})")
         # Acoustic frames carry time in milliseconds: ticks must fall on whole milliseconds.

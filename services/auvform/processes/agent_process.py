@@ -2,6 +2,12 @@
 
 The agent publishes its pose only as acoustic frames on its medium key and learns others' poses only
 from frames its modem decodes. Ground truth goes to its telemetry key, which no controller reads.
+
+In lockstep the agent never decides for itself that another vehicle is gone: it waits for a sender's
+frames, and for grants, until the mission service says the sender is lost (its `vehicle_lost`
+event, or a grant's `dropped`), so that a slow or briefly unreachable vehicle is waited for
+(`processes.mission_process`). Only a mission service whose token has been away for the rejoin grace
+ends the wait.
 """
 
 from __future__ import annotations
@@ -20,11 +26,13 @@ from auvform.errors import AuvsimError
 from auvform.messages import (
     AcousticFrame,
     DropReason,
+    EventKind,
     FormationCommand,
     Grant,
     MessageError,
     decode_formation_command,
     decode_grant,
+    decode_mission_event,
     decode_start,
     encode_batch,
     encode_json,
@@ -40,14 +48,15 @@ from auvform.transport.zenoh_session import (
     RouterWatch,
     open_session,
     recoverable_publisher,
+    recovering_subscriber,
     reliable_publisher,
 )
 
-# How long a lockstep agent waits for its next grant before concluding the coordinator is gone.
+# Realtime: how long an agent waits for the start time before concluding the mission service is gone.
 GRANT_TIMEOUT_S = 60.0
-# How long it waits for frames that a grant says were sent from a sender that is still there (they
-# normally arrive before the grant; lost ones are replayed, see transport.frame_replay).
-FRAME_WAIT_S = 30.0
+# Lockstep: how often an agent that waits for a sender's frames says so (it waits until the mission
+# service says the sender is lost; lost frames are replayed meanwhile, see transport.frame_replay).
+FRAME_NOTE_S = 30.0
 # How long it lingers after its last message before closing the session. Zenoh sends the session's
 # close ahead of data still queued (control priority), so a loaded agent that closed at once lost the
 # tail of its telemetry: seen with 32 agents on 2 cores, where most logs missed their last batch.
@@ -102,9 +111,14 @@ class AgentLink:
             session.declare_subscriber(keys.start(), self._on_start),
         ]
         self._dead: set[int] = set()
-        self.presence = Presence(RouterWatch(session))
-        self._subs.append(session.liveliness().declare_subscriber(keys.alive_all("agent"), self._on_alive,
-                                                                   history=True))
+        self.dropped = threading.Event()  # the mission service dropped this vehicle from the run
+        # The mission service's presence: a lockstep agent waits for grants as long as it is there,
+        # or has been away less than the rejoin grace.
+        self.mission_presence = Presence(RouterWatch(session))
+        self._subs.append(session.liveliness().declare_subscriber(keys.alive_all("mission"),
+                                                                   self._on_mission_alive, history=True))
+        # Losses as the mission service decides them: a sender lost is not waited for any more.
+        self._subs.append(recovering_subscriber(session, keys.events(), self._on_event))
         self.token = session.liveliness().declare_token(keys.alive("agent", agent.id))
 
     def send_frame(self, data: bytes) -> None:
@@ -168,23 +182,39 @@ class AgentLink:
             return
         self.epoch.put(float(start.epoch))
 
-    def _on_alive(self, sample: zenoh.Sample) -> None:
+    def _on_mission_alive(self, sample: zenoh.Sample) -> None:
         # A token's DELETE is not yet a death: a router restart withdraws every token (presence).
-        vid = RunKeys.last_segment(str(sample.key_expr))
+        name = RunKeys.last_segment(str(sample.key_expr))
         if sample.kind == zenoh.SampleKind.PUT:
-            self.presence.appeared(vid)
+            self.mission_presence.appeared(name)
         else:
-            self.presence.vanished(vid)
+            self.mission_presence.vanished(name)
+
+    def _on_event(self, sample: zenoh.Sample) -> None:
+        try:
+            ev = decode_mission_event(sample.payload.to_bytes())
+        except MessageError:
+            self.rejected += 1
+            return
+        if ev.kind is not EventKind.VEHICLE_LOST or ev.vehicle not in self._addresses:
+            return
+        if ev.vehicle == self.agent.id:
+            # Unreachable beyond the rejoin grace, we were dropped and the run went on without us
+            # (the grants since, which would say so too, may never reach us): stop.
+            self.dropped.set()
+            self.stopping.set()
+            with self._lock:
+                self._frames_arrived.notify_all()
+        elif (address := self._addresses[ev.vehicle]) in self._others:
+            self.mark_dead(address)
+
+    def mission_gone(self, grace_s: float) -> bool:
+        """Whether the mission service's token has been away for more than `grace_s`."""
+        return "mission" in self.mission_presence.gone_for(grace_s)
 
     def _gone(self, address: int) -> bool:
-        """Whether a sender is dead, or its token has been gone for the mission's liveliness timeout."""
-        if address in self._dead:
-            return True
-        timeout = self.mission.timing.liveliness_timeout_s
-        if self.presence.anyone_absent and self._others[address] in self.presence.gone_for(timeout):
-            self._dead.add(address)
-            return True
-        return False
+        """Whether the mission service has said that a sender is lost."""
+        return address in self._dead
 
     def mark_dead(self, address: int) -> None:
         """A sender is gone: stop waiting for frames it will never send."""
@@ -197,15 +227,16 @@ class AgentLink:
 
         The sender may be behind: this wait is how agents keep the channel's lookahead inside a long
         window. After REPLAY_AFTER_S without a frame it asks the sender for the ones it lacks (lost
-        while the router was down). A dead sender is not waited for, nor one silent for FRAME_WAIT_S
-        (warned about). None once the agent is stopping: the sender may be stopped too, or the router
+        while the router was down, or while the sender was unreachable). A sender the mission service
+        has declared lost is not waited for; any other is, however long it takes (said every
+        FRAME_NOTE_S). None once the agent is stopping: the sender may be stopped too, or the router
         gone, and a stopped agent must end (the tick that needed the frames is not stepped).
         """
         self._check_arrivals(address)
         frames = self._frames[address]
         base = self._base[address]
         if base + len(frames) < stop and not self._gone(address):
-            started = progress_at = time.monotonic()
+            started = progress_at = noted_at = time.monotonic()
             with self._lock:
                 self._waiting_for = address
                 try:
@@ -213,10 +244,10 @@ class AgentLink:
                         if self.stopping.is_set():
                             return None
                         now = time.monotonic()
-                        if now - started > FRAME_WAIT_S:
-                            log(self.agent.id, f"warning: {stop - base - len(frames)} frame(s) of "
-                                               f"address {address} never arrived")
-                            break
+                        if now - noted_at > FRAME_NOTE_S:
+                            log(self.agent.id, f"waiting {now - started:.0f} s for frames of "
+                                               f"{self._others[address]}")
+                            noted_at = now
                         if now - progress_at > REPLAY_AFTER_S:
                             self._request_replay(address, base + len(frames))
                             progress_at = now
@@ -262,14 +293,20 @@ class AgentLink:
 
 
 def _next_grant(link: AgentLink, stop: StopFlag) -> Grant | None:
-    deadline = time.monotonic() + GRANT_TIMEOUT_S
+    """The next grant, however long it takes while the mission service is there (it waits for
+    vehicles that are slow or unreachable); an error once the service has been away, or not come,
+    for the rejoin grace."""
+    grace = link.mission.timing.rejoin_grace_s
+    started = time.monotonic()
     while not stop.is_set:
         try:
             data = link.grants.get(timeout=0.1)
         except queue.Empty:
-            if time.monotonic() > deadline:
-                raise AuvsimError(f"no time grant for {GRANT_TIMEOUT_S:.0f} s: "
-                                  "is the mission service running?") from None
+            seen = link.mission_presence.present or link.mission_presence.anyone_absent
+            never_came = not seen and time.monotonic() - started > grace
+            if link.mission_gone(grace) or never_came:
+                raise AuvsimError(f"no time grant, and no mission service for {grace:g} s "
+                                  "(timing.rejoin_grace_s): is it running?") from None
             continue
         try:
             return decode_grant(data)
@@ -299,6 +336,10 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
             if last_report is not None:
                 link.pub_report.put(last_report)
             continue
+        if agent.id in grant.dropped:
+            # Unreachable beyond the rejoin grace, the run went on without us: not an error of ours.
+            link.dropped.set()
+            break
         if grant.window > expected:
             early.setdefault(grant.window, grant)
             continue
@@ -306,8 +347,6 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
         if grant.stop:
             agent.finish(sent, link)
             break
-        if agent.id in grant.dropped:
-            raise AuvsimError(f"dropped from the run by the coordinator at window {grant.window}")
         expected = grant.window + 1
         for cmd in grant.commands:
             agent.apply(cmd)
@@ -323,7 +362,8 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
 
 
 def _start_epoch(link: AgentLink, stop: StopFlag) -> float | None:
-    """The wall-clock time of t = 0 from the mission service; None if stopped while waiting."""
+    """The wall-clock time of t = 0 from the mission service (realtime: within GRANT_TIMEOUT_S of
+    wall time); None if stopped while waiting."""
     deadline = time.monotonic() + GRANT_TIMEOUT_S
     while not stop.is_set:
         try:
@@ -390,6 +430,9 @@ def main(args: argparse.Namespace) -> int:
             run_lockstep(link, stop)
         stepping_cpu = time.process_time() - cpu_started
         main_cpu = time.thread_time() - thread_started
+        if link.dropped.is_set():
+            log(spec.id, "dropped from the run by the mission service (unreachable beyond "
+                         "timing.rejoin_grace_s): stopping")
         link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
         time.sleep(CLOSE_LINGER_S)

@@ -1,5 +1,14 @@
 """`auvsim mission`: the mission service. Coordinates time, triggers formation changes at the
 inflection points, and watches liveliness (joins and losses are mission events).
+
+Dead or unreachable (lockstep): a vehicle whose process is known to have exited (whoever started it
+says so on `control/exited/<id>`: `auvsim run` does) is dead, dropped at once. A vehicle whose
+liveliness token went with no exit known is unreachable: its process may be stopped (SIGSTOP),
+starved of CPU, or cut off, and its Zenoh session comes back by itself, declares its token again
+and goes on where it was; the barrier waits `timing.rejoin_grace_s` for that and only then drops it.
+A vehicle that is merely slow (its token is there, its report late) is waited for: no wall-clock
+deadline drops it. Realtime runs keep the wall clock: a token away `timing.liveliness_timeout_s` is a
+loss, as the others fly on meanwhile.
 """
 
 from __future__ import annotations
@@ -25,10 +34,12 @@ from auvform.messages import (
     MissionEvent,
     StartMessage,
     WindowReport,
+    decode_process_exit,
     decode_report,
     encode_json,
 )
 from auvform.processes.common import StopFlag, log, service_mission
+from auvform.subprocesses import describe_exit
 from auvform.transport.keys import RunKeys
 from auvform.transport.presence import Presence
 from auvform.transport.zenoh_session import (
@@ -45,6 +56,10 @@ JOIN_TIMEOUT_S = 120.0
 # Lockstep: after this long without a report, the grants some agent may not have had are sent again
 # (a grant or a report can be lost while the router restarts; agents run each window once).
 RESEND_S = 1.0
+# Lockstep: how often a barrier that waits says for whom (a slow or unreachable vehicle is waited for).
+WAITING_NOTE_S = 30.0
+# Lockstep: after how long away an unreachable vehicle is said to be (not lost: see the docstring).
+AWAY_NOTE_S = 2.0
 
 
 class MissionLink:
@@ -66,8 +81,10 @@ class MissionLink:
         self.pub_start = reliable_publisher(session, keys.start())
         self._formation_pubs = {f.id: recoverable_publisher(session, keys.formation(f.id))
                                 for f in mission.followers}
+        self.exits: dict[str, int] = {}  # vehicles whose process exit is known, with its exit status
         self._subs = [
             session.declare_subscriber(keys.report_all(), self._on_report),
+            session.declare_subscriber(keys.exited_all(), self._on_exit),
             session.liveliness().declare_subscriber(keys.alive_all("agent"), self._on_agent, history=True),
             session.liveliness().declare_subscriber(keys.alive_all("recorder"), self._on_recorder,
                                                     history=True),
@@ -84,6 +101,30 @@ class MissionLink:
             self.rejected += 1  # a report must come on its own vehicle's key
             return
         self.reports.put(rep)
+
+    def _on_exit(self, sample: zenoh.Sample) -> None:
+        try:
+            notice = decode_process_exit(sample.payload.to_bytes())
+        except MessageError:
+            self.rejected += 1
+            return
+        vid = notice.vehicle
+        if vid != RunKeys.last_segment(str(sample.key_expr)) or vid not in self.mission.ids:
+            self.rejected += 1
+            return
+        with self._changed:
+            self.exits.setdefault(notice.vehicle, notice.code)
+            self._changed.notify_all()
+
+    def exited(self) -> dict[str, int]:
+        """Vehicles whose process is known to have exited, with the exit status (a snapshot)."""
+        with self._changed:
+            return dict(self.exits)
+
+    def unreachable_for(self, grace_s: float) -> list[str]:
+        """Agents whose token has been away more than `grace_s` with no exit known."""
+        exited = self.exited()
+        return [vid for vid in self.presence.gone_for(grace_s) if vid not in exited]
 
     def _on_agent(self, sample: zenoh.Sample) -> None:
         vid = RunKeys.last_segment(str(sample.key_expr))
@@ -111,6 +152,9 @@ class MissionLink:
             while not (want <= self.alive and self.recorder_up.is_set()):
                 if stop.is_set:
                     raise AuvsimError("interrupted while waiting for agents")
+                if self.exits:
+                    vid, code = sorted(self.exits.items())[0]
+                    raise AuvsimError(f"agent {vid} exited before it joined ({describe_exit(code)})")
                 if time.monotonic() > deadline:
                     missing = sorted(want - self.alive) + ([] if self.recorder_up.is_set() else ["recorder"])
                     raise AuvsimError(f"not everyone joined within {JOIN_TIMEOUT_S:.0f} s: missing {missing}")
@@ -153,17 +197,19 @@ class _Barrier:
     Reports are applied once per (window, vehicle) (a report sent again is the same report); a grant
     is kept until every active agent has reported a window at least as late, and the kept ones are
     sent again after RESEND_S without a report (agents ignore a grant they have already run).
+    Vehicles are dropped only when dead or unreachable beyond the rejoin grace (module docstring).
     """
 
     def __init__(self, link: MissionLink, coord: LockstepCoordinator, book: MissionBook) -> None:
         self.link = link
         self.coord = coord
         self.book = book
-        self.timeout = link.mission.timing.liveliness_timeout_s
+        self.grace = link.mission.timing.rejoin_grace_s
         self.reports: dict[int, dict[str, WindowReport]] = {}  # by window, of the windows of interest
         self.newest: dict[str, int] = {}  # the newest window each agent has reported
         self.finished: set[str] = set()  # agents that sent their final report
         self._unconfirmed: dict[int, bytes] = {}  # grants sent, by window
+        self._away: set[str] = set()  # active agents whose token is gone, no exit known (told once)
 
     def publish(self, grant: Grant) -> None:
         data = encode_json(grant)
@@ -175,29 +221,50 @@ class _Barrier:
 
     def wait(self, need: dict[str, int], stop: StopFlag, oldest_window: int) -> bool:
         """Until every active agent has reported the window `need` names, dropping agents that are
-        gone or silent; False if interrupted."""
+        dead or unreachable beyond the grace; False if interrupted."""
         return self._wait(lambda: [v for v, w in need.items()
                                    if v in self.coord.active and self.newest.get(v, -1) < w],
                           stop, oldest_window, final=False)
 
     def wait_for_finals(self, stop: StopFlag) -> None:
         """After the stop grant: until every active agent has sent its final report (the stop grant
-        and any grant before it sent again meanwhile). An agent whose final report does not come
-        within the silence timeout is only warned about: the run is over, it is not lost."""
-        self._wait(lambda: [v for v in self.coord.active if v not in self.finished], stop, 0, final=True)
+        and any grant before it sent again meanwhile). One whose process has exited is not waited
+        for, nor, after the rejoin grace, one that stays silent: it is only warned about (the run is
+        over, it is not lost)."""
+        self._wait(lambda: [v for v in self.coord.active if v not in self.finished
+                            and v not in self.link.exited()], stop, 0, final=True)
+
+    def _drop_the_lost(self) -> None:
+        """Drop the dead (exit known) at once, and the unreachable once the grace is over."""
+        link, coord = self.link, self.coord
+        for vid, code in sorted(link.exited().items()):
+            if vid in coord.active:
+                _drop(coord, self.book, vid, f"process exited ({describe_exit(code)})")
+        for vid in link.unreachable_for(self.grace):
+            if vid in coord.active:
+                _drop(coord, self.book, vid, f"unreachable for {self.grace:g} s")
+        # Told once it has been away a moment (a killed process's token often goes before its exit
+        # notice comes).
+        away = {vid for vid in link.presence.gone_for(AWAY_NOTE_S) if vid in coord.active}
+        t = coord.granted_until * coord.dt
+        for vid in sorted(away - self._away):
+            log("mission", f"vehicle {vid} unreachable near t={t:.1f} s (its session is lost, no exit "
+                           f"known): waiting up to {self.grace:g} s for it to come back")
+        for vid in sorted(self._away - away):
+            if vid in coord.active:
+                log("mission", f"vehicle {vid} is back")
+        self._away = away
 
     def _wait(self, missing: Callable[[], list[str]], stop: StopFlag, oldest_window: int, *,
               final: bool) -> bool:
         link, coord = self.link, self.coord
         silent_since = time.monotonic()
-        resent_at = silent_since
+        resent_at = noted_at = silent_since
         while late := missing():
             if stop.is_set:
                 return False
             if not final:
-                for vid in link.gone_for(self.timeout):
-                    if vid in coord.active:
-                        _drop(coord, self.book, vid, "liveliness lost")
+                self._drop_the_lost()
             try:
                 rep = link.reports.get(timeout=0.05)
             except queue.Empty:
@@ -206,31 +273,26 @@ class _Barrier:
                     for data in self._unconfirmed.values():
                         link.pub_grant.put(data)
                     resent_at = now
-                # Silence counts only while the router is there (and others had time to reconnect),
-                # and not while agents may still wait for a sender whose token went (they give it
-                # one liveliness timeout, see AgentLink.frames).
-                quiet_from = max(silent_since, link.router.settled_since(),
-                                 link.presence.last_vanished + self.timeout)
-                if now - quiet_from > self.timeout:
-                    if final:
-                        log("mission", f"warning: no final report from {', '.join(late)}")
-                        return True
-                    for vid in late:
-                        _drop(coord, self.book, vid, f"no report within {self.timeout:g} s")
+                if final and now - max(silent_since, link.router.settled_since()) > self.grace:
+                    log("mission", f"warning: no final report from {', '.join(late)}")
+                    return True
+                if now - max(silent_since, noted_at) > WAITING_NOTE_S:
+                    log("mission", f"waiting for {', '.join(late)}: no report for {now - silent_since:.0f} s")
+                    noted_at = now
                 continue
             if rep.vehicle not in coord.active:
                 continue
             if rep.window == -1:
                 news = rep.vehicle not in self.finished
                 self.finished.add(rep.vehicle)
+                if news and not final:  # it stopped by itself (a SIGTERM) before the run's end
+                    _drop(coord, self.book, rep.vehicle, "stopped")
             else:
                 news = rep.window > self.newest.get(rep.vehicle, -1)
                 if news and rep.window >= oldest_window:
                     self.reports.setdefault(rep.window, {})[rep.vehicle] = rep
                 self.newest[rep.vehicle] = max(self.newest.get(rep.vehicle, -1), rep.window)
             if news:
-                # The run is still moving: missing reports time out only after a silence of `timeout`
-                # (a report sent again is no news: a stuck agent must still time out).
                 silent_since = time.monotonic()
         return True
 
@@ -278,6 +340,7 @@ def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: Mi
     book.commands(plan.initial_commands())
     leader_xy: tuple[float, float] | None = None
     lost_seen: set[str] = set()
+    finished: set[str] = set()  # vehicles that sent their final report
     while not stop.is_set:
         t = (time.time() - epoch) * timing.rtf
         if t >= timing.duration_s:
@@ -286,13 +349,21 @@ def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: Mi
             rep = link.reports.get()
             if rep.vehicle == mission.leader.id:
                 leader_xy = (rep.x, rep.y)
-        for vid in link.gone_for(timing.liveliness_timeout_s):
+            if rep.window == -1:
+                finished.add(rep.vehicle)
+        # The wall clock decides here (the others fly on meanwhile): a token away for the liveliness
+        # timeout is a loss, and an exit known (not after the vehicle finished) one at once.
+        exited = {vid: f"process exited ({describe_exit(code)})" for vid, code in link.exited().items()
+                  if vid not in finished}
+        gone = {vid: "liveliness lost" for vid in link.gone_for(timing.liveliness_timeout_s)
+                if vid not in finished}
+        for vid, why in sorted({**gone, **exited}.items()):
             if vid not in lost_seen:
                 lost_seen.add(vid)
                 t_lost = max(t, 0.0)
-                log("mission", f"vehicle {vid} lost at t={t_lost:.1f} s (liveliness lost)")
+                log("mission", f"vehicle {vid} lost at t={t_lost:.1f} s ({why})")
                 fallbacks = plan.on_vehicle_lost(vid, t_lost)
-                book.lost(vid, t_lost, "liveliness lost", fallbacks)
+                book.lost(vid, t_lost, why, fallbacks)
                 book.commands(fallbacks)  # at once: a lockstep run sends them with its next grant
         if t >= 0:
             book.commands(plan.due(plan.tick_of(t) if t > 0 else 0, leader_xy))

@@ -36,7 +36,7 @@ INBOX_LIMIT = 2000
 BACKLOG_LIMIT_BYTES = 64 * 1024 * 1024
 # Where SCHED_IDLE is not available: the niceness of the recording thread.
 RECORDER_NICENESS = 19
-# After the stop, how long to wait for final reports of agents that went silent.
+# After the mission's end, how long to wait for final reports of agents that went silent.
 FINISH_GRACE_S = 10.0
 # Once the run is over, how long the subscriptions must stay silent before the file is finished.
 QUIET_S = 0.3
@@ -44,13 +44,18 @@ QUIET_S = 0.3
 
 class _RunEnd:
     """When the recorder may finish: the mission has stopped, and every live agent has sent its final
-    report and the mission its end event (or FINISH_GRACE_S has passed since the stop)."""
+    report and the mission its end event (or FINISH_GRACE_S has passed since the end event: the
+    mission service has given up on those final reports). The mission service waits up to `grace_s`
+    for final reports of vehicles it cannot reach before it ends: if no end event comes that long
+    after the stop (plus FINISH_GRACE_S), the mission service is taken to be gone."""
 
-    def __init__(self, ids: set[str]) -> None:
+    def __init__(self, ids: set[str], grace_s: float) -> None:
         self.ids = ids
+        self.grace_s = grace_s
         self.finals: set[str] = set()
         self.lost: set[str] = set()
         self.stopped_at: float | None = None
+        self.ended_at: float | None = None
         self.mission_ended = False
         # How the mission service says the run ended: an interrupted run is one even if the
         # recorder itself was not signalled.
@@ -67,12 +72,14 @@ class _RunEnd:
             self.mission_ended = True
             self.mission_interrupted = ev.interrupted
             self.on_stop()
+            if self.ended_at is None:
+                self.ended_at = time.monotonic()
 
     def done(self) -> bool:
-        if self.stopped_at is None:
-            return False
-        everyone = self.ids - self.lost <= self.finals and self.mission_ended
-        return everyone or time.monotonic() - self.stopped_at > FINISH_GRACE_S
+        now = time.monotonic()
+        if self.ended_at is not None:
+            return self.ids - self.lost <= self.finals or now - self.ended_at > FINISH_GRACE_S
+        return self.stopped_at is not None and now - self.stopped_at > self.grace_s + FINISH_GRACE_S
 
 
 class _Inbox:
@@ -189,7 +196,7 @@ def main(args: argparse.Namespace) -> int:
                    recovering=frozenset({"telemetry", "formation", "events"}))
     token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
     ids_by_address = dict(enumerate(mission.ids))
-    end = _RunEnd(set(mission.ids))
+    end = _RunEnd(set(mission.ids), mission.timing.rejoin_grace_s)
 
     def handle(topic: str, key: str, data: bytes) -> None:
         try:
