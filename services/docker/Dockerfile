@@ -4,6 +4,12 @@
 #
 #   docker build -f services/docker/Dockerfile -t auvform .          (context: the repository root)
 #   docker run --rm auvform validate mission/formation_change_acoustic.yaml
+#
+# RUN --mount needs BuildKit (Docker 23+ by default) or Podman/Buildah. A site's pip configuration
+# (index, certificate bundle) reaches `pip install` only as build secrets, never an image layer:
+#   --secret id=pip.conf,src=FILE      an INI pip configuration, read as /etc/pip.conf
+#   --secret id=pip-cert,src=FILE      a CA bundle, at /run/secrets/pip-cert (name it `cert` in pip.conf)
+# services/deploy/check_compose.sh writes both from the machine's own pip configuration.
 ARG PYTHON_IMAGE=python:3.11-slim-bookworm
 
 # Build stage: a C compiler for the FMUs, pip for the package. Nothing of it reaches the final image
@@ -21,7 +27,9 @@ WORKDIR /src
 COPY pyproject.toml README.md ./
 COPY fmus ./fmus
 COPY services/auvform ./services/auvform
-RUN pip install .
+RUN --mount=type=secret,id=pip.conf,target=/etc/pip.conf \
+    --mount=type=secret,id=pip-cert,target=/run/secrets/pip-cert \
+    pip install .
 # The cache is content-addressed by sources, compiler command and platform: the final stage finds
 # these FMUs (FMI 2 and 3) and never needs a compiler. Fail the build if an FMU does not validate. The cache files
 # are made private (0600) by the builder; the services run as another user and must read them.
