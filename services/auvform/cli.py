@@ -92,7 +92,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=None, help="output directory (default: runs/<mission>-<time>)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="run folder (default: a new runs/<mission>-<date>-<time>[-N]); one run at a time, "
+                   "and a folder that holds a log is refused unless --force")
+    p.add_argument("--force", action="store_true", help="replace the log already in --out")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the mission's seed)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
                    help="override a mission field by path, e.g. --set channel.loss.p=0.1 (repeatable)")

@@ -83,8 +83,9 @@ def _run_case(raw: dict, transport: str, workdir: Path) -> dict:
         step_s = time.monotonic() - stepping[0] if stepping else wall
         return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s, "rss_mb": []}
     env = {**os.environ, "AUVSIM_REPORT_RSS": "1"}
+    # --force: --repeat reruns a case in the same folder.
     res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission_path), "--out", str(out),
-                          "--quiet"], capture_output=True, text=True, env=env, timeout=1800)
+                          "--quiet", "--force"], capture_output=True, text=True, env=env, timeout=1800)
     wall = time.monotonic() - started
     if res.returncode != 0:
         raise RuntimeError(f"benchmark run failed: {res.stderr[-2000:]}")

@@ -298,8 +298,9 @@ class RunOutcome:
 def run_argv(job: RunJob, mission_copy: Path) -> list[str]:
     """The `auvsim run` command line of a job."""
     spec = job.spec
+    # --force: the folder is this job's own; a log left in it is an interrupted attempt, rerun.
     argv = [sys.executable, "-m", "auvform.cli", "run", str(mission_copy), "--out", str(spec.run_dir),
-            "--seed", str(spec.seed), "--transport", job.transport, "--quiet"]
+            "--seed", str(spec.seed), "--transport", job.transport, "--quiet", "--force"]
     from auvform.vehicle.mapping import mission_fmu_overrides
 
     for o in [*mission_fmu_overrides(spec.mission), *spec.overrides]:  # FMUs beside the original

@@ -167,8 +167,6 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
 def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     """The mission file to run: the one given, or the one recorded in `--from RUN.mcap`."""
     if args.from_run is None:
-        if args.mission is None:
-            raise ConfigError("mission", "give a mission file or --from RUN.mcap")
         return args.mission
     from auvform.recording.run_log import read_run_info
     from auvform.recording.run_recording import read_rerun
@@ -185,20 +183,31 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """`auvsim run`: validate, run (zenoh or inproc), print the summary."""
+    """`auvsim run`: validate, claim the run folder, run (zenoh or inproc), print the summary."""
+    from auvform.recording.run_folder import claim_run_folder
+    from auvform.recording.run_log import read_run_info
+
     if args.mission is not None and args.from_run is not None:
         raise ConfigError("--from", "give either a mission file or --from RUN.mcap, not both")
-    if args.mission is not None:
-        mission = load_mission(args.mission, args.overrides, args.seed)  # validate before creating anything
-    out = args.out or Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}"
-    out.mkdir(parents=True, exist_ok=True)
-    mission_path = _mission_source(args, out)
-    mission = load_mission(mission_path, args.overrides, args.seed)
+    if args.mission is None and args.from_run is None:
+        raise ConfigError("mission", "give a mission file or --from RUN.mcap")
     if args.realtime and args.transport == "inproc":
         raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")
+    if args.mission is not None:  # validate before creating anything
+        name = load_mission(args.mission, args.overrides, args.seed).name
+    else:
+        name = read_run_info(args.from_run).mission_name
+    with claim_run_folder(args.out, name, force=args.force) as folder:
+        return _run_in(folder.path, args)
+
+
+def _run_in(out: Path, args: argparse.Namespace) -> int:
+    """Run the mission of `args` in the claimed folder `out`; exit non-zero if its log is lost."""
+    mission_path = _mission_source(args, out)
+    mission = load_mission(mission_path, args.overrides, args.seed)
     started = time.monotonic()
     if args.transport == "inproc":
         from auvform.progress import ProgressBar
@@ -228,5 +237,10 @@ def run_command(args: argparse.Namespace) -> int:
     wall = time.monotonic() - started
     from auvform.analysis.report import print_run_summary
 
-    print_run_summary(out / "run.mcap", wall_s=wall)
+    log = out / "run.mcap"
+    if not log.is_file():
+        raise AuvsimError(f"the run wrote no log ({log} is missing)")
+    summary = print_run_summary(log, wall_s=wall)
+    if summary["truncated"]:
+        raise AuvsimError(f"{log}: the log was not finished: the run's record is incomplete")
     return 0
