@@ -18,8 +18,11 @@ from auvform.errors import AuvsimError
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
+    from auvform.output_paths import check_output_folder
     from auvform.vehicle.fmu_build import build_fmus
 
+    if args.out is not None:
+        check_output_folder(args.out, "--out")
     for path in build_fmus(args.out, fmi=args.fmi):
         print(path)
     return 0

@@ -22,6 +22,13 @@ class ConfigError(AuvsimError):
         super().__init__(f"{where}{field}: {message}")
 
 
+class InputError(AuvsimError):
+    """A file or path the user named is unusable (missing, unreadable, not a run log, a file where a
+    folder is wanted): a user error, exit 2 like an invalid mission."""
+
+    exit_code = 2
+
+
 class FmuError(AuvsimError):
     """An FMU could not be built, loaded or stepped (missing file, corrupt archive, fmi2Error)."""
 

@@ -15,6 +15,7 @@ from typing import Any
 from auvform.analysis.load import Run, load_run
 from auvform.analysis.metrics import run_metrics
 from auvform.errors import ConfigError
+from auvform.output_paths import check_output_folder
 from auvform.recording.encode import json_compatible
 
 
@@ -145,6 +146,9 @@ def analyze_command(path: Path, *, as_json: bool, plots_dir: Path | None, csv_di
     """`auvsim analyze`: print the metrics (table or JSON), optionally write plots and CSV tables."""
     if band_m is not None and not (math.isfinite(band_m) and band_m > 0):
         raise ConfigError("--band", f"must be a positive number of metres (got {band_m})")
+    for flag, folder in (("--plots", plots_dir), ("--csv", csv_dir)):
+        if folder is not None:
+            check_output_folder(Path(folder), flag)
     run = load_run(path)
     metrics = run_metrics(run, band_m)
     for w in metrics["warnings"]:

@@ -21,6 +21,7 @@ import numpy as np
 from auvform.comms.link import BudgetRow, PhysicalLink
 from auvform.comms.params import PHYSICAL_PRESET_NAMES, ChannelParams
 from auvform.errors import ConfigError
+from auvform.output_paths import check_output_file
 
 JSON_KEYS = ("range_m", "tl_db", "nl_db", "snr_db", "ber", "fer", "delay_s")
 
@@ -114,6 +115,10 @@ def _row_json(row: BudgetRow) -> dict[str, Any]:
 
 def link_budget_command(args: Any) -> int:
     """The `auvsim link-budget` verb."""
+    if args.plot is not None:
+        if Path(args.plot).suffix.lower() != ".png":
+            raise ConfigError("--plot", f"expected a .png file name (got {args.plot})")
+        check_output_file(Path(args.plot), "--plot")
     ranges = parse_ranges(args.ranges)
     channel = resolve_channel(args.mission, args.preset, args.overrides)
     link = PhysicalLink(channel)

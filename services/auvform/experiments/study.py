@@ -55,6 +55,7 @@ from auvform.experiments.sweep import (
     raise_for,
     validate,
 )
+from auvform.output_paths import check_output_folder
 
 _TOP_KEYS = {"name", "description", "mission", "seeds", "metric", "labels", "definitions", "sweeps"}
 _SWEEP_KEYS = {"name", "title", "mission", "set", "grid", "figures", "table"}
@@ -329,6 +330,7 @@ def study_markdown(study: Study, sweeps: Sequence[StudySweep], outcomes: Mapping
 
 def study_command(args: argparse.Namespace) -> int:
     """`auvsim study`."""
+    check_output_folder(args.out, "--out")
     jobs = check_backend(args)
     study = load_study(args.study, args.seeds)
     if args.band is not None:

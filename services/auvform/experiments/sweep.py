@@ -36,6 +36,7 @@ from auvform.experiments.results import (
     write_csv_atomic,
 )
 from auvform.experiments.runner import Execution, RunSpec, available_cores, execute_runs
+from auvform.output_paths import check_output_folder
 
 
 @dataclass(frozen=True)
@@ -214,6 +215,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     """`auvsim sweep`: validate every point, run, write tables and plots, print a summary line."""
     if not args.grid:
         raise ConfigError("--grid", "give at least one --grid PATH=V1,V2,...")
+    check_output_folder(args.out, "--out")
     jobs = check_backend(args)
     axes = tuple(parse_grid_option(g) for g in args.grid)
     sweep = Sweep(args.mission, axes, n_seeds=args.seeds, base_overrides=tuple(args.overrides),

@@ -44,6 +44,7 @@ from auvform.experiments.grid import format_value, parse_value, safe_run_id, sho
 from auvform.experiments.results import flatten_metrics, write_csv_atomic
 from auvform.experiments.runner import CpuMeter, CpuUsage, RunSpec, execute_runs
 from auvform.experiments.sweep import check_backend, check_metric, prepare_fmus
+from auvform.output_paths import check_output_folder
 from auvform.progress import ProgressBar
 
 Point = tuple[float, ...]
@@ -520,6 +521,7 @@ def tune_command(args: argparse.Namespace) -> int:
     jobs = check_backend(args)
     params = [parse_param(p) for p in args.param]
     out = args.out or Path("runs") / f"tune-{args.mission.stem}"
+    check_output_folder(out, "--out")
     result = tune([args.mission, *args.scenario], params, out=out, n_seeds=args.seeds,
                   base_overrides=args.overrides, metric=args.metric, budget=args.budget, jobs=jobs,
                   transport=args.transport, band_m=args.band, sampler=args.sampler,

@@ -25,7 +25,7 @@ from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, Metadata, Schema
 
-from auvform.errors import AuvsimError
+from auvform.errors import InputError
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
@@ -60,15 +60,15 @@ def _file_bytes(path: Path) -> bytes:
     try:
         data = path.read_bytes()
     except IsADirectoryError:
-        raise AuvsimError(f"{path}: is a directory, not an MCAP run log") from None
+        raise InputError(f"{path}: is a directory, not an MCAP run log") from None
     except FileNotFoundError:
-        raise AuvsimError(f"{path}: no such file") from None
+        raise InputError(f"{path}: no such file") from None
     except OSError as exc:
-        raise AuvsimError(f"{path}: cannot read: {exc.strerror}") from None
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
     if not data:
-        raise AuvsimError(f"{path}: the file is empty, not an MCAP run log")
+        raise InputError(f"{path}: the file is empty, not an MCAP run log")
     if data[: len(MAGIC)] != MAGIC:
-        raise AuvsimError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
+        raise InputError(f"{path}: not an MCAP file (it does not start with the MCAP magic bytes)")
     return data
 
 
@@ -142,7 +142,7 @@ class _Collector:
 def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True) -> LogContents:
     """Read a run log: schemas, channels, metadata, attachments and the wanted channels' payloads.
 
-    Raises AuvsimError for a file that is missing, empty or not MCAP. Damage after the start is not
+    Raises InputError (exit 2) for a file that is missing, empty or not MCAP. Damage after the start is not
     an error: what could be read is returned and `problems` says what was lost.
     """
     path = Path(path)

@@ -23,7 +23,7 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from auvform import __version__
-from auvform.errors import AuvsimError, ConfigError
+from auvform.errors import AuvsimError, ConfigError, InputError
 from auvform.formation import FormationSchedule
 from auvform.messages import (
     CONTROLLER_DTYPE,
@@ -471,13 +471,13 @@ def _media_type(name: str) -> str:
 def read_run_info(path: Path) -> RunInfo:
     """The run information recorded in a run log (works on truncated logs too).
 
-    Raises AuvsimError if the file is not an MCAP run log written by auvsim.
+    Raises InputError (exit 2) if the file is not an MCAP run log written by auvsim.
     """
     contents = read_log(Path(path), lambda channel, schema: False, decode_chunks=False)
     try:
         info = RunInfo.from_metadata(contents.metadata, contents.attachments)
     except AuvsimError as exc:
-        raise AuvsimError(f"{path}: {exc}") from None
+        raise InputError(f"{path}: {exc}") from None
     if info is None:
-        raise AuvsimError(f"{path}: no '{topics.RUN_METADATA_NAME}' metadata: not a run log of auvsim")
+        raise InputError(f"{path}: no '{topics.RUN_METADATA_NAME}' metadata: not a run log of auvsim")
     return info

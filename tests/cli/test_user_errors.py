@@ -1,0 +1,84 @@
+"""User errors of every verb's paths: one line naming the option or file, exit 2, nothing written."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+STRAIGHT = str(ROOT / "mission" / "paper" / "straight_1m.yaml")
+
+
+def _auvsim(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "auvform.cli", *args], capture_output=True, text=True,
+                          timeout=120, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def run_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real two-second run log."""
+    out = tmp_path_factory.mktemp("log") / "run"
+    res = _auvsim("run", STRAIGHT, "--out", str(out), "--transport", "inproc", "--quiet",
+                  "--set", "timing.duration_s=2", cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    return out / "run.mcap"
+
+
+def _one_line_exit_2(res: subprocess.CompletedProcess, verb: str, message: str) -> None:
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.splitlines() == [f"auvsim {verb}: error: {message}"]
+
+
+def test_analyze_into_a_file_is_exit_2_in_one_line(tmp_path: Path, run_log: Path) -> None:
+    (tmp_path / "file").write_text("mine")
+    for flag in ("--plots", "--csv"):
+        res = _auvsim("analyze", str(run_log), flag, "file", cwd=tmp_path)
+        _one_line_exit_2(res, "analyze", f"{flag}: file is a file, not a folder")
+        assert res.stdout == ""  # no report before the error
+        res = _auvsim("analyze", str(run_log), flag, "file/sub", cwd=tmp_path)
+        _one_line_exit_2(res, "analyze", f"{flag}: cannot create file/sub: file is a file, not a folder")
+    assert (tmp_path / "file").read_text() == "mine"
+
+
+def test_run_out_under_a_file_is_exit_2_in_one_line(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("mine")
+    res = _auvsim("run", STRAIGHT, "--out", "file/x", cwd=tmp_path)
+    _one_line_exit_2(res, "run", "--out: cannot create the run folder file/x: a part of the path is a file, "
+                                 "not a folder")
+    res = _auvsim("run", STRAIGHT, "--out", "file", cwd=tmp_path)
+    _one_line_exit_2(res, "run", "--out: file is a file, not a folder")
+
+
+def test_a_missing_or_broken_log_is_exit_2_like_a_missing_mission(tmp_path: Path) -> None:
+    _one_line_exit_2(_auvsim("run", "nope.yaml", cwd=tmp_path), "run",
+                     "nope.yaml: (file): cannot read mission file: No such file or directory")
+    _one_line_exit_2(_auvsim("analyze", "nope.mcap", cwd=tmp_path), "analyze", "nope.mcap: no such file")
+    (tmp_path / "junk.mcap").write_bytes(b"not a log")
+    _one_line_exit_2(_auvsim("analyze", "junk.mcap", cwd=tmp_path), "analyze",
+                     "junk.mcap: not an MCAP file (it does not start with the MCAP magic bytes)")
+    _one_line_exit_2(_auvsim("run", "--from", "junk.mcap", cwd=tmp_path), "run",
+                     "junk.mcap: not an MCAP file (it does not start with the MCAP magic bytes)")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_output_paths_of_the_other_verbs_are_checked_first(tmp_path: Path) -> None:
+    (tmp_path / "file").write_text("mine")
+    cases = [
+        ("sweep", [STRAIGHT, "--grid", "channel.tdma.cycle_s=1", "--out", "file"], "--out: file is a file, "
+         "not a folder"),
+        ("study", [str(ROOT / "mission" / "experiments" / "link_degradation.yaml"), "--out", "file/s"],
+         "--out: cannot create file/s: file is a file, not a folder"),
+        ("tune", [STRAIGHT, "--param", "vehicles.e0.controller.kv=0.5:2", "--out", "file"],
+         "--out: file is a file, not a folder"),
+        ("link-budget", ["--preset", "desert_bpsk", "--ranges", "100", "--plot", "file/x.png"],
+         "--plot: cannot create file/x.png: file is a file, not a folder"),
+        ("link-budget", ["--preset", "desert_bpsk", "--ranges", "100", "--plot", "plot"],
+         "--plot: expected a .png file name (got plot)"),
+        ("build-fmus", ["--out", "file"], "--out: file is a file, not a folder"),
+    ]
+    for verb, args, message in cases:
+        _one_line_exit_2(_auvsim(verb, *args, cwd=tmp_path), verb, message)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
