@@ -132,3 +132,33 @@ def test_nelder_mead_starts_at_the_reference_and_resumes_its_walk_exactly(missio
     assert more["trials"] == 8 and more["runs_started"] == 3
     _, csv_whole = tune_into(tmp_path / "b", 8)
     assert csv_more == csv_whole and csv_more.startswith(csv_first)
+
+
+def test_a_journal_torn_mid_line_is_repaired_and_the_search_resumes(missions_dir: Path,
+                                                                    tmp_path: Path) -> None:
+    out = tmp_path / "tune"
+    argv = [sys.executable, "-m", "auvform.cli", "tune", str(missions_dir / "paper" / "straight_1m.yaml"),
+            "--param", "controller.kv=0.5:3", "--set", "timing.duration_s=4", "--jobs", "2", "--out",
+            str(out), "--json", "--budget"]
+    first = subprocess.run([*argv, "3"], capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0, first.stderr
+    journal = out / "study.journal"
+    whole = journal.read_bytes()
+    assert whole.endswith(b"\n")
+    journal.write_bytes(whole[:-40])  # a write cut short in the middle of the last operation
+    again = subprocess.run([*argv, "4"], capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    last = whole[:-1].rsplit(b"\n", 1)[1]
+    assert f"dropped a torn last line ({len(last) - 39} bytes)" in again.stderr
+    assert json.loads(again.stdout)["trials"] == 4
+    lines = journal.read_bytes().split(b"\n")
+    assert lines[-1] == b"" and all(isinstance(json.loads(line), dict) for line in lines[:-1])
+    # A journal damaged in the middle (not a torn tail) is one line naming the file, exit 2.
+    damaged = whole.split(b"\n")
+    damaged[1] = b'{"op_code": 6, "trial'
+    journal.write_bytes(b"\n".join(damaged))
+    broken = subprocess.run([*argv, "5"], capture_output=True, text=True, timeout=120)
+    assert broken.returncode == 2
+    assert broken.stderr.splitlines()[-1].startswith(f"auvsim tune: error: {journal}: the stored study is "
+                                                     "damaged")
+    assert "Traceback" not in broken.stderr

@@ -32,13 +32,15 @@ import contextlib
 import hashlib
 import json
 import math
+import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from auvform.config.loader import load_mission, resolved_config
-from auvform.errors import AuvsimError, ConfigError
+from auvform.errors import AuvsimError, ConfigError, InputError
 from auvform.experiments.cli_options import SAMPLERS
 from auvform.experiments.grid import format_value, parse_value, safe_run_id, short_names
 from auvform.experiments.results import flatten_metrics, write_csv_atomic
@@ -307,6 +309,44 @@ def _setup_digest(objective: TuneObjective, sampler: str, sampler_seed: int) -> 
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+def drop_torn_journal_line(path: Path) -> int:
+    """Cut a journal file back to its last complete line; returns the bytes dropped (0: none).
+
+    Optuna's journal is one JSON operation per line, each appended whole; a write cut short (the
+    process killed or interrupted mid-write, a full disk) leaves a last line without its newline.
+    Optuna skips such a line when reading but appends the next operation right after it, gluing the
+    two into one line that is not JSON, and every later read of the study fails. Dropping the torn
+    line loses only the operation that never finished (a trial it leaves running is taken over as
+    failed on resumption, see `_take_over`).
+    """
+    try:
+        with path.open("rb+") as f:
+            size = f.seek(0, os.SEEK_END)
+            if size == 0:
+                return 0
+            f.seek(size - 1)
+            if f.read(1) == b"\n":
+                return 0
+            # Find the last newline, reading backwards in blocks (a line is small, a journal large).
+            end = size
+            keep = 0
+            while end > 0:
+                start = max(0, end - 65536)
+                f.seek(start)
+                block = f.read(end - start)
+                i = block.rfind(b"\n")
+                if i >= 0:
+                    keep = start + i + 1
+                    break
+                end = start
+            f.truncate(keep)
+            f.flush()
+            os.fsync(f.fileno())
+            return size - keep
+    except FileNotFoundError:
+        return 0
+
+
 def _study(objective: TuneObjective, sampler: str, sampler_seed: int, reference: Point | None,
            out: Path) -> Any:
     """The stored study of this setup in `out`, created (reference trial enqueued) or loaded."""
@@ -315,7 +355,15 @@ def _study(objective: TuneObjective, sampler: str, sampler_seed: int, reference:
     from optuna.storages.journal import JournalFileBackend
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = JournalStorage(JournalFileBackend(str(out / STUDY_FILE)))
+    dropped = drop_torn_journal_line(out / STUDY_FILE)
+    if dropped:
+        print(f"auvsim tune: warning: {out / STUDY_FILE}: dropped a torn last line ({dropped} bytes) left "
+              "by an interrupted write", file=sys.stderr)
+    try:
+        storage = JournalStorage(JournalFileBackend(str(out / STUDY_FILE)))
+    except (ValueError, KeyError, TypeError) as exc:  # not JSON, not Optuna's format, not an operation
+        raise InputError(f"{out / STUDY_FILE}: the stored study is damaged ({exc}): move it away to "
+                         "start a new one") from None
     name = f"tune-{_setup_digest(objective, sampler, sampler_seed)}"
     existing = [s.study_name for s in optuna.get_all_study_summaries(storage)]
     # Seeded afresh on each call, offset by the trials already made: a resumed search must not
