@@ -38,7 +38,8 @@ def test_follower_held_one_metre_off_its_slot_has_rms_and_max_of_one(write_run, 
     assert m["final_position_error_m"] == pytest.approx(1.0, abs=1e-9)
     assert m["settling_time_s"] is None  # 1 m is outside the 0.2 m band until the end
     assert m["settling_band_m"] == pytest.approx(0.2)
-    assert set(m) == {*METRIC_KEYS, "settling_band_m", "phases", "believed_rms_position_error_m"}
+    assert set(m) == {*METRIC_KEYS, "frames_in_flight", "settling_band_m", "phases",
+                      "believed_rms_position_error_m"}
 
 
 def test_exponential_convergence_settles_at_the_analytic_time(write_run, synth):
@@ -110,7 +111,7 @@ def test_packet_delivery_ratio_from_a_known_event_list(write_run, synth):
     assert m["followers"]["f2"]["packet_delivery_ratio"] == pytest.approx(1.0)
     assert m["packet_delivery_ratio"] == pytest.approx(17 / 20)
     assert m["drops_by_reason"] == {"collision": 1, "loss": 2}
-    assert m["frames"] == {"transmitted": 11, "delivered": 18, "dropped": 3}
+    assert m["frames"] == {"transmitted": 11, "delivered": 18, "dropped": 3, "in_flight": 0}
 
 
 def test_age_of_information_of_a_saw_tooth(write_run, synth):

@@ -117,6 +117,6 @@ def test_analyze_of_a_file_that_is_not_mcap_fails_cleanly(tmp_path: Path,
                                                           capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "x.mcap"
     path.write_text("hello\n")
-    assert main(["analyze", str(path)]) == 1
+    assert main(["analyze", str(path)]) == 2  # a user error, as a missing mission is
     err = capsys.readouterr().err
     assert err.startswith("auvsim analyze: error:") and "x.mcap: not an MCAP file" in err

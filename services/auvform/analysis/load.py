@@ -11,6 +11,7 @@ was cut) is scanned for every complete chunk, and the Run says so (`truncated`, 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import operator
 from collections.abc import Iterator, Mapping
@@ -56,6 +57,7 @@ _CODES: dict[str, dict[str, dict[str, int]]] = {
     topics.NAVIGATION_SCHEMA: {"fix": {v: k for k, v in FixKind.NAMES.items()}},
     topics.RANGE_SCHEMA: {},
 }
+_TIME_TOL = 1e-9
 _OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
 
 
@@ -93,6 +95,27 @@ class LazyRows(Mapping[str, np.ndarray]):
 
     def __len__(self) -> int:
         return len(self._payloads)
+
+
+class RowsUntil(Mapping[str, np.ndarray]):
+    """Per-vehicle rows (sorted by t) cut at a time: the rows with t <= t_end, cut on access."""
+
+    def __init__(self, rows: Mapping[str, np.ndarray], t_end: float) -> None:
+        self._rows = rows
+        self._t_end = t_end
+
+    def __getitem__(self, vehicle_id: str) -> np.ndarray:
+        rows = self._rows[vehicle_id]
+        return rows[: int(np.searchsorted(rows["t"], self._t_end + _TIME_TOL, side="right"))]
+
+    def __contains__(self, vehicle_id: object) -> bool:
+        return vehicle_id in self._rows
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._rows)
+
+    def __len__(self) -> int:
+        return len(self._rows)
 
 
 @dataclass(frozen=True)
@@ -164,6 +187,17 @@ class Run:
         """Latest truth time (s), 0 without truth."""
         ends = [float(r["t"][-1]) for r in self.truth.values() if len(r)]
         return max(ends) if ends else 0.0
+
+    def until(self, t_end: float) -> Run:
+        """This run with every row and formation command after `t_end` left out (mission events,
+        the record of what happened, stay)."""
+        def cut(rows: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+            return RowsUntil(rows, t_end)
+
+        return dataclasses.replace(
+            self, truth=cut(self.truth), controller=cut(self.controller), modem=cut(self.modem),
+            link=cut(self.link), navigation=cut(self.navigation), ranges=cut(self.ranges),
+            formation_commands=tuple(c for c in self.formation_commands if c.t <= t_end + _TIME_TOL))
 
 
 def _decode_objects(payloads: list[bytes], warnings: list[str], topic: str) -> list[Any]:

@@ -13,8 +13,13 @@ Definitions (per follower, over the whole run and over each formation phase):
   the follower overshoots its formation distance (0 if it never crosses it).
 * control effort: integral of r_ref^2 + (du_ref/dt)^2 dt over the follower's commands (r_ref in
   rad/s, du_ref/dt in m/s^2): penalises turning and speed changes; rectangle rule on the ticks.
-* packet delivery ratio: frames of its leader delivered to the follower / frames the leader
-  transmitted (frames attributed to an interval by their time of transmission).
+* packet delivery ratio: frames of its leader delivered to the follower / frames of its leader
+  whose fate at the follower the log records (delivered or dropped; frames attributed to an
+  interval by their time of transmission). A frame with no recorded fate was still on its way, or
+  not yet resolved, when the log ended: it is counted apart (`frames_in_flight`), not as lost, so a
+  perfect link reports 1.
+* interrupted or truncated runs: every metric is computed over the span all vehicles share (up to
+  the earliest end of the vehicles' truth, vehicles recorded as lost aside), and a warning says so.
 * mean age of information: time average of t - t_tx of the newest leader frame delivered so far,
   from the first delivery on.
 RMS values are over samples (the ticks are uniform).
@@ -23,6 +28,7 @@ RMS values are over samples (the ticks are uniform).
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -32,7 +38,7 @@ import numpy as np
 
 from auvform.formation import Formation, FormationSchedule
 from auvform.geometry import slot_position, wrap_angles
-from auvform.messages import DropReason, ModemEventKind
+from auvform.messages import DropReason, EventKind, ModemEventKind
 
 if TYPE_CHECKING:
     from auvform.analysis.load import Run
@@ -171,13 +177,16 @@ def _frame_keys(events: np.ndarray) -> set[tuple[int, int, int]]:
                    np.rint(events["t_tx"] * 1e6).astype(np.int64).tolist(), strict=True))
 
 
-def delivery_counts(events: np.ndarray, sender: int, receiver: int, t0: float, t1: float) -> tuple[int, int]:
-    """(delivered, transmitted) frames of `sender` transmitted in [t0, t1), delivered to `receiver`."""
+def delivery_counts(events: np.ndarray, sender: int, receiver: int, t0: float,
+                    t1: float) -> tuple[int, int, int]:
+    """(delivered, transmitted, in flight) frames of `sender` transmitted in [t0, t1): delivered to
+    `receiver`, sent, and sent with no fate (delivery or drop) recorded at `receiver`."""
     in_window = (events["sender"] == sender) & (events["t_tx"] >= t0) & (events["t_tx"] < t1)
     sent = _frame_keys(events[in_window & (events["kind"] == ModemEventKind.TX)])
-    got = _frame_keys(events[in_window & (events["kind"] == ModemEventKind.DELIVERY)
-                             & (events["receiver"] == receiver)])
-    return len(got & sent), len(sent)
+    at_receiver = in_window & (events["receiver"] == receiver)
+    got = _frame_keys(events[at_receiver & (events["kind"] == ModemEventKind.DELIVERY)])
+    dropped = _frame_keys(events[at_receiver & (events["kind"] == ModemEventKind.DROP)])
+    return len(got & sent), len(sent), len(sent - got - dropped)
 
 
 def age_of_information(t_delivery: np.ndarray, t_tx: np.ndarray, t0: float, t1: float) -> tuple[float, float]:
@@ -217,31 +226,53 @@ class LinkEvents:
         return LinkEvents(all=events, deliveries=events[events["kind"] == ModemEventKind.DELIVERY])
 
 
+@dataclass(frozen=True)
+class LinkStats:
+    """Frame counts and age of information of a follower's leader link(s) over an interval."""
+
+    delivered: int = 0
+    transmitted: int = 0
+    in_flight: int = 0
+    """Transmitted frames with no fate recorded at the follower (on their way when the log ended)."""
+    age_integral: float = 0.0
+    age_covered: float = 0.0
+
+    @property
+    def packet_delivery_ratio(self) -> float | None:
+        """Delivered / frames whose fate is known; None if there are none."""
+        decided = self.transmitted - self.in_flight
+        return self.delivered / decided if decided else None
+
+    def __add__(self, other: LinkStats) -> LinkStats:
+        return LinkStats(self.delivered + other.delivered, self.transmitted + other.transmitted,
+                         self.in_flight + other.in_flight, self.age_integral + other.age_integral,
+                         self.age_covered + other.age_covered)
+
+
 def link_stats(links: LinkEvents, segments: Sequence[Formation], address: Mapping[str, int],
-               follower: int, t0: float, t1: float) -> tuple[int, int, float, float]:
-    """(delivered, transmitted, age integral, age coverage) of a follower's leader link(s) in [t0, t1).
+               follower: int, t0: float, t1: float) -> LinkStats:
+    """The LinkStats of a follower's leader link(s) in [t0, t1).
 
     Each formation segment counts the frames of the leader it names.
     """
-    delivered = sent = 0
-    integral = covered = 0.0
+    total = LinkStats()
     dl = links.deliveries
     for j, f in enumerate(segments):
         s = max(t0, f.t_start)
         e = min(t1, segments[j + 1].t_start if j + 1 < len(segments) else np.inf)
         if e <= s or f.leader not in address:
             continue
-        d, n = delivery_counts(links.all, address[f.leader], follower, s, e)
+        d, n, flying = delivery_counts(links.all, address[f.leader], follower, s, e)
         mine = dl[(dl["sender"] == address[f.leader]) & (dl["receiver"] == follower)]
         i, c = age_of_information(mine["t"], mine["t_tx"], s, e)
-        delivered, sent, integral, covered = delivered + d, sent + n, integral + i, covered + c
-    return delivered, sent, integral, covered
+        total = total + LinkStats(d, n, flying, i, c)
+    return total
 
 
 def interval_metrics(truth_f: np.ndarray, errors: FormationErrors, band: np.ndarray, nearest: np.ndarray,
                      t0: float, t1: float, last: bool, links: LinkEvents, segments: Sequence[Formation],
-                     address: Mapping[str, int], follower_address: int) -> dict[str, float | None]:
-    """The METRIC_KEYS of one follower over [t0, t1) ([t0, t1] if `last`).
+                     address: Mapping[str, int], follower_address: int) -> dict[str, float | int | None]:
+    """The METRIC_KEYS of one follower over [t0, t1) ([t0, t1] if `last`), and its frames in flight.
 
     `band` (settling band) and `nearest` (distance to the nearest vehicle) are per truth sample.
     """
@@ -249,8 +280,7 @@ def interval_metrics(truth_f: np.ndarray, errors: FormationErrors, band: np.ndar
     window = (t >= t0 - _TIME_TOL) & ((t < t1 - _TIME_TOL) | (last & (t <= t1 + _TIME_TOL)))
     ok = window & errors.valid
     pos = errors.position[ok]
-    delivered, sent, age, covered = link_stats(links, segments, address, follower_address, t0,
-                                               t1 + (_TIME_TOL if last else 0.0))
+    stats = link_stats(links, segments, address, follower_address, t0, t1 + (_TIME_TOL if last else 0.0))
     w = np.flatnonzero(window)
     return {
         "rms_position_error_m": rms(pos),
@@ -262,8 +292,10 @@ def interval_metrics(truth_f: np.ndarray, errors: FormationErrors, band: np.ndar
         "overshoot_m": overshoot(errors.range[ok]),
         "min_separation_m": _nanmin(nearest[w]),
         "control_effort": control_effort(t[w], truth_f["u_ref"][w], truth_f["r_ref"][w]),
-        "packet_delivery_ratio": delivered / sent if sent else None,
-        "mean_age_of_information_s": age / covered if covered > 0 else None,
+        "packet_delivery_ratio": stats.packet_delivery_ratio,
+        "mean_age_of_information_s": (stats.age_integral / stats.age_covered if stats.age_covered > 0
+                                      else None),
+        "frames_in_flight": stats.in_flight,
     }
 
 
@@ -313,12 +345,14 @@ class _RunData:
             return np.where(np.isnan(l_d), np.nan, self.band_m)
         return DEFAULT_BAND_FRACTION * l_d
 
-    def follower(self, fid: str, warnings: list[str]) -> tuple[dict[str, Any], int, int]:
-        """(metrics entry, leader frames delivered, leader frames sent) of one follower."""
+    def follower(self, fid: str, warnings: list[str]) -> tuple[dict[str, Any], LinkStats]:
+        """(metrics entry, leader link counts over the whole run) of one follower."""
         segments = self.schedule.segments(fid)
         if fid not in self.truth or len(self.truth[fid]) == 0:
             warnings.append(f"{fid}: no truth recorded")
-            return {**dict.fromkeys(METRIC_KEYS), "settling_band_m": None, "phases": []}, 0, 0
+            empty = {**dict.fromkeys(METRIC_KEYS), "frames_in_flight": 0, "settling_band_m": None,
+                     "phases": []}
+            return empty, LinkStats()
         if not segments:
             warnings.append(f"{fid}: no formation command: no formation errors")
         warnings.extend(f"{fid}: no truth of its leader {f.leader}"
@@ -345,8 +379,72 @@ class _RunData:
                 "settling_band_m": None if math.isnan(phase_band) else phase_band,
                 **interval_metrics(*common, a, b, i == len(self.phases) - 1, *link),
             })
-        delivered, sent, _, _ = link_stats(*link, self.t_start, self.t_end + _TIME_TOL)
-        return entry, delivered, sent
+        return entry, link_stats(*link, self.t_start, self.t_end + _TIME_TOL)
+
+
+@dataclass(frozen=True)
+class Completeness:
+    """Whether a run got to its end, and if not, the span its vehicles' logs share."""
+
+    interrupted: bool
+    """The mission service recorded the end as interrupted (Ctrl-C, SIGTERM)."""
+    truncated: bool
+    """The log itself was not finished."""
+    ended_s: float | None
+    """Where the recorded mission end says the run got (None: no end recorded)."""
+    planned_s: float | None
+    """The mission's duration (None: not recorded)."""
+    vehicle_ends_s: dict[str, float]
+    """Last truth time of each vehicle not recorded as lost."""
+
+    @property
+    def complete(self) -> bool:
+        """Neither interrupted nor truncated."""
+        return not (self.interrupted or self.truncated)
+
+    @property
+    def shared_end_s(self) -> float | None:
+        """The end of the span every vehicle (lost ones aside) has truth for; None if complete."""
+        if self.complete or not self.vehicle_ends_s:
+            return None
+        return min(self.vehicle_ends_s.values())
+
+    def warning(self) -> str | None:
+        """What a reader of the metrics must know (None for a complete run)."""
+        if self.complete:
+            return None
+        if self.interrupted:
+            planned = f" of the planned {self.planned_s:g} s" if self.planned_s is not None else ""
+            at = f" at t={self.ended_s:g} s" if self.ended_s is not None else ""
+            what = f"the run was interrupted{at}{planned}"
+        else:
+            what = "the log is truncated"
+        if self.shared_end_s is None:
+            return f"{what}: no vehicle has truth"
+        ends = ", ".join(f"{vid} {t:g} s" for vid, t in self.vehicle_ends_s.items())
+        return (f"{what}: metrics cover t <= {self.shared_end_s:g} s, the span all vehicles share "
+                f"(their logs end at {ends})")
+
+
+def completeness(run: Run) -> Completeness:
+    """Whether `run` is complete, from its recorded mission end, its summary and its truth."""
+    ends = [e for e in run.mission_events if e.kind is EventKind.MISSION_END]
+    interrupted = bool(ends and ends[-1].interrupted) or bool(run.summary and run.summary.get("interrupted"))
+    lost = {e.vehicle for e in run.mission_events if e.kind is EventKind.VEHICLE_LOST}
+    vehicle_ends = {vid: float(run.truth[vid]["t"][-1]) for vid in run.ids
+                    if vid in run.truth and vid not in lost and len(run.truth[vid])}
+    return Completeness(interrupted=interrupted, truncated=run.truncated,
+                        ended_s=ends[-1].t if ends else None, planned_s=_planned_duration(run),
+                        vehicle_ends_s=vehicle_ends)
+
+
+def _planned_duration(run: Run) -> float | None:
+    if run.info is None or not run.info.config_json:
+        return None
+    try:
+        return float(json.loads(run.info.config_json)["timing"]["duration_s"])
+    except (ValueError, KeyError, TypeError):
+        return None
 
 
 def link_quality(run: Run) -> dict[str, Any] | None:
@@ -387,9 +485,14 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
     """
     from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
 
+    state = completeness(run)
+    if state.shared_end_s is not None:
+        run = run.until(state.shared_end_s)
     truth = {vid: run.truth[vid] for vid in run.truth}
     events = run.modem_events()
     warnings = list(run.warnings)  # after decoding: decoding may have added some
+    if (note := state.warning()) is not None:
+        warnings.append(note)
     if not (events["kind"] == ModemEventKind.TX).any():
         warnings.append("no transmissions recorded: packet delivery ratios are null")
     schedule = run.schedule()
@@ -398,10 +501,10 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
                     phase_bounds(schedule, t_start, t_end), t_start, t_end, band_m)
     quality = link_quality(run)
     followers: dict[str, Any] = {}
-    total_delivered = total_sent = 0
+    total = LinkStats()
     for fid in dict.fromkeys([*run.follower_ids, *schedule.followers()]):
-        followers[fid], delivered, sent = data.follower(fid, warnings)
-        total_delivered, total_sent = total_delivered + delivered, total_sent + sent
+        followers[fid], stats = data.follower(fid, warnings)
+        total = total + stats
     believed = believed_follower_metrics(run)
     for fid, entry in followers.items():
         entry.update(believed.get(fid, {"believed_rms_position_error_m": None}))
@@ -410,6 +513,8 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
         "mission": run.info.mission_name if run.info else "",
         "seed": run.info.seed if run.info else None,
         "truncated": run.truncated,
+        "interrupted": state.interrupted,
+        "planned_duration_s": state.planned_s,
         "t_start_s": t_start,
         "t_end_s": t_end,
         "duration_s": t_end - t_start,
@@ -417,11 +522,12 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
                      for v in run.vehicles],
         "settling_band": f"{band_m:g} m" if band_m is not None else f"{DEFAULT_BAND_FRACTION:.0%} of l_d",
         "inflection_points_s": [a for a, _ in data.phases[1:]],
-        "packet_delivery_ratio": total_delivered / total_sent if total_sent else None,
+        "packet_delivery_ratio": total.packet_delivery_ratio,
         "frames": {
             "transmitted": len(_frame_keys(events[events["kind"] == ModemEventKind.TX])),
             "delivered": len(_reception_keys(events[events["kind"] == ModemEventKind.DELIVERY])),
             "dropped": len(_reception_keys(events[events["kind"] == ModemEventKind.DROP])),
+            "in_flight": total.in_flight,  # on the formation links, as the packet delivery ratio
         },
         "drops_by_reason": _drops_by_reason(events),
         "followers": followers,

@@ -30,9 +30,10 @@ def _deg(value: float | None) -> str:
 def _pdr_line(metrics: dict[str, Any]) -> str:
     frames = metrics["frames"]
     drops = ", ".join(f"{k} {v}" for k, v in metrics["drops_by_reason"].items()) or "none"
+    flying = f", {frames['in_flight']} in flight at the end (not counted)" if frames.get("in_flight") else ""
     return (f"packet delivery ratio {_num(metrics['packet_delivery_ratio'])} on the formation links; "
             f"{frames['transmitted']} frames sent, {frames['delivered']} deliveries, "
-            f"{frames['dropped']} drops ({drops})")
+            f"{frames['dropped']} drops ({drops}){flying}")
 
 
 def _columns(rows: list[list[str]]) -> list[str]:
@@ -47,7 +48,10 @@ def format_table(metrics: dict[str, Any]) -> str:
     lines = [
         f"{metrics['file']}: mission '{metrics['mission']}', seed {metrics['seed']}, "
         f"{metrics['duration_s']:g} s simulated, {len(metrics['vehicles'])} vehicles"
-        + (" (TRUNCATED LOG)" if metrics["truncated"] else ""),
+        + (" (TRUNCATED LOG)" if metrics["truncated"] else "")
+        + (" (INTERRUPTED)" if metrics.get("interrupted") else ""),
+        *(f"incomplete run: {w}" for w in metrics["warnings"]
+          if w.startswith(("the run was interrupted", "the log is truncated"))),
         _pdr_line(metrics),
         f"settling band: {metrics['settling_band']}",
         "",

@@ -45,6 +45,9 @@ JOIN_TIMEOUT_S = 120.0
 # Lockstep: after this long without a report, the grants some agent may not have had are sent again
 # (a grant or a report can be lost while the router restarts; agents run each window once).
 RESEND_S = 1.0
+# After an interrupt: how long to wait for the stopping agents' final reports, which say how far the
+# run got (the launcher interrupts them together with this service).
+FINALS_ON_STOP_S = 2.0
 
 
 class MissionLink:
@@ -164,6 +167,12 @@ class _Barrier:
         self.newest: dict[str, int] = {}  # the newest window each agent has reported
         self.finished: set[str] = set()  # agents that sent their final report
         self._unconfirmed: dict[int, bytes] = {}  # grants sent, by window
+        self.reached_tick = 0  # the furthest tick any agent reported reaching
+
+    @property
+    def reached_s(self) -> float:
+        """Simulation time (s) of the furthest tick any agent reported reaching."""
+        return self.reached_tick * self.coord.dt
 
     def publish(self, grant: Grant) -> None:
         data = encode_json(grant)
@@ -185,6 +194,20 @@ class _Barrier:
         and any grant before it sent again meanwhile). An agent whose final report does not come
         within the silence timeout is only warned about: the run is over, it is not lost."""
         self._wait(lambda: [v for v in self.coord.active if v not in self.finished], stop, 0, final=True)
+
+    def collect_finals(self, timeout_s: float) -> None:
+        """After an interrupt: take the final reports the stopping agents send (each says where its
+        vehicle got, `reached_s`) for up to `timeout_s`, or until every active agent has sent one."""
+        deadline = time.monotonic() + timeout_s
+        while (left := deadline - time.monotonic()) > 0 and not set(self.coord.active) <= self.finished:
+            try:
+                rep = self.link.reports.get(timeout=min(0.05, left))
+            except queue.Empty:
+                continue
+            if rep.vehicle in self.coord.active:
+                self.reached_tick = max(self.reached_tick, rep.tick)
+                if rep.window == -1:
+                    self.finished.add(rep.vehicle)
 
     def _wait(self, missing: Callable[[], list[str]], stop: StopFlag, oldest_window: int, *,
               final: bool) -> bool:
@@ -220,6 +243,7 @@ class _Barrier:
                 continue
             if rep.vehicle not in coord.active:
                 continue
+            self.reached_tick = max(self.reached_tick, rep.tick)
             if rep.window == -1:
                 news = rep.vehicle not in self.finished
                 self.finished.add(rep.vehicle)
@@ -236,10 +260,10 @@ class _Barrier:
 
 
 def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress,
-                 book: MissionBook) -> _Barrier | None:
+                 book: MissionBook) -> _Barrier:
     """Grant windows until the mission's end, dropping agents that die or fall silent. Returns the
-    barrier once the stop grant is out (`wait_for_finals` confirms it arrived); None if interrupted
-    (agents were sent a stop grant)."""
+    barrier once the stop grant is out (`wait_for_finals` confirms it arrived), or once interrupted
+    (`stop` set; agents were sent a stop grant; `reached_s` says how far the run got)."""
     mission = link.mission
     coord = LockstepCoordinator(mission)
     barrier = _Barrier(link, coord, book)
@@ -252,7 +276,7 @@ def run_lockstep(link: MissionLink, stop: StopFlag, progress: Progress,
         progress.update(grant.tick_start * coord.dt)
         if not barrier.wait(coord.reports_needed(grant), stop, grant.window - WINDOW_LAG):
             link.pub_grant.put(encode_json(_stop_grant(grant)))
-            return None
+            return barrier
         grant = coord.next_grant(grant, barrier.reports.pop(grant.window, {}))
         barrier.reports.pop(grant.window - WINDOW_LAG - 1, None)
 
@@ -268,8 +292,9 @@ def _drop(coord: LockstepCoordinator, book: MissionBook, vid: str, why: str) -> 
     book.lost(vid, t, why, coord.drop(vid))
 
 
-def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: MissionBook) -> None:
-    """Publish the epoch of t = 0, then fire inflection points on the wall clock."""
+def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: MissionBook) -> float:
+    """Publish the epoch of t = 0, then fire inflection points on the wall clock. Returns the
+    simulation time reached (the mission's duration unless interrupted)."""
     mission = link.mission
     timing = mission.timing
     plan = MissionPlan(mission)
@@ -278,9 +303,11 @@ def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: Mi
     book.commands(plan.initial_commands())
     leader_xy: tuple[float, float] | None = None
     lost_seen: set[str] = set()
+    t = 0.0
     while not stop.is_set:
         t = (time.time() - epoch) * timing.rtf
         if t >= timing.duration_s:
+            t = timing.duration_s
             break
         while not link.reports.empty():
             rep = link.reports.get()
@@ -299,6 +326,7 @@ def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: Mi
             progress.update(t)
         time.sleep(min(0.05, timing.control_dt_s / timing.rtf))
     link.pub_grant.put(encode_json(_stop_grant_at(mission)))
+    return min(max(t, 0.0), timing.duration_s)
 
 
 def _stop_grant_at(mission: Mission) -> Grant:
@@ -320,14 +348,19 @@ def main(args: argparse.Namespace) -> int:
         started = time.monotonic()
         barrier = None
         if mission.timing.mode == "realtime":
-            run_realtime(link, stop, progress, book)
+            reached = run_realtime(link, stop, progress, book)
         else:
             barrier = run_lockstep(link, stop, progress, book)
         stepping = time.monotonic() - started
         if barrier is not None:
-            barrier.wait_for_finals(stop)
+            if not stop.is_set:
+                barrier.wait_for_finals(stop)
+            else:
+                barrier.collect_finals(FINALS_ON_STOP_S)
+            reached = barrier.reached_s
         progress.done()
-        book.end(interrupted=stop.is_set, stepping_s=stepping)
+        # An interrupted run ends where it got to, as an in-process one does (`run_inproc`).
+        book.end(interrupted=stop.is_set, stepping_s=stepping, t=reached if stop.is_set else None)
         if link.rejected:
             log("mission", f"dropped {link.rejected} malformed message(s)")
         # Zenoh's close can overtake messages still queued: let the last event and grant go first.
