@@ -336,9 +336,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "micromodem_phy)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
                    help="override a field, e.g. --set channel.propagation.noise.shipping=1 (repeatable)")
-    p.add_argument("--ranges", required=True, metavar="R1,R2,...", help="ranges in metres")
+    p.add_argument("--ranges", default=None, metavar="R1,R2,...",
+                   help="ranges in metres (default: eight round steps to 1.5 times where P_deliver "
+                        "falls below 0.5)")
     p.add_argument("--json", action="store_true",
-                   help="print a JSON list of {range_m, tl_db, nl_db, snr_db, ber, fer, delay_s}")
+                   help="print {rows: [{range_m, tl_db, nl_db, snr_db, ber, fer, delay_s, p_deliver}], "
+                        "half_delivery_range_m, searched_up_to_m}")
     p.add_argument("--plot", type=Path, default=None, metavar="FILE.png",
                    help="plot the delivery probability against range, marking where it falls below 0.5")
     p.set_defaults(func=_cmd_link_budget)

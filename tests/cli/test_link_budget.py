@@ -20,8 +20,15 @@ def _auvsim(*args: str) -> subprocess.CompletedProcess:
 def test_json_has_exactly_the_documented_keys_and_the_cliff() -> None:
     res = _auvsim("link-budget", "--preset", "desert_bpsk", "--ranges", "100,1000,4000", "--json")
     assert res.returncode == 0, res.stderr
-    rows = json.loads(res.stdout)
-    assert [set(r) for r in rows] == [{"range_m", "tl_db", "nl_db", "snr_db", "ber", "fer", "delay_s"}] * 3
+    budget = json.loads(res.stdout)
+    assert set(budget) == {"rows", "half_delivery_range_m", "searched_up_to_m"}
+    rows = budget["rows"]
+    assert [set(r) for r in rows] == [{"range_m", "tl_db", "nl_db", "snr_db", "ber", "fer", "delay_s",
+                                       "p_deliver"}] * 3
+    # What the table and the plot show: P_deliver per range and where it falls below 0.5.
+    assert rows[0]["p_deliver"] == pytest.approx(1.0) and rows[2]["p_deliver"] == pytest.approx(0.0)
+    assert budget["half_delivery_range_m"] == pytest.approx(2944, abs=5)  # README: 2.94 km calm
+    assert budget["searched_up_to_m"] == 4000.0
     assert [r["range_m"] for r in rows] == [100.0, 1000.0, 4000.0]
     assert rows[1]["tl_db"] == pytest.approx(51.105, abs=1e-3)  # 15 log10(1000) + 6.105 dB/km (Thorp)
     assert rows[1]["delay_s"] == pytest.approx(1000 / 1500)
@@ -33,7 +40,7 @@ def test_set_reaches_the_preset_and_a_mission_with_a_physical_channel(tmp_path: 
     noisy = _auvsim("link-budget", "--preset", "desert_bpsk", "--ranges", "2500", "--json",
                     "--set", "channel.propagation.noise.shipping=1",
                     "--set", "channel.propagation.noise.wind_mps=10")
-    assert json.loads(noisy.stdout)[0]["nl_db"] > json.loads(quiet.stdout)[0]["nl_db"] + 10
+    assert json.loads(noisy.stdout)["rows"][0]["nl_db"] > json.loads(quiet.stdout)["rows"][0]["nl_db"] + 10
     mission = _auvsim("link-budget", str(MISSIONS / "formation_change_acoustic.yaml"), "--ranges", "2500",
                       "--json", "--set", "channel=desert_bpsk")
     assert mission.returncode == 0, mission.stderr
@@ -45,9 +52,22 @@ def test_table_and_plot(tmp_path: Path) -> None:
     res = _auvsim("link-budget", "--preset", "unetstack_basic", "--ranges", "100,2000,5000",
                   "--plot", str(png))
     assert res.returncode == 0, res.stderr
-    assert "SNR_dB" in res.stdout and len(res.stdout.splitlines()) == 5
+    lines = res.stdout.splitlines()
+    assert "SNR_dB" in res.stdout and len(lines) == 6
+    assert lines[-1] == "P_deliver falls below 0.5 at 4,094 m"  # README: 4.09 km for unetstack_basic
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "falls below 0.5 at" in res.stderr
+    assert f"wrote {png}" in res.stderr
+
+
+def test_without_ranges_the_table_reaches_past_the_cliff(tmp_path: Path) -> None:
+    png = tmp_path / "budget.png"
+    res = _auvsim("link-budget", "--preset", "desert_bpsk", "--plot", str(png), "--json")
+    assert res.returncode == 0, res.stderr
+    budget = json.loads(res.stdout)
+    ranges = [r["range_m"] for r in budget["rows"]]
+    assert ranges == [600.0 * k for k in range(1, 9)]  # round steps to 1.5 x the 2.94 km crossing
+    assert ranges[-1] > budget["half_delivery_range_m"] > ranges[0]
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.parametrize(("args", "needle"), [

@@ -24,6 +24,10 @@ from auvform.errors import ConfigError
 from auvform.output_paths import check_output_file
 
 JSON_KEYS = ("range_m", "tl_db", "nl_db", "snr_db", "ber", "fer", "delay_s")
+"""The budget's keys in each `--json` row (then `p_deliver`, the delivery probability)."""
+# Without --ranges: search the 0.5 crossing up to this range, then tabulate to past it.
+SEARCH_UP_TO_M = 100_000.0
+DEFAULT_POINTS = 8
 
 
 def parse_ranges(text: str) -> list[float]:
@@ -39,6 +43,17 @@ def parse_ranges(text: str) -> list[float]:
                               f"(got {text!r})")
         out.append(value)
     return out
+
+
+def default_ranges(link: PhysicalLink) -> list[float]:
+    """Ranges for a table and plot when the user gives none: `DEFAULT_POINTS` round steps to about
+    1.5 times the range where the delivery probability falls below 0.5 (to `SEARCH_UP_TO_M`)."""
+    half = half_range_m(link, [SEARCH_UP_TO_M])
+    top = SEARCH_UP_TO_M if half is None else 1.5 * half
+    raw = top / DEFAULT_POINTS
+    scale = 10.0 ** math.floor(math.log10(raw))
+    step = next(m * scale for m in (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0) if m * scale >= raw)
+    return [step * k for k in range(1, DEFAULT_POINTS + 1)]
 
 
 def resolve_channel(mission: Path | None, preset_name: str | None, overrides: Sequence[str]) -> ChannelParams:
@@ -90,7 +105,7 @@ def plot_delivery(link: PhysicalLink, ranges: Sequence[float], path: Path, title
     label = "lone frame" + (" (fading averaged)" if link.rician_k is not None else "")
     ax.plot(grid, p, color="#1f77b4", label=label)
     ax.plot(ranges, [link.delivery_probability(r) for r in ranges], "o", color="#1f77b4",
-            label="requested ranges")
+            label="tabulated ranges")
     if half is not None:
         ax.axvline(half, color="#d62728", linestyle="--", label=f"P = 0.5 at {half:,.0f} m")
         ax.axhline(0.5, color="#7f7f7f", linewidth=0.8)
@@ -108,9 +123,9 @@ def plot_delivery(link: PhysicalLink, ranges: Sequence[float], path: Path, title
     return half
 
 
-def _row_json(row: BudgetRow) -> dict[str, Any]:
+def _row_json(row: BudgetRow, p_deliver: float) -> dict[str, Any]:
     d = asdict(row)
-    return {k: d[k] for k in JSON_KEYS}
+    return {**{k: d[k] for k in JSON_KEYS}, "p_deliver": p_deliver}
 
 
 def link_budget_command(args: Any) -> int:
@@ -119,16 +134,21 @@ def link_budget_command(args: Any) -> int:
         if Path(args.plot).suffix.lower() != ".png":
             raise ConfigError("--plot", f"expected a .png file name (got {args.plot})")
         check_output_file(Path(args.plot), "--plot")
-    ranges = parse_ranges(args.ranges)
+    ranges = parse_ranges(args.ranges) if args.ranges is not None else None
     channel = resolve_channel(args.mission, args.preset, args.overrides)
     link = PhysicalLink(channel)
+    if ranges is None:
+        ranges = default_ranges(link)
     rows = link.budget(ranges)
-    half = None
+    p_deliver = [link.delivery_probability(r.range_m) for r in rows]
+    half = half_range_m(link, ranges)
     if args.plot is not None:
         name = args.preset or Path(args.mission).stem
-        half = plot_delivery(link, ranges, Path(args.plot), f"Link budget: {name}")
+        plot_delivery(link, ranges, Path(args.plot), f"Link budget: {name}")
+        print(f"auvsim link-budget: wrote {args.plot}", file=sys.stderr)
     if args.json:
-        print(json.dumps([_row_json(r) for r in rows]))
+        print(json.dumps({"rows": [_row_json(r, p) for r, p in zip(rows, p_deliver, strict=True)],
+                          "half_delivery_range_m": half, "searched_up_to_m": max(ranges)}))
         return 0
     prop = channel.propagation
     assert prop is not None
@@ -139,10 +159,9 @@ def link_budget_command(args: Any) -> int:
           f"detection threshold {m.detection_threshold_db:g} dB, {link.bits}-bit frame")
     print(f"{'range_m':>10} {'TL_dB':>7} {'NL_dB':>7} {'SNR_dB':>7} {'BER':>10} {'FER':>10} {'delay_s':>8} "
           f"{'P_deliver':>9}")
-    for r in rows:
+    for r, p in zip(rows, p_deliver, strict=True):
         print(f"{r.range_m:>10.1f} {r.tl_db:>7.1f} {r.nl_db:>7.1f} {r.snr_db:>7.1f} {r.ber:>10.3g} "
-              f"{r.fer:>10.3g} {r.delay_s:>8.3f} {link.delivery_probability(r.range_m):>9.3f}")
-    if args.plot is not None:
-        where = f"{half:,.0f} m" if half is not None else f"beyond {max(ranges):,.0f} m"
-        print(f"delivery probability falls below 0.5 at {where}; plot: {args.plot}", file=sys.stderr)
+              f"{r.fer:>10.3g} {r.delay_s:>8.3f} {p:>9.3f}")
+    where = f"at {half:,.0f} m" if half is not None else f"beyond {max(ranges):,.0f} m"
+    print(f"P_deliver falls below 0.5 {where}")
     return 0
