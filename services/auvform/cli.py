@@ -12,9 +12,14 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from auvform import __version__
 from auvform.errors import AuvsimError
+
+if TYPE_CHECKING:
+    from auvform.config.schema import VehicleSpec
+    from auvform.vehicle.check import ProbeInputs
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
@@ -38,10 +43,23 @@ def _pairs(items: Sequence[str], flag: str) -> dict[str, str]:
     return out
 
 
+def _probe_inputs(spec: VehicleSpec) -> ProbeInputs:
+    """The probes of check-fmu: the vehicle's cruise speed and half its yaw-rate cap, from the mission
+    or the FMU's parameters as the planner takes them; ProbeInputs' defaults where it declares none."""
+    from auvform.onboard.factory import vehicle_limits
+    from auvform.vehicle.check import ProbeInputs
+
+    try:
+        limits = vehicle_limits(spec)
+    except AuvsimError:
+        return ProbeInputs()
+    return ProbeInputs(speed=limits.u_cruise, yaw_rate=0.5 * limits.r_max)
+
+
 def _cmd_check_fmu(args: argparse.Namespace) -> int:
     import json
 
-    from auvform.config.schema import ModelMapping
+    from auvform.config.schema import ModelMapping, VehicleSpec
     from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
@@ -51,7 +69,6 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     dt = args.dt
     if args.mission is not None:
         from auvform.config.loader import load_mission
-        from auvform.onboard.factory import vehicle_limits
 
         if args.vehicle is None:
             raise ConfigError("--vehicle", "--mission needs --vehicle ID")
@@ -60,11 +77,7 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
         mapping = spec.model if isinstance(spec.model, ModelMapping) else ModelMapping(builtin=spec.model)
         parameters = dict(spec.parameters)
         dt = mission.timing.control_dt_s if dt is None else dt
-        try:
-            limits = vehicle_limits(spec)
-            probe = ProbeInputs(speed=limits.u_cruise, yaw_rate=0.5 * limits.r_max)
-        except (ConfigError, AuvsimError):
-            probe = ProbeInputs()
+        probe = _probe_inputs(spec)
     else:
         try:
             units: dict = _pairs(args.unit, "--unit")
@@ -74,7 +87,7 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
                 units=units, frame=args.frame)
         except ConfigError as exc:
             raise ConfigError(f"--{exc.field.split('.')[0]}", exc.detail) from None
-        probe = ProbeInputs()
+        probe = _probe_inputs(VehicleSpec(id="fmu", role="leader", model=mapping))
     if args.speed is not None or args.yaw_rate is not None:
         probe = ProbeInputs(speed=args.speed or probe.speed, yaw_rate=args.yaw_rate or probe.yaw_rate)
     findings = check_fmu(args.fmu, mapping, parameters, dt=dt or 0.1, probe=probe)

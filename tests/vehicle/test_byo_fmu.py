@@ -308,3 +308,12 @@ leader_trajectory: {type: line}
     limits = factory.vehicle_limits(spec)
     assert (limits.u_min, limits.u_max, limits.u_cruise) == (0.0, 2.0, 1.0)  # u_min from the FMU
     assert limits.r_max == pytest.approx(0.1)  # 1 m/s cruise on a 10 m radius, below the FMU's 1 rad/s
+
+
+def test_check_fmu_without_a_mission_probes_at_the_fmus_cruise_speed_and_half_its_yaw_cap(remus_fmu):
+    # Remus100 declares plan_u_cruise 1.5 m/s and plan_r_max 0.09 rad/s (README, planner limits).
+    result = _check(str(remus_fmu), "--json")
+    assert result.returncode == 0, result.stdout + result.stderr
+    by_check = {f["check"]: f for f in json.loads(result.stdout)["findings"]}
+    assert by_check["speed probe"]["message"].startswith("u_ref 1.5 m/s: reached 1.500 m/s")
+    assert by_check["turn probe"]["message"].startswith("r_ref 0.045 rad/s: steady yaw rate 0.0450 rad/s")
