@@ -119,6 +119,37 @@ def test_a_rerun_starts_no_run(small_sweep, auvsim) -> None:
     assert len(_rows(out / "results.csv")) == 8
 
 
+def test_the_sweep_prints_a_table_of_what_it_found(small_sweep, auvsim) -> None:
+    out, mission, _ = small_sweep
+    res = auvsim("sweep", str(mission), *GRID, "--seeds", "2", "--jobs", "2", "--out", str(out), *SHORT)
+    assert res.returncode == 0, res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[0].split() == ["channel.tdma.cycle_s", "vehicles.*.estimator.kind", "runs",
+                                "mean.rms_position_error_m"]
+    assert set(lines[1]) == {"-", " "}
+    metric = "mean.rms_position_error_m"
+    summary = _rows(out / "summary.csv")
+    for line, s in zip(lines[2:6], summary, strict=True):
+        mean, ci = float(s[f"{metric}.mean"]), float(s[f"{metric}.ci95"])
+        assert line.split() == [s["channel.tdma.cycle_s"], s["vehicles.*.estimator.kind"], "2", f"{mean:.2f}",
+                                "±", f"{ci:.2g}"]
+    best = min(summary, key=lambda r: float(r[f"{metric}.mean"]))
+    assert lines[6:] == [f"lowest {metric}: {float(best[f'{metric}.mean']):.2f} at channel.tdma.cycle_s="
+                         f"{best['channel.tdma.cycle_s']}, vehicles.*.estimator.kind="
+                         f"{best['vehicles.*.estimator.kind']}"]
+
+
+def test_thelines_title_says_what_is_drawn() -> None:
+    from auvform.experiments.figures import lines_title
+
+    one = [{"m.mean": 1.0, "m.ci95": None, "m.n": 1}, {"m.mean": 2.0, "m.ci95": None, "m.n": 1}]
+    assert lines_title(one, "m") == "One run per point (one seed: no confidence interval)"
+    three = [{"m.mean": 1.0, "m.ci95": 0.1, "m.n": 3}]
+    assert lines_title(three, "m") == "Mean over 3 seeds and its 95 % confidence interval"
+    assert lines_title([*three, {"m.mean": 1.0, "m.ci95": 0.1, "m.n": 2}], "m") == (
+        "Mean over up to 3 seeds and its 95 % confidence interval")
+
+
 def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep, tmp_path: Path,
                                                                     auvsim) -> None:
     _, mission, _ = small_sweep

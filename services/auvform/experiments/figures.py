@@ -153,8 +153,17 @@ def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metri
     if hue is not None:
         axes[len(panels) - 1].legend(title=column_label(hue, labels), fontsize=8, title_fontsize=8,
                                      loc="best")
-    fig.suptitle(title or "Mean and 95 % confidence interval over seeds", fontsize=11)
+    fig.suptitle(title or lines_title(rows, metric), fontsize=11)
     return _save(fig, path)
+
+
+def lines_title(rows: Sequence[Mapping[str, Any]], metric: str) -> str:
+    """What a lines figure draws: a mean and its confidence band over seeds, or single runs."""
+    counts = {int(r.get(f"{metric}.n") or 0) for r in rows} - {0}
+    if not counts or max(counts) == 1:
+        return "One run per point (one seed: no confidence interval)"
+    seeds = f"{max(counts)}" if len(counts) == 1 else f"up to {max(counts)}"
+    return f"Mean over {seeds} seeds and its 95 % confidence interval"
 
 
 def _log_axis(ax: Any) -> None:

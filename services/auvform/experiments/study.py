@@ -50,6 +50,8 @@ from auvform.experiments.sweep import (
     check_backend,
     check_metric,
     finish,
+    format_metric,
+    metric_cell,
     plan,
     prepare_fmus,
     raise_for,
@@ -216,24 +218,6 @@ def _sweep_from_data(raw: Any, where: str, index: int, default_mission: Any, pat
     return StudySweep(name, str(raw.get("title", name)), sweep, figures, table)
 
 
-def _fmt(value: float | None, scale: float = 1.0) -> str:
-    if value is None or not math.isfinite(value):
-        return "-"
-    v = value * scale
-    return f"{v:.3g}" if abs(v) >= 1000 or (abs(v) < 0.01 and v != 0) else f"{v:.2f}"
-
-
-def _cell(entry: Mapping[str, Any] | None, metric: str) -> str:
-    if entry is None:
-        return "-"
-    scale = metric_scale(metric)
-    mean, ci = entry.get(f"{metric}.mean"), entry.get(f"{metric}.ci95")
-    if mean is None:
-        return "-"
-    # The interval to two significant digits: its own precision, whatever the mean's magnitude.
-    return _fmt(mean, scale) if ci is None else f"{_fmt(mean, scale)} ± {ci * scale:.2g}"
-
-
 def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric: str,
                    labels: Mapping[str, str]) -> str:
     """The table of a sweep's summary rows as GitHub Markdown."""
@@ -249,10 +233,10 @@ def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric
         cells = [format_value(k) for k in key]
         for a in spec.also:
             values = [r.get(f"{a}.mean") for r in members if r.get(f"{a}.mean") is not None]
-            cells.append(_fmt(math.fsum(values) / len(values), metric_scale(a)) if values else "-")
+            cells.append(format_metric(math.fsum(values) / len(values), metric_scale(a)) if values else "-")
         for c in columns:
             entry = next((r for r in members if spec.columns is None or r.get(spec.columns) == c), None)
-            cells.append(_cell(entry, metric))
+            cells.append(metric_cell(entry, metric))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

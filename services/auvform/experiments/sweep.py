@@ -18,15 +18,17 @@ task anywhere on a cluster (see `ray_backend`); the run id names the parameters 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from auvform.config.loader import load_mission, load_mission_data, mission_from_data
 from auvform.errors import AuvsimError, ConfigError
-from auvform.experiments.grid import Axis, GridPoint, grid_points, parse_grid_option, run_id
+from auvform.experiments.figures import metric_scale
+from auvform.experiments.grid import Axis, GridPoint, format_value, grid_points, parse_grid_option, run_id
 from auvform.experiments.results import (
     RUN_ITEMS,
     flatten_metrics,
@@ -178,6 +180,53 @@ def finish(sweep: Sweep, out: Path, runs: Sequence[PlannedRun], execution: Execu
     return SweepOutcome(rows, summary, files)
 
 
+def format_metric(value: float | None, scale: float = 1.0) -> str:
+    """A metric value for a table: three significant digits for large and small ones, else two
+    decimals; "-" for none."""
+    if value is None or not math.isfinite(value):
+        return "-"
+    v = value * scale
+    return f"{v:.3g}" if abs(v) >= 1000 or (abs(v) < 0.01 and v != 0) else f"{v:.2f}"
+
+
+def metric_cell(entry: Mapping[str, Any] | None, metric: str) -> str:
+    """A summary row's mean of `metric`, with its 95 % CI half-width where there is one."""
+    if entry is None:
+        return "-"
+    scale = metric_scale(metric)
+    mean, ci = entry.get(f"{metric}.mean"), entry.get(f"{metric}.ci95")
+    if mean is None:
+        return "-"
+    # The interval to two significant digits: its own precision, whatever the mean's magnitude.
+    return format_metric(mean, scale) if ci is None else f"{format_metric(mean, scale)} ± {ci * scale:.2g}"
+
+
+def summary_table(sweep: Sweep, summary: Sequence[Mapping[str, Any]], metric: str) -> str:
+    """What a sweep found, as a plain table: one line per grid point (its parameters, the runs that
+    finished, `metric` with its 95 % CI over seeds), then the point where `metric` is lowest."""
+    params = sweep.param_columns
+    unit = " (deg)" if metric.endswith("_rad") else ""
+    header = [*params, "runs", f"{metric}{unit}"]
+    rows = [[format_value(r.get(c)) for c in params] + [str(r.get("runs", 0)), metric_cell(r, metric)]
+            for r in summary]
+    widths = [max(len(line[i]) for line in [header, *rows]) for i in range(len(header))]
+
+    def line(cells: Sequence[str]) -> str:
+        return "  ".join(c.ljust(w) if i < len(params) else c.rjust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths, strict=True))).rstrip()
+
+    out = [line(header), line(["-" * w for w in widths]), *(line(r) for r in rows)]
+    scored = [r for r in summary if r.get(f"{metric}.mean") is not None]
+    if scored:
+        best = min(scored, key=lambda r: r[f"{metric}.mean"])
+        at = ", ".join(f"{c}={format_value(best.get(c))}" for c in params)
+        out.append(f"lowest {metric}: {format_metric(best[f'{metric}.mean'], metric_scale(metric))}{unit} "
+                   f"at {at}")
+    else:
+        out.append(f"no finished run has a value of {metric}")
+    return "\n".join(out)
+
+
 def prepare_fmus(missions: Sequence[Path], overrides: Sequence[str] = ()) -> None:
     """Build the missions' FMUs once, here: parallel runs would otherwise all build them at once."""
     from auvform.onboard.factory import prepare_fmus as prepare_mission_fmus
@@ -228,6 +277,7 @@ def sweep_command(args: argparse.Namespace) -> int:
                              band_m=sweep.band_m, label="sweep", backend=args.backend,
                              ray_address=args.ray_address)
     outcome = finish(sweep, args.out, runs, execution, metric=args.metric, log_y=args.log_y)
+    print(summary_table(sweep, outcome.summary, args.metric))
     print(execution.summary("sweep", len(runs)), file=sys.stderr)
     for path in outcome.files:
         print(f"sweep: wrote {path}", file=sys.stderr)
