@@ -24,6 +24,10 @@ _DROP_MARKERS = {
 }
 # Above this many links the timeline shows only the formation's leader-to-follower links.
 _MAX_ALL_LINKS = 12
+# The smallest SNR range (dB) the link-quality axis spans: a nearly constant SNR (a formation holding
+# its spacing) must look constant, not have its last 0.002 dB of numerical wobble blown up to full
+# height.
+_MIN_SNR_SPAN_DB = 6.0
 
 
 def _pyplot() -> Any:
@@ -161,7 +165,31 @@ def _links(run: Run, events: np.ndarray) -> list[tuple[int, int]]:
 
 
 def modem_timeline(run: Run, path: Path) -> Path:
-    """Transmissions per sender, deliveries and drops per link, against time."""
+    """Transmissions per sender, deliveries and drops per link, against time (PNG at `path`)."""
+    return _save(modem_timeline_figure(run), path)
+
+
+def perfect_channel(run: Run) -> bool:
+    """Whether the run's recorded channel is the perfect one (every frame at the next tick)."""
+    import dataclasses
+    import json
+
+    from auvform.comms.params import ChannelParams
+
+    if run.info is None or not run.info.config_json:
+        return False
+    try:
+        channel = json.loads(run.info.config_json)["channel"]
+    except (ValueError, KeyError, TypeError):
+        return False
+    perfect = dataclasses.asdict(ChannelParams.perfect())
+    if perfect.get("propagation", 0) is None:
+        del perfect["propagation"]  # logged without it, as resolved_config writes it
+    return channel == json.loads(json.dumps(perfect))
+
+
+def modem_timeline_figure(run: Run) -> Any:
+    """The figure of `modem_timeline`."""
     plt = _pyplot()
     colors = vehicle_colors(run.ids)
     name = {v.address: v.id for v in run.vehicles}
@@ -197,16 +225,24 @@ def modem_timeline(run: Run, path: Path) -> Path:
     ax.set_ylim(-0.7, len(rows) - 0.3)
     ax.invert_yaxis()
     ax.set_xlabel("Time (s)")
-    ax.set_title(f"Acoustic link timeline: {_title(run)}")
+    what = "Link timeline (perfect link: every frame delivered at the next tick)" if perfect_channel(run) \
+        else "Acoustic link timeline"
+    ax.set_title(f"{what}: {_title(run)}")
     ax.grid(True, axis="x", alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    return _save(fig, path)
+    return fig
 
 
 def link_quality(run: Run, path: Path) -> Path:
     """SNR (dots, in the follower's colour) and worst SINR (crosses where overlaps lowered it) of
     every reception on the formation links (leader -> follower) over time, the drops in black;
-    physical channels only."""
+    physical channels only (PNG at `path`)."""
+    return _save(link_quality_figure(run), path)
+
+
+def link_quality_figure(run: Run) -> Any:
+    """The figure of `link_quality`: its legend lists only what is drawn, and its SNR axis spans at
+    least `_MIN_SNR_SPAN_DB`."""
     plt = _pyplot()
     colors = vehicle_colors(run.ids)
     name = {v.address: v.id for v in run.vehicles}
@@ -216,6 +252,8 @@ def link_quality(run: Run, path: Path) -> Path:
     links = sorted({(address[f.leader], address[fid]) for fid in schedule.followers()
                     if fid in address and fid in run.link
                     for f in schedule.segments(fid) if f.leader in address})
+    drawn: list[np.ndarray] = []
+    dropped = overlapped = False
     for s, r in links:
         rows = run.link[name[r]]
         rows = rows[rows["sender"] == s]
@@ -223,17 +261,34 @@ def link_quality(run: Run, path: Path) -> Path:
         ok = rows["reason"] == DropReason.NONE
         ax.plot(rows["t"][ok], rows["snr_db"][ok], ".", color=color, markersize=4,
                 label=f"{name.get(s, s)} → {name[r]}")
-        ax.plot(rows["t"][~ok], rows["snr_db"][~ok], ".", color="black", markersize=4)
+        if (~ok).any():
+            ax.plot(rows["t"][~ok], rows["snr_db"][~ok], ".", color="black", markersize=4)
+            dropped = True
         hit = np.isfinite(rows["sinr_db"]) & (rows["sinr_db"] < rows["snr_db"] - 0.1)
-        ax.plot(rows["t"][hit], rows["sinr_db"][hit], "x", color=color, markersize=5)
-    ax.plot([], [], ".", color="black", label="dropped (any reason)")
-    ax.plot([], [], "x", color="grey", label="SINR where overlapped")
+        if hit.any():
+            ax.plot(rows["t"][hit], rows["sinr_db"][hit], "x", color=color, markersize=5)
+            overlapped = True
+        drawn += [rows["snr_db"], rows["sinr_db"][hit]]
+    if dropped:
+        ax.plot([], [], ".", color="black", label="dropped (any reason)")
+    if overlapped:
+        ax.plot([], [], "x", color="grey", label="SINR where overlapped")
+    values = np.concatenate(drawn) if drawn else np.zeros(0)
+    values = values[np.isfinite(values)]
+    if len(values):
+        lo, hi = float(values.min()), float(values.max())
+        if hi - lo < _MIN_SNR_SPAN_DB:
+            mid = (lo + hi) / 2.0
+            lo, hi = mid - _MIN_SNR_SPAN_DB / 2.0, mid + _MIN_SNR_SPAN_DB / 2.0
+        pad = 0.05 * (hi - lo)
+        ax.set_ylim(lo - pad, hi + pad)
+    ax.ticklabel_format(axis="y", useOffset=False)
     ax.set_xlabel("Time (s)")
     ax.set_ylabel("SNR / SINR (dB)")
     ax.set_title(f"Link quality on the formation links: {_title(run)}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
-    return _save(fig, path)
+    return fig
 
 
 def write_plots(run: Run, out_dir: Path, band_m: float | None = None) -> list[Path]:
