@@ -46,8 +46,8 @@ JOIN_TIMEOUT_S = 120.0
 # (a grant or a report can be lost while the router restarts; agents run each window once).
 RESEND_S = 1.0
 # After an interrupt: how long to wait for the stopping agents' final reports, which say how far the
-# run got (the launcher interrupts them together with this service).
-FINALS_ON_STOP_S = 2.0
+# run got (the launcher interrupts them together with this service, and waits 10 s for both).
+FINALS_ON_STOP_S = 5.0
 
 
 class MissionLink:
