@@ -317,8 +317,22 @@ def drop_torn_journal_line(path: Path) -> int:
     Optuna skips such a line when reading but appends the next operation right after it, gluing the
     two into one line that is not JSON, and every later read of the study fails. Dropping the torn
     line loses only the operation that never finished (a trial it leaves running is taken over as
-    failed on resumption, see `_take_over`).
+    failed on resumption, see `_take_over`). The file is cut under Optuna's own lock, so a line
+    another process is appending at that moment is not taken for a torn one.
     """
+    from optuna.storages.journal import JournalFileSymlinkLock
+
+    if not path.exists():
+        return 0
+    lock = JournalFileSymlinkLock(str(path))  # the lock JournalFileBackend takes by default
+    lock.acquire()
+    try:
+        return _cut_to_last_line(path)
+    finally:
+        lock.release()
+
+
+def _cut_to_last_line(path: Path) -> int:
     try:
         with path.open("rb+") as f:
             size = f.seek(0, os.SEEK_END)
