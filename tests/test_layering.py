@@ -11,9 +11,9 @@ PACKAGE = Path(auvform.__file__).parent
 
 # Lowest first. A new module or subpackage takes its place here.
 LAYERS = [
-    "__init__", "errors", "validation", "progress", "subprocesses", "state", "messages", "geometry",
-    "formation", "ros", "comms", "control", "navigation", "vehicle", "config", "onboard", "coordination",
-    "recording", "analysis", "transport", "experiments", "processes", "cli",
+    "__init__", "errors", "output_paths", "validation", "progress", "subprocesses", "state", "messages",
+    "geometry", "formation", "ros", "comms", "control", "navigation", "vehicle", "config", "onboard",
+    "coordination", "recording", "analysis", "transport", "experiments", "processes", "cli",
 ]
 
 

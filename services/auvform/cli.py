@@ -12,14 +12,22 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from auvform import __version__
 from auvform.errors import AuvsimError
 
+if TYPE_CHECKING:
+    from auvform.config.schema import VehicleSpec
+    from auvform.vehicle.check import ProbeInputs
+
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
+    from auvform.output_paths import check_output_folder
     from auvform.vehicle.fmu_build import build_fmus
 
+    if args.out is not None:
+        check_output_folder(args.out, "--out")
     for path in build_fmus(args.out, fmi=args.fmi):
         print(path)
     return 0
@@ -35,10 +43,23 @@ def _pairs(items: Sequence[str], flag: str) -> dict[str, str]:
     return out
 
 
+def _probe_inputs(spec: VehicleSpec) -> ProbeInputs:
+    """The probes of check-fmu: the vehicle's cruise speed and half its yaw-rate cap, from the mission
+    or the FMU's parameters as the planner takes them; ProbeInputs' defaults where it declares none."""
+    from auvform.onboard.factory import vehicle_limits
+    from auvform.vehicle.check import ProbeInputs
+
+    try:
+        limits = vehicle_limits(spec)
+    except AuvsimError:
+        return ProbeInputs()
+    return ProbeInputs(speed=limits.u_cruise, yaw_rate=0.5 * limits.r_max)
+
+
 def _cmd_check_fmu(args: argparse.Namespace) -> int:
     import json
 
-    from auvform.config.schema import ModelMapping
+    from auvform.config.schema import ModelMapping, VehicleSpec
     from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
@@ -48,7 +69,6 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     dt = args.dt
     if args.mission is not None:
         from auvform.config.loader import load_mission
-        from auvform.onboard.factory import vehicle_limits
 
         if args.vehicle is None:
             raise ConfigError("--vehicle", "--mission needs --vehicle ID")
@@ -57,11 +77,7 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
         mapping = spec.model if isinstance(spec.model, ModelMapping) else ModelMapping(builtin=spec.model)
         parameters = dict(spec.parameters)
         dt = mission.timing.control_dt_s if dt is None else dt
-        try:
-            limits = vehicle_limits(spec)
-            probe = ProbeInputs(speed=limits.u_cruise, yaw_rate=0.5 * limits.r_max)
-        except (ConfigError, AuvsimError):
-            probe = ProbeInputs()
+        probe = _probe_inputs(spec)
     else:
         try:
             units: dict = _pairs(args.unit, "--unit")
@@ -71,7 +87,7 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
                 units=units, frame=args.frame)
         except ConfigError as exc:
             raise ConfigError(f"--{exc.field.split('.')[0]}", exc.detail) from None
-        probe = ProbeInputs()
+        probe = _probe_inputs(VehicleSpec(id="fmu", role="leader", model=mapping))
     if args.speed is not None or args.yaw_rate is not None:
         probe = ProbeInputs(speed=args.speed or probe.speed, yaw_rate=args.yaw_rate or probe.yaw_rate)
     findings = check_fmu(args.fmu, mapping, parameters, dt=dt or 0.1, probe=probe)
@@ -92,7 +108,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=None, help="output directory (default: runs/<mission>-<time>)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="run folder (default: a new runs/<mission>-<date>-<time>[-N]); one run at a time, "
+                   "and a folder that holds a log is refused unless --force")
+    p.add_argument("--force", action="store_true", help="replace the log already in --out")
     p.add_argument("--seed", type=int, default=None, help="random seed (overrides the mission's seed)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
                    help="override a mission field by path, e.g. --set channel.loss.p=0.1 (repeatable)")
@@ -337,9 +356,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "micromodem_phy)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE",
                    help="override a field, e.g. --set channel.propagation.noise.shipping=1 (repeatable)")
-    p.add_argument("--ranges", required=True, metavar="R1,R2,...", help="ranges in metres")
+    p.add_argument("--ranges", default=None, metavar="R1,R2,...",
+                   help="ranges in metres (default: eight round steps to 1.5 times where P_deliver "
+                        "falls below 0.5)")
     p.add_argument("--json", action="store_true",
-                   help="print a JSON list of {range_m, tl_db, nl_db, snr_db, ber, fer, delay_s}")
+                   help="print {rows: [{range_m, tl_db, nl_db, snr_db, ber, fer, delay_s, p_deliver}], "
+                        "half_delivery_range_m, searched_up_to_m}")
     p.add_argument("--plot", type=Path, default=None, metavar="FILE.png",
                    help="plot the delivery probability against range, marking where it falls below 0.5")
     p.set_defaults(func=_cmd_link_budget)

@@ -15,6 +15,7 @@ from typing import Any
 from auvform.analysis.load import Run, load_run
 from auvform.analysis.metrics import run_metrics
 from auvform.errors import ConfigError
+from auvform.output_paths import check_output_folder
 from auvform.recording.encode import json_compatible
 
 
@@ -29,9 +30,10 @@ def _deg(value: float | None) -> str:
 def _pdr_line(metrics: dict[str, Any]) -> str:
     frames = metrics["frames"]
     drops = ", ".join(f"{k} {v}" for k, v in metrics["drops_by_reason"].items()) or "none"
+    flying = f", {frames['in_flight']} in flight at the end (not counted)" if frames.get("in_flight") else ""
     return (f"packet delivery ratio {_num(metrics['packet_delivery_ratio'])} on the formation links; "
             f"{frames['transmitted']} frames sent, {frames['delivered']} deliveries, "
-            f"{frames['dropped']} drops ({drops})")
+            f"{frames['dropped']} drops ({drops}){flying}")
 
 
 def _columns(rows: list[list[str]]) -> list[str]:
@@ -46,7 +48,10 @@ def format_table(metrics: dict[str, Any]) -> str:
     lines = [
         f"{metrics['file']}: mission '{metrics['mission']}', seed {metrics['seed']}, "
         f"{metrics['duration_s']:g} s simulated, {len(metrics['vehicles'])} vehicles"
-        + (" (TRUNCATED LOG)" if metrics["truncated"] else ""),
+        + (" (TRUNCATED LOG)" if metrics["truncated"] else "")
+        + (" (INTERRUPTED)" if metrics.get("interrupted") else ""),
+        *(f"incomplete run: {w}" for w in metrics["warnings"]
+          if w.startswith(("the run was interrupted", "the log is truncated"))),
         _pdr_line(metrics),
         f"settling band: {metrics['settling_band']}",
         "",
@@ -145,6 +150,9 @@ def analyze_command(path: Path, *, as_json: bool, plots_dir: Path | None, csv_di
     """`auvsim analyze`: print the metrics (table or JSON), optionally write plots and CSV tables."""
     if band_m is not None and not (math.isfinite(band_m) and band_m > 0):
         raise ConfigError("--band", f"must be a positive number of metres (got {band_m})")
+    for flag, folder in (("--plots", plots_dir), ("--csv", csv_dir)):
+        if folder is not None:
+            check_output_folder(Path(folder), flag)
     run = load_run(path)
     metrics = run_metrics(run, band_m)
     for w in metrics["warnings"]:
