@@ -128,6 +128,12 @@ def _cmd_recorder(args: argparse.Namespace) -> int:
     return recorder_main(args)
 
 
+def _cmd_ros2(args: argparse.Namespace) -> int:
+    from auvform.processes.ros2_gateway import main as ros2_main
+
+    return ros2_main(args)
+
+
 def _cmd_router(args: argparse.Namespace) -> int:
     from auvform.processes.router_process import main as router_main
 
@@ -261,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                    help="also serve the run to Foxglove over WebSocket (default port 8765)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--ros2", action="store_true",
+                   help="also publish the run on ROS 2 (auvsim ros2; needs the [ros2] extra, docs/ros2.md)")
     _add_run_options(p)
     p.add_argument("--ray-address", default=None, metavar="ADDR",
                    help="place the run's processes across this Ray cluster's nodes (zenoh only; needs "
@@ -287,6 +295,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="MCAP file to write")
     p.add_argument("--live", type=int, default=None, metavar="PORT")
     p.set_defaults(func=_cmd_recorder)
+
+    p = sub.add_parser("ros2", help="publish a run on ROS 2: odometry, delivered poses, /clock, formation "
+                       "markers (needs the [ros2] extra)")
+    _add_service_options(p)
+    p.set_defaults(func=_cmd_ros2)
 
     p = sub.add_parser("router", help="run a Zenoh router (for runs without an external zenohd)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",

@@ -42,9 +42,9 @@ def test_the_writing_thread_idles_during_the_run_and_gets_normal_priority_back_a
     seen: list[int] = []
 
     def writer() -> None:
-        recorder_process._background_priority()
+        recorder_process.background_priority()
         seen.append(os.sched_getscheduler(0))
-        recorder_process._normal_priority()
+        recorder_process.normal_priority()
         seen.append(os.sched_getscheduler(0))
 
     thread = threading.Thread(target=writer)

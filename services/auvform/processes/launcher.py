@@ -128,6 +128,11 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             # The router binds a port the system picks and says which: concurrent runs never race.
             router, connect = spawn_router()
             group.procs["router"] = router
+        if getattr(args, "ros2", False):
+            from auvform.processes.ros2_gateway import spawn_gateway
+
+            # Subscribed before the recorder starts, so before the mission service starts the run.
+            group.procs["ros2"] = spawn_gateway(_service_argv("ros2", mission_path, args, run_id, connect))
         rec = [*_service_argv("recorder", mission_path, args, run_id, connect),
                "--out", str(out / "run.mcap")]
         if args.live is not None:
@@ -148,7 +153,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             time.sleep(0.1)
         if mission_proc.returncode != 0:
             raise AuvsimError(f"the mission service failed (exit code {mission_proc.returncode})")
-        group.wait([*agents, "recorder"], SHUTDOWN_TIMEOUT_S)
+        group.wait([*agents, "recorder", "ros2"], SHUTDOWN_TIMEOUT_S)
     except KeyboardInterrupt:
         interrupted = True
         _stop_in_order(group)
@@ -196,6 +201,13 @@ def run_command(args: argparse.Namespace) -> int:
     mission = load_mission(mission_path, args.overrides, args.seed)
     if args.realtime and args.transport == "inproc":
         raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
+    if getattr(args, "ros2", False):
+        from auvform.processes.ros2_gateway import require_rclpy
+
+        if args.transport == "inproc" or getattr(args, "ray_address", None):
+            raise ConfigError("--ros2", "publishes a zenoh run on this machine: not with --transport inproc "
+                              "or --ray-address")
+        require_rclpy("--ros2")
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")

@@ -42,8 +42,8 @@ FINISH_GRACE_S = 10.0
 QUIET_S = 0.3
 
 
-class _RunEnd:
-    """When the recorder may finish: the mission has stopped, and every live agent has sent its final
+class RunEnd:
+    """When the recorder (or the ROS 2 gateway) may finish: the mission has stopped, and every live agent has sent its final
     report and the mission its end event (or FINISH_GRACE_S has passed since the stop)."""
 
     def __init__(self, ids: set[str]) -> None:
@@ -75,8 +75,9 @@ class _RunEnd:
         return everyone or time.monotonic() - self.stopped_at > FINISH_GRACE_S
 
 
-class _Inbox:
-    """The recorder's subscriptions, each queued in a Zenoh FIFO channel of INBOX_LIMIT samples.
+class Inbox:
+    """The recorder's subscriptions (and the ROS 2 gateway's), each queued in a Zenoh FIFO channel of
+    INBOX_LIMIT samples.
 
     Receiving a sample runs no Python: the writing thread, at background priority, never holds
     up Zenoh's threads (a callback would have to wait for the GIL it holds). A full channel holds
@@ -150,7 +151,7 @@ class _Backlog:
         return items
 
 
-def _background_priority() -> None:
+def background_priority() -> None:
     """Let this (the writing) thread run only on cores the agents leave idle.
 
     The agents' stepping comes first: the recorder queues what arrives and catches up when the cores
@@ -166,7 +167,7 @@ def _background_priority() -> None:
             os.nice(RECORDER_NICENESS)
 
 
-def _normal_priority() -> None:
+def normal_priority() -> None:
     """Back to normal scheduling once the stepping is over: what is still queued is then the only work
     left, and on a machine loaded by others an idle-priority thread could take longer to write it
     than the launcher waits before it kills the recorder. (Going back from SCHED_IDLE needs no
@@ -183,13 +184,13 @@ def main(args: argparse.Namespace) -> int:
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
     recording = RunRecording.open(args.out, mission, mission_path=args.mission, overrides=args.overrides,
                                   live_port=args.live)
-    _background_priority()
-    inbox = _Inbox(session, {"telemetry": keys.telemetry_all(), "formation": keys.formation_all(),
+    background_priority()
+    inbox = Inbox(session, {"telemetry": keys.telemetry_all(), "formation": keys.formation_all(),
                              "events": keys.events(), "grant": keys.grant(), "report": keys.report_all()},
                    recovering=frozenset({"telemetry", "formation", "events"}))
     token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
     ids_by_address = dict(enumerate(mission.ids))
-    end = _RunEnd(set(mission.ids))
+    end = RunEnd(set(mission.ids))
 
     def handle(topic: str, key: str, data: bytes) -> None:
         try:
@@ -239,7 +240,7 @@ def main(args: argparse.Namespace) -> int:
                 receive(item)
             else:
                 write_backlog()
-        _normal_priority()
+        normal_priority()
         # Zenoh keeps the order of messages on one key, not across keys: something published before
         # the end (a formation command, the last telemetry) can come after the end event. Take what
         # still comes until the subscriptions have been quiet for a moment.
@@ -250,7 +251,7 @@ def main(args: argparse.Namespace) -> int:
                 break
             receive(item)
     finally:
-        _normal_priority()
+        normal_priority()
         token.undeclare()
         # Take what already arrived, then finish the file.
         while (item := inbox.get(timeout=0.0)) is not None:

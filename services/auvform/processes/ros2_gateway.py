@@ -1,0 +1,186 @@
+"""`auvsim ros2`: a run seen from ROS 2. Joins a running fleet from any host, as the recorder does.
+
+It subscribes to what the recorder reads (telemetry, mission events, grants and reports; never the
+acoustic medium, so a lockstep run waits for it no more than for the recorder) and publishes, with
+`auvform.transport.ros2`, every vehicle's true and believed odometry, the leader poses each
+follower's modem delivered, `/clock` and the formation markers, in simulation-time order
+(`auvform.ros.fleet_stream`). Odometry goes out at the control rate (every truth row), markers at the
+mission's `recording.display_rate_hz`. Like the recorder, its work runs at background priority,
+and it ends on its own once the run has ended, after its subscribers have acknowledged everything
+(up to ACK_TIMEOUT_S).
+
+`auvsim run --ros2` starts one before the recorder, and the run waits for it to be subscribed
+(`spawn_gateway`), so a lockstep run is seen from its first tick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import selectors
+import subprocess
+import sys
+import time
+
+from auvform.config.schema import Mission
+from auvform.errors import AuvsimError, ConfigError
+from auvform.messages import (
+    BatchKind,
+    EventKind,
+    MessageError,
+    decode_batch,
+    decode_grant,
+    decode_mission_event,
+    decode_report,
+)
+from auvform.processes.common import StopFlag, log, service_mission
+from auvform.processes.recorder_process import QUIET_S, Inbox, RunEnd, background_priority, normal_priority
+from auvform.ros.fleet_stream import FleetStream
+from auvform.subprocesses import CHILD_PREEXEC
+from auvform.transport.keys import RunKeys
+from auvform.transport.zenoh_session import open_session
+
+# The line the gateway prints on stdout once it is subscribed (`spawn_gateway` waits for it).
+READY_LINE = "subscribed"
+# Wall-clock bound on the gateway's start-up (importing rclpy, creating the node, subscribing).
+START_TIMEOUT_S = 60.0
+# At the end, how long to wait for subscribers to acknowledge what was published.
+ACK_TIMEOUT_S = 5.0
+INSTALL_HINT = "pip install -e '.[ros2]' (docs/ros2.md)"
+
+
+def require_rclpy(where: str) -> None:
+    """ConfigError naming `where` when rclpy is not installed (the `ros2` extra)."""
+    if importlib.util.find_spec("rclpy") is None:
+        raise ConfigError(where, f"needs ROS 2's rclpy, which is not installed: {INSTALL_HINT}")
+
+
+def make_stream(mission: Mission) -> FleetStream:
+    """The fleet stream of a mission: its vehicles, modem addresses, initial leaders and rates."""
+    leaders = {f.id: f.leader for f in mission.followers}
+    return FleetStream(mission.ids, {mission.address(v): v for v in mission.ids}, leaders,
+                       mission.timing.control_dt_s, mission.recording.display_rate_hz)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Entry point of `auvsim ros2`."""
+    stop = StopFlag()
+    mission, keys = service_mission(args)
+    require_rclpy("auvsim ros2")
+    from auvform.transport.ros2 import FleetPublisher
+
+    # The node first: DDS's threads start with it and keep normal priority (background_priority
+    # lowers only the thread that calls it, and threads started later inherit it).
+    try:
+        publisher = FleetPublisher(mission.ids)
+    except ValueError as exc:  # two ids with one ROS 2 name
+        raise ConfigError("vehicles", str(exc)) from None
+    session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
+    inbox = Inbox(session, {"telemetry": keys.telemetry_all(), "events": keys.events(), "grant": keys.grant(),
+                            "report": keys.report_all()},
+                  recovering=frozenset({"telemetry", "events"}))
+    ids_by_address = dict(enumerate(mission.ids))
+    stream = make_stream(mission)
+    end = RunEnd(set(mission.ids))
+    rejected = 0
+    os.write(sys.stdout.fileno(), f"{READY_LINE}\n".encode())
+    # Nothing else goes to stdout: the launcher stops reading it here (router_process does the same).
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    background_priority()
+
+    def handle(topic: str, key: str, data: bytes) -> None:
+        if topic == "telemetry":
+            kind, address, rows = decode_batch(data)
+            vid = ids_by_address.get(address)
+            if vid is None or vid != RunKeys.last_segment(key):
+                raise MessageError(f"telemetry for address {address} on {key}")
+            if kind == BatchKind.TRUTH:
+                stream.add_truth(vid, rows)
+            elif kind == BatchKind.CONTROLLER:
+                stream.add_controller(vid, rows)
+            elif kind == BatchKind.MODEM:
+                stream.add_modem(vid, rows)
+            elif kind == BatchKind.NAVIGATION:
+                stream.add_navigation(vid, rows)
+        elif topic == "events":
+            ev = decode_mission_event(data)
+            end.on_event(ev)
+            if ev.kind is EventKind.VEHICLE_LOST:
+                stream.lost(ev.vehicle, ev.t)
+        elif topic == "grant":
+            if decode_grant(data).stop:
+                end.on_stop()
+        elif topic == "report":
+            rep = decode_report(data)
+            if rep.window == -1:
+                end.finals.add(rep.vehicle)
+                stream.finished(rep.vehicle)
+
+    quiet_since = time.monotonic()
+    try:
+        while not stop.is_set and not end.done():
+            item = inbox.get(timeout=0.05)
+            if item is None:
+                if time.monotonic() - quiet_since >= QUIET_S:
+                    stream.settle()
+            else:
+                quiet_since = time.monotonic()
+                try:
+                    handle(*item)
+                except MessageError:
+                    rejected += 1
+            publisher.publish(stream.release())
+        normal_priority()
+        while (item := inbox.get(timeout=0.0 if stop.is_set else QUIET_S)) is not None:
+            try:
+                handle(*item)
+            except MessageError:
+                rejected += 1
+        stream.settle()
+        publisher.publish(stream.release(everything=True))
+        if not publisher.wait_for_acks(ACK_TIMEOUT_S):
+            log("ros2", f"some subscribers did not acknowledge everything within {ACK_TIMEOUT_S:g} s")
+    finally:
+        normal_priority()
+        inbox.close()
+        session.close()
+        publisher.close()
+    if rejected:
+        log("ros2", f"dropped {rejected} malformed message(s)")
+    if stream.unresolved:
+        log("ros2", f"{stream.unresolved} delivered pose(s) whose sender's telemetry never came")
+    return 0
+
+
+def spawn_gateway(argv: list[str], *, timeout_s: float = START_TIMEOUT_S, stderr=None) -> subprocess.Popen:
+    """Start `auvsim ros2` (`argv`) and wait until it is subscribed; the process, in a session of its
+    own, dies with the caller. AuvsimError if it exits or stays silent at start-up."""
+    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr,
+                            start_new_session=True, preexec_fn=CHILD_PREEXEC)
+    assert proc.stdout is not None
+    try:
+        deadline = time.monotonic() + timeout_s
+        buffered = b""
+        with selectors.DefaultSelector() as sel:
+            sel.register(proc.stdout, selectors.EVENT_READ)
+            while f"{READY_LINE}\n".encode() not in buffered:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise AuvsimError(f"the ROS 2 gateway did not subscribe within {timeout_s:.0f} s")
+                if not sel.select(timeout=min(remaining, 0.5)):
+                    continue
+                chunk = proc.stdout.read1(4096)  # type: ignore[attr-defined]
+                if not chunk:
+                    code = proc.wait()
+                    raise AuvsimError(f"the ROS 2 gateway exited at start-up (code {code})")
+                buffered += chunk
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    finally:
+        proc.stdout.close()
+    return proc
