@@ -43,8 +43,9 @@ QUIET_S = 0.3
 
 
 class RunEnd:
-    """When the recorder (or the ROS 2 gateway) may finish: the mission has stopped, and every live agent has sent its final
-    report and the mission its end event (or FINISH_GRACE_S has passed since the stop)."""
+    """When the recorder (or the ROS 2 gateway) may finish: the mission has stopped, and every live
+    agent has sent its final report and the mission its end event (or FINISH_GRACE_S has passed since
+    the stop)."""
 
     def __init__(self, ids: set[str]) -> None:
         self.ids = ids

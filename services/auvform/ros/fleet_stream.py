@@ -249,10 +249,7 @@ class FleetStream:
     def release(self, everything: bool = False) -> list[Publication]:
         """The publications due, in time order (`everything`: the run is over, release all)."""
         heap = self._heap
-        if everything:
-            end = max([self._clock, *(item[0] for item in heap)])
-        else:
-            end = self.frontier()
+        end = max([self._clock, *(item[0] for item in heap)]) if everything else self.frontier()
         out: list[Publication] = []
         while True:
             next_t = heap[0][0] if heap else math.inf
@@ -315,7 +312,8 @@ class FleetStream:
         for fid in self._followers:
             f = self._v[fid]
             leader = self._v.get(f.leader) if f.leader is not None else None
-            if f.dropped or f.held is None or f.last_pose is None or leader is None or leader.last_pose is None:
+            if (f.dropped or f.held is None or f.last_pose is None or leader is None
+                    or leader.last_pose is None):
                 continue
             l_d, alpha_d, des_z = f.held
             lx, ly, lz, _, _, lpsi = leader.last_pose
