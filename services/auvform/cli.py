@@ -356,6 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeat", type=_positive_int, default=1, metavar="N",
                    help="run each zenoh case N times and report the median (stepping varies ~10%% "
                         "between runs on a loaded machine)")
+    p.add_argument("--ros2", action="store_true",
+                   help="also run each zenoh case with --ros2 (alternating) and print the ratio of RTFs")
     p.set_defaults(func=_cmd_bench)
     return parser
 

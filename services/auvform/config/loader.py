@@ -28,7 +28,8 @@ import yaml
 from auvform.comms.params import ChannelParams, preset
 from auvform.config import schema
 from auvform.errors import ConfigError
-from auvform.vehicle.model_spec import ModelMapping
+from auvform.ros.install import require_rclpy
+from auvform.vehicle.model_spec import ModelMapping, Ros2Model
 
 
 @dataclass(frozen=True)
@@ -116,10 +117,12 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
         if raw is None and type(None) in args:
             return None
         non_none = [a for a in args if a is not type(None)]
-        # A mapping builds the union's dataclass member (`model: Remus100` or `model: {fmu: ...}`).
+        # A mapping builds the union's dataclass member (`model: Remus100` or `model: {fmu: ...}`):
+        # of several, the first that has a field of every key given (`model: {ros2: ...}`).
         mapped = [a for a in non_none if dataclasses.is_dataclass(a)]
         if isinstance(raw, Mapping) and mapped:
-            return _build(mapped[0], raw, path, field_name, problems)
+            fitting = [a for a in mapped if {str(k) for k in raw} <= {f.name for f in dataclasses.fields(a)}]
+            return _build((fitting or mapped)[0], raw, path, field_name, problems)
         return _build(non_none[0], raw, path, field_name, problems)
     if origin is typing.Literal:
         if raw not in args:
@@ -526,14 +529,19 @@ def validate(path: Path | str, overrides: Iterable[str] = ()) -> list[Problem]:
 
 
 def _check_vehicle_models(mission: schema.Mission, path: Path) -> schema.Mission:
-    """Check every vehicle's model mapping against its FMU; FMU paths, relative to the mission file,
-    become absolute."""
+    """Check every vehicle's model mapping against its FMU (and that a ROS 2 vehicle has rclpy); FMU
+    paths, relative to the mission file, become absolute."""
     if all(isinstance(v.model, str) for v in mission.vehicles):
         return mission
     from auvform.vehicle.mapping import fmu_file, resolve_model  # deferred: reads FMUs with fmpy
 
     vehicles = []
     for spec in mission.vehicles:
+        if isinstance(spec.model, Ros2Model):
+            try:
+                require_rclpy(f"vehicles[{spec.id}].model.ros2")
+            except ConfigError as exc:
+                raise ConfigError(exc.field, exc.detail, source=str(path)) from None
         if isinstance(spec.model, ModelMapping):
             try:
                 resolve_model(spec.model, path.parent, spec.parameters)

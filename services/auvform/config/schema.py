@@ -20,7 +20,7 @@ from auvform.comms.tdma import TdmaSchedule
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
 from auvform.validation import finite, non_negative, positive, require
-from auvform.vehicle.model_spec import ModelMapping, VehicleModel
+from auvform.vehicle.model_spec import ModelMapping, Ros2Model, VehicleModel
 
 Role = Literal["leader", "follower"]
 
@@ -106,7 +106,7 @@ class VehicleSpec:
 
     id: str
     role: Role
-    model: VehicleModel | ModelMapping = "Unicycle"
+    model: VehicleModel | ModelMapping | Ros2Model = "Unicycle"
     initial: InitialState = field(default_factory=InitialState)
     parameters: dict[str, float] = field(default_factory=dict)
     guidance: Literal["ideal", "los"] = "ideal"
@@ -133,6 +133,8 @@ class VehicleSpec:
         """The model's name for logs and tables: the built-in name, or the FMU file's stem."""
         if isinstance(self.model, str):
             return self.model
+        if isinstance(self.model, Ros2Model):
+            return f"ros2:{self.model.namespace}"
         if self.model.builtin is not None:
             return self.model.builtin if self.model.fmi == 2 else f"{self.model.builtin}-fmi3"
         return Path(self.model.fmu or "").stem

@@ -63,10 +63,10 @@ def _stepping_seconds(mcap: Path) -> float | None:
     return ends[-1].stepping_s if ends else None
 
 
-def _run_case(raw: dict, transport: str, workdir: Path) -> dict:
+def _run_case(raw: dict, transport: str, workdir: Path, extra: tuple[str, ...] = ()) -> dict:
     mission_path = workdir / f"{raw['name']}.yaml"
     mission_path.write_text(yaml.safe_dump(raw))
-    out = workdir / f"{raw['name']}-{transport}"
+    out = workdir / f"{raw['name']}-{transport}{''.join(extra)}"
     out.mkdir(parents=True, exist_ok=True)
     duration = raw["timing"]["duration_s"]
     started = time.monotonic()
@@ -84,7 +84,7 @@ def _run_case(raw: dict, transport: str, workdir: Path) -> dict:
         return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s, "rss_mb": []}
     env = {**os.environ, "AUVSIM_REPORT_RSS": "1"}
     res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission_path), "--out", str(out),
-                          "--quiet"], capture_output=True, text=True, env=env, timeout=1800)
+                          "--quiet", *extra], capture_output=True, text=True, env=env, timeout=1800)
     wall = time.monotonic() - started
     if res.returncode != 0:
         raise RuntimeError(f"benchmark run failed: {res.stderr[-2000:]}")
@@ -110,8 +110,12 @@ def bench_command(args: argparse.Namespace) -> int:
             for channel in ("perfect", "tdma4s", "physical"):
                 raw = bench_mission(n_followers, channel, duration)
                 a = _run_case(raw, "inproc", Path(tmp))
-                runs = sorted((_run_case(raw, "zenoh", Path(tmp)) for _ in range(args.repeat)),
-                              key=lambda r: r["stepping_s"])
+                runs, ros2_runs = [], []
+                for _ in range(args.repeat):  # alternating, so that both see the same machine load
+                    runs.append(_run_case(raw, "zenoh", Path(tmp)))
+                    if args.ros2:
+                        ros2_runs.append(_run_case(raw, "zenoh", Path(tmp), ("--ros2",)))
+                runs.sort(key=lambda r: r["stepping_s"])
                 b = runs[len(runs) // 2]  # the median run by stepping time
                 rss_all = [mb for r in runs for mb in r["rss_mb"]]
                 rss = f"{max(rss_all):.0f} MB" if rss_all else "n/a"
@@ -119,6 +123,11 @@ def bench_command(args: argparse.Namespace) -> int:
                 print(f"{n_followers + 1:>8} {channel:>9} | {a['wall_s']:>10.2f}s {a['rtf']:>9.0f}x | "
                       f"{b['wall_s']:>9.2f}s {b['stepping_s']:>9.2f}s {b['rtf']:>8.0f}x "
                       f"{b['rtf'] / a['rtf']:>12.2f} | {rss:>13}{spread}", flush=True)
+                if ros2_runs:
+                    c = sorted(ros2_runs, key=lambda r: r["stepping_s"])[len(ros2_runs) // 2]
+                    print(f"{'':>8} {'+ ros2':>9} | {'':>11} {'':>10} | {c['wall_s']:>9.2f}s "
+                          f"{c['stepping_s']:>9.2f}s {c['rtf']:>8.0f}x {c['rtf'] / b['rtf']:>12.2f} "
+                          "(RTF with --ros2 / without)", flush=True)
     if args.repeat > 1:
         print(f"zenoh columns: the median of {args.repeat} runs by stepping time (range of RTF in "
               "brackets); RSS: the largest of all runs.")

@@ -18,7 +18,7 @@ from auvform.control.trajectory import (
 )
 from auvform.errors import ConfigError
 from auvform.vehicle.mapping import ResolvedModel, read_description, resolve_model
-from auvform.vehicle.model_spec import ModelMapping
+from auvform.vehicle.model_spec import ModelMapping, Ros2Model
 
 # The planner's limits, each read from the mission (model.limits), else from the FMU's parameter
 # plan_<name>, else <name>: a value the mission sets in `parameters:` before the FMU's start value.
@@ -51,7 +51,10 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
 
 def resolved_model(spec: VehicleSpec) -> ResolvedModel:
     """The vehicle's FMU with its roles resolved (a built-in name: the FMI 2 build, roles by name)."""
-    return resolve_model(spec_model(spec), parameters=spec.parameters, where=f"vehicles[{spec.id}].model")
+    model = spec_model(spec)
+    if isinstance(model, Ros2Model):
+        raise ConfigError(f"vehicles[{spec.id}].model", "a ROS 2 vehicle has no FMU")
+    return resolve_model(model, parameters=spec.parameters, where=f"vehicles[{spec.id}].model")
 
 
 def fmu_parameters(spec: VehicleSpec) -> dict[str, float]:
@@ -67,15 +70,21 @@ def fmu_parameters(spec: VehicleSpec) -> dict[str, float]:
     return params
 
 
-def make_vehicle(spec: VehicleSpec):
+def make_vehicle(spec: VehicleSpec, *, clock: bool = True):
     """The vehicle FMU instance of a vehicle, with its initial state and parameters applied.
 
     A built-in FMI 2 model with its own roles takes the per-tick fast path (`FmuVehicle`); any other
-    mapping goes through `MappedVehicle`, which converts roles, units and frames.
+    mapping goes through `MappedVehicle`, which converts roles, units and frames. A ROS 2 vehicle is
+    a `Ros2Vehicle` (publishing `/clock` if `clock`: see `keeps_ros2_clock`).
     """
     from auvform.vehicle import FmuVehicle, fmu_path
 
     model = spec.model
+    if isinstance(model, Ros2Model):
+        from auvform.vehicle.ros2_vehicle import Ros2Vehicle
+
+        i = spec.initial
+        return Ros2Vehicle(model, instance_name=spec.id, clock=clock, initial=(i.x, i.y, i.z))
     if isinstance(model, str):
         return FmuVehicle(fmu_path(model), fmu_parameters(spec), instance_name=spec.id)
     if model.builtin is not None and model.fmi == 2 and model == ModelMapping(builtin=model.builtin,
@@ -88,10 +97,18 @@ def make_vehicle(spec: VehicleSpec):
                          initial={"x": i.x, "y": i.y, "z": i.z, "psi": i.psi, "u": i.u})
 
 
+def keeps_ros2_clock(mission: Mission, vehicle_id: str) -> bool:
+    """Whether this vehicle publishes the run's `/clock`: the first ROS 2 vehicle of the mission does
+    (one clock, so that nodes following it never see time go back)."""
+    first = next((v.id for v in mission.vehicles if isinstance(v.model, Ros2Model)), None)
+    return first == vehicle_id
+
+
 def prepare_fmus(mission: Mission) -> None:
     """Build every built-in FMU the mission uses, once, before processes that need them start."""
     for spec in mission.vehicles:
-        resolved_model(spec)
+        if not isinstance(spec.model, Ros2Model):
+            resolved_model(spec)
 
 
 def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
@@ -102,7 +119,8 @@ def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
     """
     model = spec_model(spec)
     where = f"vehicles[{spec.id}].model.limits"
-    starts = _parameter_starts(resolved_model(spec))
+    # A ROS 2 vehicle has no FMU parameters: its limits are the mission's (u_max, r_max required).
+    starts = {} if isinstance(model, Ros2Model) else _parameter_starts(resolved_model(spec))
     values: dict[str, float | None] = {}
     for name in LIMIT_NAMES:
         given = getattr(model.limits, name)
@@ -176,7 +194,8 @@ def make_follower(mission: Mission, spec: VehicleSpec):
     )
 
 
-def spec_model(spec: VehicleSpec) -> ModelMapping:
-    """The vehicle's model as a mapping (a built-in name is the built-in FMI 2 FMU, roles by name)."""
+def spec_model(spec: VehicleSpec) -> ModelMapping | Ros2Model:
+    """The vehicle's model as a mapping (a built-in name is the built-in FMI 2 FMU, roles by name), or
+    its ROS 2 model."""
     model = spec.model
     return ModelMapping(builtin=model) if isinstance(model, str) else model

@@ -374,7 +374,7 @@ def main(args: argparse.Namespace) -> int:
     stop = StopFlag()
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
-    vehicle = factory.make_vehicle(spec)
+    vehicle = factory.make_vehicle(spec, clock=factory.keeps_ros2_clock(mission, spec.id))
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
                            batch_size=AGENT_BATCH_SIZE)
     link = None

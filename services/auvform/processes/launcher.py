@@ -201,13 +201,9 @@ def run_command(args: argparse.Namespace) -> int:
     mission = load_mission(mission_path, args.overrides, args.seed)
     if args.realtime and args.transport == "inproc":
         raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
-    if getattr(args, "ros2", False):
-        from auvform.processes.ros2_gateway import require_rclpy
+    from auvform.processes.ros2_gateway import check_run
 
-        if args.transport == "inproc" or getattr(args, "ray_address", None):
-            raise ConfigError("--ros2", "publishes a zenoh run on this machine: not with --transport inproc "
-                              "or --ray-address")
-        require_rclpy("--ros2")
+    check_run(mission, args)
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")

@@ -16,7 +16,6 @@ and it ends on its own once the run has ended, after its subscribers have acknow
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import selectors
 import subprocess
@@ -36,10 +35,13 @@ from auvform.messages import (
 )
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.processes.recorder_process import QUIET_S, Inbox, RunEnd, background_priority, normal_priority
+from auvform.ros.conventions import ros_name
 from auvform.ros.fleet_stream import FleetStream
+from auvform.ros.install import require_rclpy
 from auvform.subprocesses import CHILD_PREEXEC
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session
+from auvform.vehicle.model_spec import Ros2Model
 
 # The line the gateway prints on stdout once it is subscribed (`spawn_gateway` waits for it).
 READY_LINE = "subscribed"
@@ -47,13 +49,24 @@ READY_LINE = "subscribed"
 START_TIMEOUT_S = 60.0
 # At the end, how long to wait for subscribers to acknowledge what was published.
 ACK_TIMEOUT_S = 5.0
-INSTALL_HINT = "pip install -e '.[ros2]' (docs/ros2.md)"
 
 
-def require_rclpy(where: str) -> None:
-    """ConfigError naming `where` when rclpy is not installed (the `ros2` extra)."""
-    if importlib.util.find_spec("rclpy") is None:
-        raise ConfigError(where, f"needs ROS 2's rclpy, which is not installed: {INSTALL_HINT}")
+def ros2_vehicles(mission: Mission) -> list[str]:
+    """The ids of the mission's ROS 2 vehicles (`model: {ros2: NAMESPACE}`)."""
+    return [v.id for v in mission.vehicles if isinstance(v.model, Ros2Model)]
+
+
+def check_run(mission: Mission, args: argparse.Namespace) -> None:
+    """What `auvsim run` needs for `--ros2` and for ROS 2 vehicles (ConfigError naming the problem)."""
+    ros2 = ros2_vehicles(mission)
+    if ros2 and not (args.realtime or mission.timing.mode == "realtime"):
+        raise ConfigError(f"vehicles[{ros2[0]}].model.ros2", "a ROS 2 vehicle moves in real time: run with "
+                          "--realtime (and --rtf), or timing.mode: realtime")
+    if getattr(args, "ros2", False):
+        if args.transport == "inproc" or getattr(args, "ray_address", None):
+            raise ConfigError("--ros2", "publishes a zenoh run on this machine: not with --transport inproc "
+                              "or --ray-address")
+        require_rclpy("--ros2")
 
 
 def make_stream(mission: Mission) -> FleetStream:
@@ -72,8 +85,12 @@ def main(args: argparse.Namespace) -> int:
 
     # The node first: DDS's threads start with it and keep normal priority (background_priority
     # lowers only the thread that calls it, and threads started later inherit it).
+    # A ROS 2 vehicle publishes its own odometry, under its id when that is its namespace; and one
+    # of them keeps the run's /clock, which this gateway, a batch of telemetry behind, must not.
+    own_odom = [v.id for v in mission.vehicles
+                if isinstance(v.model, Ros2Model) and v.model.namespace == "/" + ros_name(v.id)]
     try:
-        publisher = FleetPublisher(mission.ids)
+        publisher = FleetPublisher(mission.ids, without_odom=own_odom, clock=not ros2_vehicles(mission))
     except ValueError as exc:  # two ids with one ROS 2 name
         raise ConfigError("vehicles", str(exc)) from None
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)

@@ -88,11 +88,11 @@ class FleetPublisher:
 
     `vehicle_ids` are the mission's ids in mission order (their ROS 2 names by `ros_name`; the marker
     colours are the log's). `without_odom` are vehicles whose `/<id>/odom` someone else publishes (a
-    ROS 2 vehicle whose namespace is its id).
+    ROS 2 vehicle whose namespace is its id); without `clock`, someone else publishes `/clock`.
     """
 
     def __init__(self, vehicle_ids: Sequence[str], *, node_name: str = "auvsim_gateway",
-                 without_odom: Iterable[str] = ()) -> None:
+                 without_odom: Iterable[str] = (), clock: bool = True) -> None:
         names = ros_names(vehicle_ids)  # ValueError if two ids would share a ROS 2 name
         self.context = init_context()
         self.node = rclpy.create_node(node_name, context=self.context, start_parameter_services=False)
@@ -113,7 +113,7 @@ class FleetPublisher:
             self._odom_msg[vid] = msg
             if vid not in skip:
                 self._odom[vid] = self.node.create_publisher(OdometryMsg, topics.odom, QOS)
-        self._clock = self.node.create_publisher(ClockMsg, CLOCK_TOPIC, QOS)
+        self._clock = self.node.create_publisher(ClockMsg, CLOCK_TOPIC, QOS) if clock else None
         self._markers = self.node.create_publisher(MarkerArray, MARKERS_TOPIC, QOS)
         self.published = 0
 
@@ -123,7 +123,8 @@ class FleetPublisher:
             if isinstance(pub, Odometry):
                 self._publish_odometry(pub)
             elif isinstance(pub, Clock):
-                self._clock.publish(ClockMsg(clock=stamp(pub.t)))
+                if self._clock is not None:
+                    self._clock.publish(ClockMsg(clock=stamp(pub.t)))
             elif isinstance(pub, DeliveredPose):
                 self._publish_delivered(pub)
             elif isinstance(pub, FormationMarkers):
@@ -211,7 +212,7 @@ class FleetPublisher:
         had not within `timeout_s` in all)."""
         deadline = time.monotonic() + timeout_s
         publishers = [*self._odom.values(), *self._believed.values(), *self._leader_pose.values(),
-                      self._clock, self._markers]
+                      self._markers, *([self._clock] if self._clock is not None else [])]
         for publisher in publishers:
             left = max(0.0, deadline - time.monotonic())
             if not publisher.wait_for_all_acked(Duration(nanoseconds=round(left * 1e9))):

@@ -1,5 +1,6 @@
 """How a mission describes a vehicle FMU: its file (or a built-in model), which of its variables play
-the autopilot's roles, in which units and frame, and the planner's limits (the mission's `model:`).
+the autopilot's roles, in which units and frame, and the planner's limits (the mission's `model:`);
+or a vehicle outside the simulator driven over ROS 2 (`Ros2Model`).
 
 Frozen dataclasses validated on construction, as the rest of the mission schema (`auvform.config`),
 which embeds them; kept beside the FMU code that checks them against an FMU (`vehicle.mapping`).
@@ -7,6 +8,7 @@ which embeds them; kept beside the FMU code that checks them against an FMU (`ve
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -77,3 +79,44 @@ class ModelMapping:
             for role, variable in getattr(self, name).items():
                 require(role in roles, f"{name}.{role}", f"unknown role (roles: {' '.join(roles)})")
                 require(bool(variable), f"{name}.{role}", "must name a variable of the FMU")
+
+
+# A ROS 2 name: tokens of letters, digits and underscores (not starting with a digit), joined by '/'.
+_ROS_NAMESPACE = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+@dataclass(frozen=True)
+class Ros2Model:
+    """A vehicle whose body is outside the simulator, driven over ROS 2 (docs/ros2.md).
+
+    Every control tick the agent publishes the autopilot's references on `<ros2>/cmd`
+    (geometry_msgs/TwistStamped: surge speed in twist.linear.x, yaw rate in twist.angular.z, REP 103:
+    positive turns left) and `<ros2>/cmd_depth` (std_msgs/Float64, m, positive down), stamped in
+    simulation time, and takes the vehicle's state from the newest `<ros2>/odom` (nav_msgs/Odometry,
+    frame `map` ENU, child FLU). `limits` are what the planner may ask of it: u_max and r_max are
+    required (there is no FMU to read them from). A vehicle that publishes no odometry for
+    `odom_timeout_s` of wall time is treated like a vehicle whose process died; before the run it has
+    `start_timeout_s` to publish its first.
+    """
+
+    ros2: str
+    limits: LimitsSpec = field(default_factory=LimitsSpec)
+    odom_timeout_s: float = 2.0
+    start_timeout_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        require(bool(_ROS_NAMESPACE.fullmatch(self.ros2)), "ros2",
+                "must be a ROS 2 namespace: names of letters, digits and '_' joined by '/' "
+                f"(got {self.ros2!r})")
+        for name in ("u_max", "r_max"):
+            require(getattr(self.limits, name) is not None, f"limits.{name}",
+                    "a ROS 2 vehicle needs it in the mission (no FMU to read it from)")
+        for name in ("odom_timeout_s", "start_timeout_s"):
+            value = getattr(self, name)
+            finite(name, value)
+            require(value > 0.0, name, f"must be > 0 (got {value})")
+
+    @property
+    def namespace(self) -> str:
+        """The namespace as an absolute ROS 2 name ('/auv1')."""
+        return "/" + self.ros2.strip("/")
