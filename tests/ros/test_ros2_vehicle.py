@@ -1,0 +1,123 @@
+"""A ROS 2 vehicle in the formation: a kinematic vehicle node written here (tests/ros/nodes), knowing only
+the ROS 2 interface, flies as the follower of a REMUS 100 leader and converges to its slot; killed,
+it is dropped as a dead agent is."""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from auvform.analysis.load import load_run
+from auvform.analysis.metrics import formation_errors
+from auvform.config.loader import load_mission
+from auvform.errors import ConfigError
+from auvform.messages import EventKind
+
+NODE = Path(__file__).parent / "nodes" / "kinematic_vehicle.py"
+
+MISSION = """
+name: ros2-vehicle
+seed: 3
+timing: {{duration_s: {duration}, control_dt_s: 0.1, mode: realtime, rtf: {rtf}}}
+vehicles:
+  - id: leader
+    role: leader
+    model: Remus100
+    guidance: los
+    initial: {{x: 0, y: 0, z: 10, psi: 0, u: 1.5}}
+  - id: auv1
+    role: follower
+    model: {{ros2: auv1, limits: {{u_min: 0.5, u_max: 2.5, r_max: 0.3}}}}
+    leader: leader
+    initial: {{x: -6, y: 4, z: 10, psi: 0, u: 1.5}}
+    formation: {{l_d: 10, alpha_d: pi/2}}
+    controller: {{kind: lalpha, kv: 1, kw: 10, horizon_s: 5}}
+leader_trajectory: {{type: line, start: [0, 0], heading: 0, speed: 1.5, depth: 10}}
+"""
+
+
+def _start_node() -> subprocess.Popen:
+    # At the mission's initial state, in ENU: east 4, north -6, 10 m deep, heading north (yaw pi/2).
+    return subprocess.Popen([sys.executable, str(NODE), "/auv1", "4", "-6", "10", str(math.pi / 2), "1.5"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path: Path, auvsim, ros_domain,
+                                                                       processes_with) -> None:
+    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
+    mission.write_text(MISSION.format(duration=90, rtf=3))
+    node = _start_node()
+    try:
+        res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=240)
+    finally:
+        _stop(node)
+    assert res.returncode == 0, res.stderr
+    run = load_run(tmp_path / "run" / "run.mcap")
+    truth = run.truth["auv1"]
+    assert run.vehicles[run.ids.index("auv1")].model == "ros2:/auv1"
+    errors = formation_errors(truth, run.schedule().segments("auv1"), run.truth)
+    t, err = errors.t, errors.position
+    assert np.nanmax(err[t < 2.0]) > 5.0  # it starts well off its slot
+    # In its slot within a few tens of seconds, and there it stays (judged by the median: on a loaded
+    # machine a realtime tick is now and then late, and the vehicle's odometry with it).
+    assert np.nanmin(err[(t > 10.0) & (t < 40.0)]) < 0.3
+    late = err[t > 60.0]
+    assert len(late) > 250 and np.nanmedian(late) < 1.0, f"still {np.nanmedian(late):.2f} m off at the end"
+    # What the log holds for the vehicle is what its odometry said: it moved at about the leader's speed.
+    assert 1.0 < np.median(truth["u"][t > 60.0]) < 2.0
+    assert processes_with(str(mission)) == []
+
+
+def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, auvsim, ros_domain, processes_with) -> None:
+    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
+    mission.write_text(MISSION.format(duration=120, rtf=2))
+    node = _start_node()
+    run_proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out",
+                                 str(tmp_path / "run"), "--quiet"], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(15.0)  # the run is under way (the agent joins once it has the vehicle's odometry)
+        node.kill()
+        node.wait()
+        out, err = run_proc.communicate(timeout=240)
+    finally:
+        _stop(node)
+        if run_proc.poll() is None:
+            run_proc.kill()
+            run_proc.wait()
+    assert run_proc.returncode == 0, err
+    assert "no odometry on /auv1/odom" in err
+    run = load_run(tmp_path / "run" / "run.mcap")
+    lost = [ev for ev in run.mission_events if ev.kind is EventKind.VEHICLE_LOST]
+    assert [ev.vehicle for ev in lost] == ["auv1"]
+    assert run.truth["leader"]["t"][-1] > lost[0].t  # the leader flew on
+    assert processes_with(str(mission)) == []
+
+
+def test_a_ros2_vehicle_needs_its_limits_and_a_realtime_run(tmp_path: Path, auvsim) -> None:
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION.format(duration=10, rtf=1).replace(", r_max: 0.3", ""))
+    with pytest.raises(ConfigError, match=r"vehicles\[auv1\]\.model\.limits\.r_max: a ROS 2 vehicle needs it"):
+        load_mission(mission)
+    mission.write_text(MISSION.format(duration=10, rtf=1).replace("mode: realtime", "mode: lockstep"))
+    res = auvsim("run", str(mission), "--out", str(tmp_path / "run"))
+    assert res.returncode == 2
+    assert "vehicles[auv1].model.ros2: a ROS 2 vehicle moves in real time: run with --realtime" in res.stderr
+    assert "Traceback" not in res.stderr
