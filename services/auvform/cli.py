@@ -38,7 +38,7 @@ def _pairs(items: Sequence[str], flag: str) -> dict[str, str]:
 def _cmd_check_fmu(args: argparse.Namespace) -> int:
     import json
 
-    from auvform.config.schema import ModelMapping
+    from auvform.config.schema import ModelMapping, Ros2Model
     from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
@@ -54,6 +54,9 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
             raise ConfigError("--vehicle", "--mission needs --vehicle ID")
         mission = load_mission(args.mission)
         spec = mission.vehicle(args.vehicle)
+        if isinstance(spec.model, Ros2Model):
+            raise ConfigError("--vehicle", f"{args.vehicle} is a ROS 2 vehicle: check it with "
+                              "auvsim check-ros2")
         mapping = spec.model if isinstance(spec.model, ModelMapping) else ModelMapping(builtin=spec.model)
         parameters = dict(spec.parameters)
         dt = mission.timing.control_dt_s if dt is None else dt
@@ -77,6 +80,42 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     findings = check_fmu(args.fmu, mapping, parameters, dt=dt or 0.1, probe=probe)
     if args.json:
         print(json.dumps(findings_json(args.fmu, findings), indent=2))
+    else:
+        for finding in findings:
+            print(finding.line())
+        print("can fly" if can_fly(findings) else "cannot fly")
+    return 0 if can_fly(findings) else 1
+
+
+def _cmd_check_ros2(args: argparse.Namespace) -> int:
+    import json
+
+    from auvform.config.schema import Ros2Model
+    from auvform.errors import ConfigError
+    from auvform.vehicle.check import can_fly
+    from auvform.vehicle.check_ros2 import check_ros2
+
+    namespace, odom_timeout, speed, yaw_rate = args.namespace, 2.0, 1.0, 0.05
+    if args.mission is not None:
+        from auvform.config.loader import load_mission
+        from auvform.onboard.factory import vehicle_limits
+
+        if args.vehicle is None:
+            raise ConfigError("--vehicle", "--mission needs --vehicle ID")
+        spec = load_mission(args.mission).vehicle(args.vehicle)
+        if not isinstance(spec.model, Ros2Model):
+            raise ConfigError("--vehicle", f"{args.vehicle} is not a ROS 2 vehicle "
+                              f"(model: {spec.model_name})")
+        namespace, odom_timeout = spec.model.ros2, spec.model.odom_timeout_s
+        limits = vehicle_limits(spec)
+        speed, yaw_rate = limits.u_cruise, 0.5 * limits.r_max
+    if namespace is None:
+        raise ConfigError("NAMESPACE", "give the vehicle's namespace, or --mission and --vehicle")
+    findings = check_ros2(namespace, timeout_s=args.timeout, odom_timeout_s=odom_timeout, probe=args.probe,
+                          speed=args.speed or speed, yaw_rate=args.yaw_rate or yaw_rate)
+    if args.json:
+        print(json.dumps({"namespace": namespace, "can_fly": can_fly(findings),
+                          "findings": [f.__dict__ for f in findings]}, indent=2))
     else:
         for finding in findings:
             print(finding.line())
@@ -254,6 +293,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s)")
     p.add_argument("--json", action="store_true", help="the findings as JSON")
     p.set_defaults(func=_cmd_check_fmu)
+
+    p = sub.add_parser("check-ros2", help="check that a ROS 2 vehicle is there and speaks the interface "
+                       "(needs the [ros2] extra)")
+    p.add_argument("namespace", nargs="?", default=None, metavar="NAMESPACE")
+    p.add_argument("--mission", type=Path, default=None,
+                   help="take the namespace and limits from this mission")
+    p.add_argument("--vehicle", default=None, metavar="ID", help="the vehicle of --mission")
+    p.add_argument("--timeout", type=float, default=10.0, help="how long to wait for its odometry (s)")
+    p.add_argument("--probe", action="store_true",
+                   help="also drive it: straight, then turning left, 10 s each (it moves!)")
+    p.add_argument("--speed", type=float, default=None, help="surge speed of the probe (m/s)")
+    p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s, + left)")
+    p.add_argument("--json", action="store_true", help="the findings as JSON")
+    p.set_defaults(func=_cmd_check_ros2)
 
     p = sub.add_parser("demo", help="fly one vehicle FMU through a short manoeuvre and print its track")
     p.add_argument("--model", default="Remus100", choices=("Remus100", "Unicycle"))

@@ -85,7 +85,8 @@ def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path:
     assert processes_with(str(mission)) == []
 
 
-def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, auvsim, ros_domain, processes_with) -> None:
+def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, auvsim, ros_domain,
+                                                    processes_with) -> None:
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
     mission.write_text(MISSION.format(duration=120, rtf=2))
     node = _start_node()
@@ -96,7 +97,7 @@ def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, auvsim, ros_
         time.sleep(15.0)  # the run is under way (the agent joins once it has the vehicle's odometry)
         node.kill()
         node.wait()
-        out, err = run_proc.communicate(timeout=240)
+        _, err = run_proc.communicate(timeout=240)
     finally:
         _stop(node)
         if run_proc.poll() is None:
@@ -114,10 +115,33 @@ def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, auvsim, ros_
 def test_a_ros2_vehicle_needs_its_limits_and_a_realtime_run(tmp_path: Path, auvsim) -> None:
     mission = tmp_path / "m.yaml"
     mission.write_text(MISSION.format(duration=10, rtf=1).replace(", r_max: 0.3", ""))
-    with pytest.raises(ConfigError, match=r"vehicles\[auv1\]\.model\.limits\.r_max: a ROS 2 vehicle needs it"):
+    with pytest.raises(ConfigError, match=r"vehicles\[auv1\]\.model\.limits\.r_max: a ROS 2 vehicle needs"):
         load_mission(mission)
     mission.write_text(MISSION.format(duration=10, rtf=1).replace("mode: realtime", "mode: lockstep"))
     res = auvsim("run", str(mission), "--out", str(tmp_path / "run"))
     assert res.returncode == 2
     assert "vehicles[auv1].model.ros2: a ROS 2 vehicle moves in real time: run with --realtime" in res.stderr
     assert "Traceback" not in res.stderr
+
+
+def test_check_ros2_finds_the_vehicle_and_drives_it_the_right_way(tmp_path: Path, auvsim,
+                                                                  ros_domain) -> None:
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION.format(duration=10, rtf=1))
+    absent = auvsim("check-ros2", "--mission", str(mission), "--vehicle", "auv1", "--timeout", "2")
+    assert absent.returncode == 1
+    assert "FAIL odometry: nothing on /auv1/odom within 2 s" in absent.stdout
+    assert absent.stdout.splitlines()[-1] == "cannot fly"
+    node = _start_node()
+    try:
+        res = auvsim("check-ros2", "--mission", str(mission), "--vehicle", "auv1", "--probe")
+    finally:
+        _stop(node)
+    assert res.returncode == 0, res.stdout + res.stderr
+    lines = res.stdout.splitlines()
+    assert lines[-1] == "can fly"
+    assert "OK   frame: map -> auv1/base_link" in lines
+    turn = next(line for line in lines if "probe: turn" in line)
+    # Half the mission's r_max (0.3 rad/s) for 10 s, to the left: about +1.5 rad.
+    assert turn.startswith("OK") and "asked 0.15 rad/s" in turn
+    assert 1.2 < float(turn.split("yaw changed ")[1].split(" rad")[0]) < 1.6

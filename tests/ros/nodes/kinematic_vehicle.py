@@ -74,7 +74,8 @@ def main() -> None:
 
     node.create_subscription(TwistStamped, f"{ns}/cmd", on_cmd, 10)
     node.create_subscription(Float64, f"{ns}/cmd_depth", on_depth, 10)
-    node.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node.create_subscription(Clock, "/clock", on_clock, best_effort)
     node.create_timer(0.1, lambda: publish(None) if state["t"] is None else None)
     try:
         rclpy.spin(node)
