@@ -145,3 +145,17 @@ def test_check_ros2_finds_the_vehicle_and_drives_it_the_right_way(tmp_path: Path
     # Half the mission's r_max (0.3 rad/s) for 10 s, to the left: about +1.5 rad.
     assert turn.startswith("OK") and "asked 0.15 rad/s" in turn
     assert 1.2 < float(turn.split("yaw changed ")[1].split(" rad")[0]) < 1.6
+
+
+def test_without_rclpy_a_ros2_vehicle_names_the_field_and_the_extra(tmp_path: Path,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "rclpy" else real(name, *a))
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION.format(duration=10, rtf=1))
+    with pytest.raises(ConfigError, match=r"m\.yaml: vehicles\[auv1\]\.model\.ros2: needs ROS 2's rclpy, "
+                       r"which is not installed: pip install -e '\.\[ros2\]'"):
+        load_mission(mission)
