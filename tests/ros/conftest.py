@@ -70,12 +70,20 @@ class FleetListener:
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
-    def _subscribe(self, msg_type: type, topic: str) -> None:
+    def listen(self, msg_type: type, topic: str) -> None:
+        """Also keep every message of `topic`, from a volatile publisher (a transient-local
+        subscription matches only transient-local publishers)."""
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        self._subscribe(msg_type, topic, QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE,
+                                                    durability=DurabilityPolicy.VOLATILE))
+
+    def _subscribe(self, msg_type: type, topic: str, qos: Any = None) -> None:
         def keep(msg: Any) -> None:
             self.messages[topic].append(msg)
             self.arrivals += 1
 
-        self.node.create_subscription(msg_type, topic, keep, self._qos)
+        self.node.create_subscription(msg_type, topic, keep, qos or self._qos)
 
     def _spin(self) -> None:
         while not self._stop.is_set():

@@ -120,7 +120,7 @@ def test_a_ros2_vehicle_needs_its_limits_and_a_realtime_run(tmp_path: Path, auvs
     mission.write_text(MISSION.format(duration=10, rtf=1).replace("mode: realtime", "mode: lockstep"))
     res = auvsim("run", str(mission), "--out", str(tmp_path / "run"))
     assert res.returncode == 2
-    assert "vehicles[auv1].model.ros2: a ROS 2 vehicle moves in real time: run with --realtime" in res.stderr
+    assert "vehicles[auv1].model.ros2: a ROS 2 node runs in real time: run with --realtime" in res.stderr
     assert "Traceback" not in res.stderr
 
 

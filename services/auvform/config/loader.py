@@ -531,6 +531,12 @@ def validate(path: Path | str, overrides: Iterable[str] = ()) -> list[Problem]:
 def _check_vehicle_models(mission: schema.Mission, path: Path) -> schema.Mission:
     """Check every vehicle's model mapping against its FMU (and that a ROS 2 vehicle has rclpy); FMU
     paths, relative to the mission file, become absolute."""
+    for spec in mission.vehicles:
+        if spec.role == "follower" and spec.controller.kind == "ros2":
+            try:
+                require_rclpy(f"vehicles[{spec.id}].controller.kind")
+            except ConfigError as exc:
+                raise ConfigError(exc.field, exc.detail, source=str(path)) from None
     if all(isinstance(v.model, str) for v in mission.vehicles):
         return mission
     from auvform.vehicle.mapping import fmu_file, resolve_model  # deferred: reads FMUs with fmpy

@@ -19,6 +19,7 @@ from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
+from auvform.ros.conventions import is_namespace
 from auvform.validation import finite, non_negative, positive, require
 from auvform.vehicle.model_spec import ModelMapping, Ros2Model, VehicleModel
 
@@ -59,25 +60,35 @@ class FormationSpec:
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """The follower's trajectory planner: `lalpha` (the paper's improved l-alpha) or `desai`.
+    """The follower's trajectory planner: `lalpha` (the paper's improved l-alpha), `desai`, or `ros2`.
 
     `kv`, `kw` are the paper's gains (eqs. 9 and 12) and `horizon_s` its "time step between two
     states" (the look-ahead of eqs. 3-6; see auvform.control.lalpha for why it is not the control
     period). `desai_d`, `desai_k1`, `desai_k2` parametrise the Desai et al. (1998) baseline.
+    `ros2`: a team's ROS 2 node under `namespace` is the controller (auvform.onboard.ros2_controller,
+    docs/ros2.md); one that sends no references for `cmd_timeout_s` of wall time, once it has sent
+    some, is treated like a vehicle whose process died.
     """
 
-    kind: Literal["lalpha", "desai"] = "lalpha"
+    kind: Literal["lalpha", "desai", "ros2"] = "lalpha"
     kv: float = 1.0
     kw: float = 10.0
     horizon_s: float = 1.0
     desai_d: float = 0.5
     desai_k1: float = 1.0
     desai_k2: float = 1.0
+    namespace: str | None = None
+    cmd_timeout_s: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("kv", "kw", "horizon_s", "desai_d", "desai_k1", "desai_k2"):
             non_negative(name, getattr(self, name))
         require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
+        positive("cmd_timeout_s", self.cmd_timeout_s)
+        if self.kind == "ros2":
+            require(self.namespace is not None and is_namespace(self.namespace), "namespace",
+                    "a ros2 controller needs the namespace of its node: names of letters, digits and '_' "
+                    f"joined by '/' (got {self.namespace!r})")
 
 
 @dataclass(frozen=True)

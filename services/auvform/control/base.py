@@ -134,6 +134,8 @@ class FollowerController(Protocol):
 
     def reset_leader(self) -> None: ...
 
+    def set_leader(self, leader_id: str) -> None: ...
+
     def step(self, own: Pose, t: float) -> ControlOutput: ...
 
 
@@ -158,6 +160,9 @@ class LeaderTracking:
     def reset_leader(self) -> None:
         """Forget all leader samples."""
         self.estimator.reset()
+
+    def set_leader(self, leader_id: str) -> None:
+        """Whom it follows from now on (by id; these controllers need only its samples)."""
 
 
 def clamp(value: float, lo: float, hi: float) -> float:

@@ -141,6 +141,7 @@ class Agent:
             if address != self.receiver.leader:
                 self.receiver.follow(address)
                 self.controller.reset_leader()
+                self.controller.set_leader(command.leader)
 
     def begin_window(self, tick_start: int, frames_sent: Mapping[int, int], medium: Medium) -> bool:
         """At the start of a lockstep window: take the frames that must be in by now (`frames_sent`:
@@ -216,6 +217,12 @@ class Agent:
         p = self._last_pose
         return WindowReport(window=window, vehicle=self.id, tick=self.tick, frames_sent=self.frames_sent,
                             x=p.x, y=p.y, z=p.z, psi=p.psi)
+
+    def close(self) -> None:
+        """Free what the controller holds (a ROS 2 controller's node; the others hold nothing)."""
+        close = getattr(self.controller, "close", None)
+        if close is not None:
+            close()
 
     # -- telemetry ---------------------------------------------------------------------------------
 

@@ -97,10 +97,19 @@ def make_vehicle(spec: VehicleSpec, *, clock: bool = True):
                          initial={"x": i.x, "y": i.y, "z": i.z, "psi": i.psi, "u": i.u})
 
 
+def ros2_namespace(spec: VehicleSpec) -> str | None:
+    """The namespace of the vehicle's ROS 2 side (a ROS 2 vehicle, or a ROS 2 formation controller)."""
+    if isinstance(spec.model, Ros2Model):
+        return spec.model.namespace
+    if spec.role == "follower" and spec.controller.kind == "ros2":
+        return spec.controller.namespace
+    return None
+
+
 def keeps_ros2_clock(mission: Mission, vehicle_id: str) -> bool:
-    """Whether this vehicle publishes the run's `/clock`: the first ROS 2 vehicle of the mission does
-    (one clock, so that nodes following it never see time go back)."""
-    first = next((v.id for v in mission.vehicles if isinstance(v.model, Ros2Model)), None)
+    """Whether this vehicle publishes the run's `/clock`: the first vehicle of the mission with a ROS 2
+    side does (one clock, so that nodes following it never see time go back)."""
+    first = next((v.id for v in mission.vehicles if ros2_namespace(v) is not None), None)
     return first == vehicle_id
 
 
@@ -177,15 +186,23 @@ def formation_params(l_d: float, alpha_d: float, depth_offset: float) -> Formati
 def make_follower(mission: Mission, spec: VehicleSpec):
     """The follower's trajectory planner with its estimator, from the vehicle's spec."""
     assert spec.formation is not None
+    c = spec.controller
+    formation = formation_params(spec.formation.l_d, spec.formation.alpha_d, spec.formation.depth_offset)
+    if c.kind == "ros2":
+        from auvform.onboard.ros2_controller import Ros2Controller
+
+        assert c.namespace is not None and spec.leader is not None
+        return Ros2Controller(c.namespace, vehicle_id=spec.id, leader_id=spec.leader, formation=formation,
+                              hold_speed=vehicle_limits(spec).u_cruise, cmd_timeout_s=c.cmd_timeout_s,
+                              clock=keeps_ros2_clock(mission, spec.id))
     est = spec.estimator
     estimator = make_estimator(est.kind, **({"process_noise": est.process_noise,
                                              "measurement_noise": est.measurement_noise}
                                             if est.kind == "kalman" else {}))
-    c = spec.controller
     extra = {"d": c.desai_d, "k1": c.desai_k1, "k2": c.desai_k2} if c.kind == "desai" else {}
     return make_follower_controller(
         c.kind,
-        formation_params(spec.formation.l_d, spec.formation.alpha_d, spec.formation.depth_offset),
+        formation,
         Gains(kv=c.kv, kw=c.kw, horizon=c.horizon_s),
         vehicle_limits(spec),
         mission.timing.control_dt_s,

@@ -378,6 +378,7 @@ def main(args: argparse.Namespace) -> int:
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
                            batch_size=AGENT_BATCH_SIZE)
     link = None
+    agent = None
     try:
         agent = Agent(mission, spec.id, vehicle)
         link = AgentLink(session, keys, mission, agent, stop.event)
@@ -401,6 +402,8 @@ def main(args: argparse.Namespace) -> int:
     finally:
         if link is not None:
             link.close()
+        if agent is not None:
+            agent.close()
         session.close()
         vehicle.close()
     return 0

@@ -33,6 +33,7 @@ from auvform.messages import (
     decode_mission_event,
     decode_report,
 )
+from auvform.onboard.factory import ros2_namespace
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.processes.recorder_process import QUIET_S, Inbox, RunEnd, background_priority, normal_priority
 from auvform.ros.conventions import ros_name
@@ -51,16 +52,19 @@ START_TIMEOUT_S = 60.0
 ACK_TIMEOUT_S = 5.0
 
 
-def ros2_vehicles(mission: Mission) -> list[str]:
-    """The ids of the mission's ROS 2 vehicles (`model: {ros2: NAMESPACE}`)."""
-    return [v.id for v in mission.vehicles if isinstance(v.model, Ros2Model)]
+def ros2_sides(mission: Mission) -> list[str]:
+    """The ids of the mission's vehicles with a ROS 2 side (a ROS 2 vehicle or formation controller)."""
+    return [v.id for v in mission.vehicles if ros2_namespace(v) is not None]
 
 
 def check_run(mission: Mission, args: argparse.Namespace) -> None:
-    """What `auvsim run` needs for `--ros2` and for ROS 2 vehicles (ConfigError naming the problem)."""
-    ros2 = ros2_vehicles(mission)
+    """What `auvsim run` needs for `--ros2` and for ROS 2 vehicles and controllers (ConfigError naming
+    the problem)."""
+    ros2 = ros2_sides(mission)
     if ros2 and not (args.realtime or mission.timing.mode == "realtime"):
-        raise ConfigError(f"vehicles[{ros2[0]}].model.ros2", "a ROS 2 vehicle moves in real time: run with "
+        spec = mission.vehicle(ros2[0])
+        where = "model.ros2" if isinstance(spec.model, Ros2Model) else "controller.kind"
+        raise ConfigError(f"vehicles[{spec.id}].{where}", "a ROS 2 node runs in real time: run with "
                           "--realtime (and --rtf), or timing.mode: realtime")
     if getattr(args, "ros2", False):
         if args.transport == "inproc" or getattr(args, "ray_address", None):
@@ -87,10 +91,10 @@ def main(args: argparse.Namespace) -> int:
     # lowers only the thread that calls it, and threads started later inherit it).
     # A ROS 2 vehicle publishes its own odometry, under its id when that is its namespace; and one
     # of them keeps the run's /clock, which this gateway, a batch of telemetry behind, must not.
-    own_odom = [v.id for v in mission.vehicles
-                if isinstance(v.model, Ros2Model) and v.model.namespace == "/" + ros_name(v.id)]
+    # (A ROS 2 formation controller's agent publishes NAMESPACE/odom too: what the vehicle believes.)
+    own_odom = [v.id for v in mission.vehicles if ros2_namespace(v) == "/" + ros_name(v.id)]
     try:
-        publisher = FleetPublisher(mission.ids, without_odom=own_odom, clock=not ros2_vehicles(mission))
+        publisher = FleetPublisher(mission.ids, without_odom=own_odom, clock=not ros2_sides(mission))
     except ValueError as exc:  # two ids with one ROS 2 name
         raise ConfigError("vehicles", str(exc)) from None
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)

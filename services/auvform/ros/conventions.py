@@ -45,6 +45,20 @@ def ros_name(vehicle_id: str) -> str:
     return name
 
 
+# A ROS 2 namespace: tokens of letters, digits and underscores (not starting with a digit), joined by '/'.
+_NAMESPACE = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def is_namespace(text: str) -> bool:
+    """Whether `text` is a ROS 2 namespace a mission may give ('auv1', '/team/auv1')."""
+    return bool(_NAMESPACE.fullmatch(text))
+
+
+def absolute_namespace(text: str) -> str:
+    """A namespace as an absolute ROS 2 name ('auv1' -> '/auv1')."""
+    return "/" + text.strip("/")
+
+
 def ros_names(vehicle_ids: Iterable[str]) -> dict[str, str]:
     """`ros_name` of every id of a fleet; ValueError when two ids map to the same ROS 2 name."""
     names: dict[str, str] = {}

@@ -8,10 +8,10 @@ which embeds them; kept beside the FMU code that checks them against an FMU (`ve
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from typing import Literal
 
+from auvform.ros.conventions import absolute_namespace, is_namespace
 from auvform.validation import finite, require
 
 VehicleModel = Literal["Remus100", "Unicycle"]
@@ -81,10 +81,6 @@ class ModelMapping:
                 require(bool(variable), f"{name}.{role}", "must name a variable of the FMU")
 
 
-# A ROS 2 name: tokens of letters, digits and underscores (not starting with a digit), joined by '/'.
-_ROS_NAMESPACE = re.compile(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
-
-
 @dataclass(frozen=True)
 class Ros2Model:
     """A vehicle whose body is outside the simulator, driven over ROS 2 (docs/ros2.md).
@@ -105,7 +101,7 @@ class Ros2Model:
     start_timeout_s: float = 30.0
 
     def __post_init__(self) -> None:
-        require(bool(_ROS_NAMESPACE.fullmatch(self.ros2)), "ros2",
+        require(is_namespace(self.ros2), "ros2",
                 "must be a ROS 2 namespace: names of letters, digits and '_' joined by '/' "
                 f"(got {self.ros2!r})")
         for name in ("u_max", "r_max"):
@@ -119,4 +115,4 @@ class Ros2Model:
     @property
     def namespace(self) -> str:
         """The namespace as an absolute ROS 2 name ('/auv1')."""
-        return "/" + self.ros2.strip("/")
+        return absolute_namespace(self.ros2)

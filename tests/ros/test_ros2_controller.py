@@ -1,0 +1,127 @@
+"""A ROS 2 formation controller: a pursuit node written here (tests/ros/nodes), knowing only the ROS 2
+interface, flies a REMUS 100 follower (our FMU, our modem, delayed and lossy poses over TDMA) behind a
+REMUS 100 leader and converges; what it was told is what the modem delivered; killed, the follower
+is dropped."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from auvform.analysis.load import load_run
+from auvform.analysis.metrics import formation_errors
+from auvform.messages import EventKind, ModemEventKind
+
+from .conftest import ns
+
+NODE = Path(__file__).parent / "nodes" / "pursuit_controller.py"
+
+MISSION = """
+name: ros2-controller
+seed: 5
+timing: {{duration_s: {duration}, control_dt_s: 0.1, mode: realtime, rtf: {rtf}}}
+channel: {{preset: micromodem_psk, tdma: {{slot_s: 1.0, guard_s: 0.05}}}}
+vehicles:
+  - id: leader
+    role: leader
+    model: Remus100
+    guidance: los
+    initial: {{x: 0, y: 0, z: 10, psi: 0, u: 1.5}}
+  - id: f1
+    role: follower
+    model: Remus100
+    leader: leader
+    initial: {{x: -4, y: 6, z: 10, psi: 0, u: 1.5}}
+    formation: {{l_d: 10, alpha_d: pi/2}}
+    controller: {{kind: ros2, namespace: team/f1}}
+leader_trajectory: {{type: line, start: [0, 0], heading: 0, speed: 1.5, depth: 10}}
+"""
+
+
+def _start_node() -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, str(NODE), "/team/f1", "0.5", "2.4", "0.09"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auvsim, fleet_listener,
+                                                             processes_with) -> None:
+    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
+    mission.write_text(MISSION.format(duration=150, rtf=3))
+    # What the controller node is told, seen by a listener of our own beside it.
+    from geometry_msgs.msg import PoseStamped
+
+    listener = fleet_listener([])
+    listener.listen(PoseStamped, "/team/f1/leader_pose")
+    node = _start_node()
+    try:
+        res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=300)
+    finally:
+        _stop(node)
+    assert res.returncode == 0, res.stderr
+    listener.wait_quiet()
+    run = load_run(tmp_path / "run" / "run.mcap")
+    truth = run.truth["f1"]
+    errors = formation_errors(truth, run.schedule().segments("f1"), run.truth)
+    t, err = errors.t, errors.position
+    assert np.nanmax(err[t < 2.0]) > 4.0
+    late = err[t > 100.0]
+    assert len(late) > 400 and np.nanmedian(late) < 1.5, f"still {np.nanmedian(late):.2f} m off at the end"
+    # The node took over from the hold: the controller rows say it tracked from some tick on.
+    assert (run.controller["f1"]["mode"] == 2).mean() > 0.8
+    # It was told exactly the leader poses the modem delivered (TDMA, 1 s slots: about one in 2 s),
+    # stamped with their times of transmission.
+    events = run.modem_events()
+    delivered = events[(events["kind"] == ModemEventKind.DELIVERY) & (events["receiver"] == run.address("f1"))
+                       & (events["sender"] == run.address("leader"))]
+    told = sorted(ns(m.header.stamp) for m in listener.messages["/team/f1/leader_pose"])
+    assert 40 < len(told) < 80
+    assert told == sorted(np.rint(delivered["t_tx"] * 1e9).astype(np.int64).tolist())
+    assert processes_with(str(mission)) == []
+
+
+def test_killing_the_controller_node_drops_the_follower(tmp_path: Path, fleet_listener,
+                                                        processes_with) -> None:
+    from geometry_msgs.msg import TwistStamped
+
+    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
+    mission.write_text(MISSION.format(duration=120, rtf=2))
+    listener = fleet_listener([])
+    listener.listen(TwistStamped, "/team/f1/cmd")
+    node = _start_node()
+    run_proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out",
+                                 str(tmp_path / "run"), "--quiet"], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(listener.messages["/team/f1/cmd"]) < 50 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert len(listener.messages["/team/f1/cmd"]) >= 50  # it has been commanding for a while
+        node.kill()
+        _, err = run_proc.communicate(timeout=240)
+    finally:
+        _stop(node)
+        if run_proc.poll() is None:
+            run_proc.kill()
+            run_proc.wait()
+    assert run_proc.returncode == 0, err
+    assert "no references on /team/f1/cmd for 2 s: the formation controller is gone" in err
+    run = load_run(tmp_path / "run" / "run.mcap")
+    lost = [ev for ev in run.mission_events if ev.kind is EventKind.VEHICLE_LOST]
+    assert [ev.vehicle for ev in lost] == ["f1"]
+    assert run.truth["leader"]["t"][-1] > lost[0].t
+    assert processes_with(str(mission)) == []
