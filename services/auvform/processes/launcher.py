@@ -129,10 +129,9 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             router, connect = spawn_router()
             group.procs["router"] = router
         if getattr(args, "ros2", False):
-            from auvform.processes.ros2_gateway import spawn_gateway
+            from auvform.processes.ros2_gateway import start_gateway, wait_subscribed
 
-            # Subscribed before the recorder starts, so before the mission service starts the run.
-            group.procs["ros2"] = spawn_gateway(_service_argv("ros2", mission_path, args, run_id, connect))
+            group.procs["ros2"] = start_gateway(_service_argv("ros2", mission_path, args, run_id, connect))
         rec = [*_service_argv("recorder", mission_path, args, run_id, connect),
                "--out", str(out / "run.mcap")]
         if args.live is not None:
@@ -142,6 +141,8 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
         for v in mission.vehicles:
             argv = [*_service_argv("agent", mission_path, args, run_id, connect), "--id", v.id]
             group.start(f"agent:{v.id}", argv)
+        if "ros2" in group.procs:
+            wait_subscribed(group.procs["ros2"])  # before the mission service starts the run
         mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
         mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
         while mission_proc.poll() is None:

@@ -9,8 +9,8 @@ mission's `recording.display_rate_hz`. Like the recorder, its work runs at backg
 and it ends on its own once the run has ended, after its subscribers have acknowledged everything
 (up to ACK_TIMEOUT_S).
 
-`auvsim run --ros2` starts one before the recorder, and the run waits for it to be subscribed
-(`spawn_gateway`), so a lockstep run is seen from its first tick.
+`auvsim run --ros2` starts one first, and the mission service (which starts the run) only once it is
+subscribed (`start_gateway`, `wait_subscribed`), so a lockstep run is seen from its first tick.
 """
 
 from __future__ import annotations
@@ -176,11 +176,16 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def spawn_gateway(argv: list[str], *, timeout_s: float = START_TIMEOUT_S, stderr=None) -> subprocess.Popen:
-    """Start `auvsim ros2` (`argv`) and wait until it is subscribed; the process, in a session of its
-    own, dies with the caller. AuvsimError if it exits or stays silent at start-up."""
-    proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr,
+def start_gateway(argv: list[str], *, stderr=None) -> subprocess.Popen:
+    """Start `auvsim ros2` (`argv`), in a session of its own, dying with the caller; `wait_subscribed`
+    waits for it (importing rclpy takes seconds: the rest of the run can start meanwhile)."""
+    return subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr,
                             start_new_session=True, preexec_fn=CHILD_PREEXEC)
+
+
+def wait_subscribed(proc: subprocess.Popen, *, timeout_s: float = START_TIMEOUT_S) -> None:
+    """Wait until a gateway from `start_gateway` is subscribed. AuvsimError (and the gateway killed)
+    if it exits or stays silent at start-up."""
     assert proc.stdout is not None
     try:
         deadline = time.monotonic() + timeout_s
@@ -204,4 +209,3 @@ def spawn_gateway(argv: list[str], *, timeout_s: float = START_TIMEOUT_S, stderr
         raise
     finally:
         proc.stdout.close()
-    return proc
