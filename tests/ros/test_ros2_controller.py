@@ -17,15 +17,13 @@ from auvform.analysis.load import load_run
 from auvform.analysis.metrics import formation_errors
 from auvform.messages import EventKind, ModemEventKind
 
-from .conftest import ns
-
 NODE = Path(__file__).parent / "nodes" / "pursuit_controller.py"
 
 MISSION = """
 name: ros2-controller
 seed: 5
 timing: {{duration_s: {duration}, control_dt_s: 0.1, mode: realtime, rtf: {rtf}}}
-channel: {{preset: micromodem_psk, tdma: {{slot_s: 1.0, guard_s: 0.05}}}}
+channel: {{preset: micromodem_psk, tdma: {{slot_s: 1.0, guard_s: 0.05}}, loss: {{model: bernoulli, p: 0.1}}}}
 vehicles:
   - id: leader
     role: leader
@@ -43,8 +41,8 @@ leader_trajectory: {{type: line, start: [0, 0], heading: 0, speed: 1.5, depth: 1
 """
 
 
-def _start_node() -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(NODE), "/team/f1", "0.5", "2.4", "0.09"],
+def _start_node(*heard: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, str(NODE), "/team/f1", "0.5", "2.4", "0.09", *heard],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -58,22 +56,17 @@ def _stop(proc: subprocess.Popen) -> None:
             proc.wait()
 
 
-def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auvsim, fleet_listener,
+def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auvsim, ros_domain,
                                                              processes_with) -> None:
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
     mission.write_text(MISSION.format(duration=150, rtf=3))
-    # What the controller node is told, seen by a listener of our own beside it.
-    from geometry_msgs.msg import PoseStamped
-
-    listener = fleet_listener([])
-    listener.listen(PoseStamped, "/team/f1/leader_pose")
-    node = _start_node()
+    heard = tmp_path / "heard.txt"  # what the node was told: it writes it when stopped
+    node = _start_node(str(heard))
     try:
         res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=300)
     finally:
         _stop(node)
     assert res.returncode == 0, res.stderr
-    listener.wait_quiet()
     run = load_run(tmp_path / "run" / "run.mcap")
     truth = run.truth["f1"]
     errors = formation_errors(truth, run.schedule().segments("f1"), run.truth)
@@ -83,12 +76,12 @@ def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auv
     assert len(late) > 400 and np.nanmedian(late) < 1.5, f"still {np.nanmedian(late):.2f} m off at the end"
     # The node took over from the hold: the controller rows say it tracked from some tick on.
     assert (run.controller["f1"]["mode"] == 2).mean() > 0.8
-    # It was told exactly the leader poses the modem delivered (TDMA, 1 s slots: about one in 2 s),
-    # stamped with their times of transmission.
+    # It was told exactly the leader poses the modem delivered (TDMA, 1 s slots: one frame in 2 s, 10 %
+    # of them lost), stamped with their times of transmission.
     events = run.modem_events()
     delivered = events[(events["kind"] == ModemEventKind.DELIVERY) & (events["receiver"] == run.address("f1"))
                        & (events["sender"] == run.address("leader"))]
-    told = sorted(ns(m.header.stamp) for m in listener.messages["/team/f1/leader_pose"])
+    told = sorted(int(line) for line in heard.read_text().split())
     assert 40 < len(told) < 80
     assert told == sorted(np.rint(delivered["t_tx"] * 1e9).astype(np.int64).tolist())
     assert processes_with(str(mission)) == []

@@ -16,9 +16,12 @@ decisions come from outside. It publishes what the follower knows, and nothing e
 
 It takes the newest `NAMESPACE/cmd` (geometry_msgs/TwistStamped: surge speed, yaw rate positive
 left) and `NAMESPACE/cmd_depth` (std_msgs/Float64, m down) at each tick as the autopilot's references.
-Until the node's first reference the follower holds its course at `hold_speed` and its depth (for
-START_GRACE_S of wall time at most: the node needs leader poses first); once it has sent some, a node
-silent for `cmd_timeout_s` (wall clock) raises ControllerGone, which ends the agent as a death would.
+The agent joins the run only once the node subscribes to `NAMESPACE/leader_pose` (START_GRACE_S at
+most), so the node hears every delivery from the first. Until the node's first reference the follower
+holds its course at `hold_speed` and its depth (for START_GRACE_S of wall time at most: the node needs
+leader poses first); once it has sent some, a node silent for `cmd_timeout_s` (wall clock) raises
+ControllerGone, which ends the agent as a death would. At the end, what was published is given
+ACK_TIMEOUT_S to be acknowledged.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from auvform.state import AutopilotCommand, Pose
 _NAN = math.nan
 # How long (wall clock, from the first tick) a node may take to send its first references.
 START_GRACE_S = 30.0
+ACK_TIMEOUT_S = 2.0
 
 
 class ControllerGone(AuvsimError):
@@ -109,6 +113,20 @@ class Ros2Controller:
         self._spinner = threading.Thread(target=self._spin, name=f"ros2-{vehicle_id}", daemon=True)
         self._spinner.start()
         self._publish_formation(0.0)
+        try:
+            self._wait_for_node()
+        except BaseException:
+            self.close()
+            raise
+
+    def _wait_for_node(self) -> None:
+        deadline = time.monotonic() + START_GRACE_S
+        while self._leader_pub.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                raise ControllerGone(f"{self.vehicle_id}: nobody subscribes to {self.namespace}/leader_pose "
+                                     f"within {START_GRACE_S:g} s: is the controller's node running (same "
+                                     "ROS_DOMAIN_ID)?")
+            time.sleep(0.02)
 
     # -- ROS 2 side ---------------------------------------------------------------------------------
 
@@ -210,6 +228,9 @@ class Ros2Controller:
         """Stop spinning, destroy the node and shut its context down; safe to call twice."""
         if self._stop.is_set():
             return
+        from rclpy.duration import Duration
+
+        self._leader_pub.wait_for_all_acked(Duration(nanoseconds=round(ACK_TIMEOUT_S * 1e9)))
         self._stop.set()
         self._spinner.join(timeout=5)
         self._executor.shutdown()

@@ -8,7 +8,9 @@ last two samples (constant velocity), places the slot, and steers at a point LOO
 the slot along the leader's heading, at the leader's speed plus a gain on the along-track error;
 it publishes `NS/cmd` (TwistStamped: surge, yaw rate positive left) and `NS/cmd_depth`.
 
-    python pursuit_controller.py NS U_MIN U_MAX R_MAX
+    python pursuit_controller.py NS U_MIN U_MAX R_MAX [HEARD]
+
+On SIGINT it writes the stamps (ns) of every leader pose it heard to HEARD, one a line.
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ def _yaw(q) -> float:
 def main() -> None:
     ns = sys.argv[1]
     u_min, u_max, r_max = map(float, sys.argv[2:5])
+    heard_path = sys.argv[5] if len(sys.argv) > 5 else None
+    heard: list[int] = []
     rclpy.init()
     node = rclpy.create_node("pursuit_controller")
     leader: list[tuple[float, float, float, float, float]] = []  # t, x, y, z, yaw (ENU)
@@ -47,6 +51,7 @@ def main() -> None:
 
     def on_leader(msg: PoseStamped) -> None:
         p = msg.pose.position
+        heard.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
         leader.append((_t(msg.header.stamp), p.x, p.y, p.z, _yaw(msg.pose.orientation)))
         del leader[:-2]
 
@@ -86,6 +91,9 @@ def main() -> None:
     except KeyboardInterrupt:
         pass
     finally:
+        if heard_path is not None:
+            with open(heard_path, "w") as f:
+                f.writelines(f"{stamp}\n" for stamp in heard)
         node.destroy_node()
         rclpy.try_shutdown()
 
