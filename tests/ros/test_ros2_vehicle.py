@@ -85,16 +85,22 @@ def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path:
     assert processes_with(str(mission)) == []
 
 
-def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, auvsim, ros_domain,
-                                                    processes_with) -> None:
+def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, fleet_listener, processes_with) -> None:
+    from geometry_msgs.msg import TwistStamped
+
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
     mission.write_text(MISSION.format(duration=120, rtf=2))
+    listener = fleet_listener([])
+    listener.listen(TwistStamped, "/auv1/cmd")
     node = _start_node()
     run_proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out",
                                  str(tmp_path / "run"), "--quiet"], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(15.0)  # the run is under way (the agent joins once it has the vehicle's odometry)
+        deadline = time.monotonic() + 120
+        while len(listener.messages["/auv1/cmd"]) < 50 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert len(listener.messages["/auv1/cmd"]) >= 50  # the run is under way
         node.kill()
         node.wait()
         _, err = run_proc.communicate(timeout=240)
