@@ -66,6 +66,9 @@ def check_run(mission: Mission, args: argparse.Namespace) -> None:
         where = "model.ros2" if isinstance(spec.model, Ros2Model) else "controller.kind"
         raise ConfigError(f"vehicles[{spec.id}].{where}", "a ROS 2 node runs in real time: run with "
                           "--realtime (and --rtf), or timing.mode: realtime")
+    if ros2 and getattr(args, "ray_address", None):
+        raise ConfigError("--ray-address", f"vehicles[{ros2[0]}] has a ROS 2 side: its agent runs on this "
+                          "machine's ROS 2 graph, not on a Ray node")
     if getattr(args, "ros2", False):
         if args.transport == "inproc" or getattr(args, "ray_address", None):
             raise ConfigError("--ros2", "publishes a zenoh run on this machine: not with --transport inproc "
