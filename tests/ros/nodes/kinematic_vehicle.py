@@ -19,6 +19,7 @@ import sys
 import rclpy
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -79,8 +80,8 @@ def main() -> None:
     node.create_timer(0.1, lambda: publish(None) if state["t"] is None else None)
     try:
         rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # Ctrl-C or SIGTERM: rclpy's own handlers shut the context down
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -21,6 +21,7 @@ import sys
 import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
@@ -88,8 +89,8 @@ def main() -> None:
     node.create_subscription(PoseStamped, f"{ns}/formation", on_formation, latched)
     try:
         rclpy.spin(node)
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # Ctrl-C or SIGTERM: rclpy's own handlers shut the context down
     finally:
         if heard_path is not None:
             with open(heard_path, "w") as f:
