@@ -88,7 +88,9 @@ def main(args: argparse.Namespace) -> int:
     stop = StopFlag()
     mission, keys = service_mission(args)
     require_rclpy("auvsim ros2")
-    from auvform.transport.ros2 import FleetPublisher
+    from auvform.recording.display import BODY_DIAMETER_M, BODY_LENGTH_M, SLOT_DIAMETER_M
+    from auvform.recording.style import rgb, vehicle_colors
+    from auvform.transport.ros2 import FleetPublisher, MarkerStyle
 
     # The node first: DDS's threads start with it and keep normal priority (background_priority
     # lowers only the thread that calls it, and threads started later inherit it).
@@ -97,7 +99,11 @@ def main(args: argparse.Namespace) -> int:
     # (A ROS 2 formation controller's agent publishes NAMESPACE/odom too: what the vehicle believes.)
     own_odom = [v.id for v in mission.vehicles if ros2_namespace(v) == "/" + ros_name(v.id)]
     try:
-        publisher = FleetPublisher(mission.ids, without_odom=own_odom, clock=not ros2_sides(mission))
+        # The markers look like the log's scene: its colours and sizes.
+        style = MarkerStyle({vid: rgb(c) for vid, c in vehicle_colors(mission.ids).items()},
+                            BODY_LENGTH_M, BODY_DIAMETER_M, SLOT_DIAMETER_M)
+        publisher = FleetPublisher(mission.ids, without_odom=own_odom, clock=not ros2_sides(mission),
+                                   style=style)
     except ValueError as exc:  # two ids with one ROS 2 name
         raise ConfigError("vehicles", str(exc)) from None
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)

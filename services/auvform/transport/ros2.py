@@ -22,7 +22,8 @@ what it missed while discovery matched it. Volatile and best-effort subscribers 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -35,8 +36,6 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from auvform.recording.display import BODY_DIAMETER_M, BODY_LENGTH_M, SLOT_DIAMETER_M
-from auvform.recording.style import rgb, vehicle_colors
 from auvform.ros.conventions import CLOCK_TOPIC, MAP_FRAME, MARKERS_TOPIC, ros_names, topics_for
 from auvform.ros.fleet_stream import (
     Clock,
@@ -58,6 +57,17 @@ NS_VEHICLES, NS_LABELS, NS_DROPPED, NS_SLOTS, NS_LINKS = "vehicles", "labels", "
 DROPPED_RGB = (0.5, 0.5, 0.5)
 LINK_WIDTH_M = 0.05
 LABEL_HEIGHT_M = 0.6
+
+
+@dataclass(frozen=True)
+class MarkerStyle:
+    """How the markers look: each vehicle's colour (r, g, b in 0..1), the body's length and diameter
+    and the slot's diameter (m). The gateway gives the log's (`auvform.recording`)."""
+
+    colors: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+    body_length_m: float = 1.0
+    body_diameter_m: float = 0.2
+    slot_diameter_m: float = 0.5
 
 
 def stamp(t: float) -> Time:
@@ -86,20 +96,21 @@ def _color(rgb_: tuple[float, float, float], alpha: float) -> ColorRGBA:
 class FleetPublisher:
     """One rclpy node putting a run's publications on ROS 2 (module docstring).
 
-    `vehicle_ids` are the mission's ids in mission order (their ROS 2 names by `ros_name`; the marker
-    colours are the log's). `without_odom` are vehicles whose `/<id>/odom` someone else publishes (a
+    `vehicle_ids` are the mission's ids in mission order (their ROS 2 names by `ros_name`); `style`
+    is how the markers look. `without_odom` are vehicles whose `/<id>/odom` someone else publishes (a
     ROS 2 vehicle whose namespace is its id); without `clock`, someone else publishes `/clock`.
     """
 
     def __init__(self, vehicle_ids: Sequence[str], *, node_name: str = "auvsim_gateway",
-                 without_odom: Iterable[str] = (), clock: bool = True) -> None:
+                 without_odom: Iterable[str] = (), clock: bool = True,
+                 style: MarkerStyle | None = None) -> None:
         names = ros_names(vehicle_ids)  # ValueError if two ids would share a ROS 2 name
         self.context = init_context()
         self.node = rclpy.create_node(node_name, context=self.context, start_parameter_services=False)
         skip = set(without_odom)
         self._ids = list(vehicle_ids)
         self._index = {vid: i for i, vid in enumerate(self._ids)}
-        self._colors = {vid: rgb(c) for vid, c in vehicle_colors(self._ids).items()}
+        self._style = style or MarkerStyle()
         self._names = names
         self._odom = {}
         self._odom_msg = {}
@@ -177,6 +188,9 @@ class FleetPublisher:
         m.pose.orientation.w = 1.0
         return m
 
+    def _color_of(self, vid: str) -> tuple[float, float, float]:
+        return self._style.colors.get(vid, DROPPED_RGB)
+
     def _marker_array(self, fm: FormationMarkers) -> MarkerArray:
         """The formation at one time: a DELETEALL, then every vehicle (body and label; dropped ones
         grey, in their own namespace), every follower's slot and its leader-follower link."""
@@ -186,10 +200,12 @@ class FleetPublisher:
         clear.action = Marker.DELETEALL
         markers = [clear]
         for v in fm.vehicles:
-            color = DROPPED_RGB if v.dropped else self._colors[v.vehicle]
+            color = DROPPED_RGB if v.dropped else self._color_of(v.vehicle)
             body = self._marker(NS_DROPPED if v.dropped else NS_VEHICLES, v.vehicle, Marker.CUBE, fm.t, color)
             _set_pose(body.pose, v.position, v.orientation)
-            body.scale.x, body.scale.y, body.scale.z = BODY_LENGTH_M, BODY_DIAMETER_M, BODY_DIAMETER_M
+            style = self._style
+            body.scale.x, body.scale.y = style.body_length_m, style.body_diameter_m
+            body.scale.z = style.body_diameter_m
             label = self._marker(NS_LABELS, v.vehicle, Marker.TEXT_VIEW_FACING, fm.t, color)
             e, n, u = v.position
             label.pose.position.x, label.pose.position.y, label.pose.position.z = e, n, u + 1.0
@@ -197,10 +213,10 @@ class FleetPublisher:
             label.text = f"{v.vehicle} (dropped)" if v.dropped else v.vehicle
             markers += [body, label]
         for s in fm.slots:
-            color = self._colors[s.follower]
+            color = self._color_of(s.follower)
             slot = self._marker(NS_SLOTS, s.follower, Marker.SPHERE, fm.t, color, 0.4)
             slot.pose.position.x, slot.pose.position.y, slot.pose.position.z = s.slot
-            slot.scale.x = slot.scale.y = slot.scale.z = SLOT_DIAMETER_M
+            slot.scale.x = slot.scale.y = slot.scale.z = self._style.slot_diameter_m
             link = self._marker(NS_LINKS, s.follower, Marker.LINE_LIST, fm.t, color, 0.8)
             link.scale.x = LINK_WIDTH_M
             link.points = [Point(x=p[0], y=p[1], z=p[2]) for p in (s.leader_position, s.follower_position)]
