@@ -59,7 +59,7 @@ def _probe_inputs(spec: VehicleSpec) -> ProbeInputs:
 def _cmd_check_fmu(args: argparse.Namespace) -> int:
     import json
 
-    from auvform.config.schema import ModelMapping, VehicleSpec
+    from auvform.config.schema import ModelMapping, Ros2Model, VehicleSpec
     from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
@@ -74,6 +74,9 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
             raise ConfigError("--vehicle", "--mission needs --vehicle ID")
         mission = load_mission(args.mission)
         spec = mission.vehicle(args.vehicle)
+        if isinstance(spec.model, Ros2Model):
+            raise ConfigError("--vehicle", f"{args.vehicle} is a ROS 2 vehicle: check it with "
+                              "auvsim check-ros2")
         mapping = spec.model if isinstance(spec.model, ModelMapping) else ModelMapping(builtin=spec.model)
         parameters = dict(spec.parameters)
         dt = mission.timing.control_dt_s if dt is None else dt
@@ -93,6 +96,42 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     findings = check_fmu(args.fmu, mapping, parameters, dt=dt or 0.1, probe=probe)
     if args.json:
         print(json.dumps(findings_json(args.fmu, findings), indent=2))
+    else:
+        for finding in findings:
+            print(finding.line())
+        print("can fly" if can_fly(findings) else "cannot fly")
+    return 0 if can_fly(findings) else 1
+
+
+def _cmd_check_ros2(args: argparse.Namespace) -> int:
+    import json
+
+    from auvform.config.schema import Ros2Model
+    from auvform.errors import ConfigError
+    from auvform.vehicle.check import can_fly
+    from auvform.vehicle.check_ros2 import check_ros2
+
+    namespace, odom_timeout, speed, yaw_rate = args.namespace, 2.0, 1.0, 0.05
+    if args.mission is not None:
+        from auvform.config.loader import load_mission
+        from auvform.onboard.factory import vehicle_limits
+
+        if args.vehicle is None:
+            raise ConfigError("--vehicle", "--mission needs --vehicle ID")
+        spec = load_mission(args.mission).vehicle(args.vehicle)
+        if not isinstance(spec.model, Ros2Model):
+            raise ConfigError("--vehicle", f"{args.vehicle} is not a ROS 2 vehicle "
+                              f"(model: {spec.model_name})")
+        namespace, odom_timeout = spec.model.ros2, spec.model.odom_timeout_s
+        limits = vehicle_limits(spec)
+        speed, yaw_rate = limits.u_cruise, 0.5 * limits.r_max
+    if namespace is None:
+        raise ConfigError("NAMESPACE", "give the vehicle's namespace, or --mission and --vehicle")
+    findings = check_ros2(namespace, timeout_s=args.timeout, odom_timeout_s=odom_timeout, probe=args.probe,
+                          speed=args.speed or speed, yaw_rate=args.yaw_rate or yaw_rate)
+    if args.json:
+        print(json.dumps({"namespace": namespace, "can_fly": can_fly(findings),
+                          "findings": [f.__dict__ for f in findings]}, indent=2))
     else:
         for finding in findings:
             print(finding.line())
@@ -145,6 +184,12 @@ def _cmd_recorder(args: argparse.Namespace) -> int:
     from auvform.processes.recorder_process import main as recorder_main
 
     return recorder_main(args)
+
+
+def _cmd_ros2(args: argparse.Namespace) -> int:
+    from auvform.processes.ros2_gateway import main as ros2_main
+
+    return ros2_main(args)
 
 
 def _cmd_router(args: argparse.Namespace) -> int:
@@ -275,6 +320,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="the findings as JSON")
     p.set_defaults(func=_cmd_check_fmu)
 
+    p = sub.add_parser("check-ros2", help="check that a ROS 2 vehicle is there and speaks the interface "
+                       "(needs the [ros2] extra)")
+    p.add_argument("namespace", nargs="?", default=None, metavar="NAMESPACE")
+    p.add_argument("--mission", type=Path, default=None,
+                   help="take the namespace and limits from this mission")
+    p.add_argument("--vehicle", default=None, metavar="ID", help="the vehicle of --mission")
+    p.add_argument("--timeout", type=float, default=10.0, help="how long to wait for its odometry (s)")
+    p.add_argument("--probe", action="store_true",
+                   help="also drive it: straight, then turning left, 10 s each (it moves!)")
+    p.add_argument("--speed", type=float, default=None, help="surge speed of the probe (m/s)")
+    p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s, + left)")
+    p.add_argument("--json", action="store_true", help="the findings as JSON")
+    p.set_defaults(func=_cmd_check_ros2)
+
     p = sub.add_parser("demo", help="fly one vehicle FMU through a short manoeuvre and print its track")
     p.add_argument("--model", default="Remus100", choices=("Remus100", "Unicycle"))
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
@@ -287,6 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--live", nargs="?", type=int, const=8765, default=None, metavar="PORT",
                    help="also serve the run to Foxglove over WebSocket (default port 8765)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--ros2", action="store_true",
+                   help="also publish the run on ROS 2 (auvsim ros2; needs the [ros2] extra, docs/ros2.md)")
     _add_run_options(p)
     p.add_argument("--ray-address", default=None, metavar="ADDR",
                    help="place the run's processes across this Ray cluster's nodes (zenoh only; needs "
@@ -313,6 +374,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, required=True, help="MCAP file to write")
     p.add_argument("--live", type=int, default=None, metavar="PORT")
     p.set_defaults(func=_cmd_recorder)
+
+    p = sub.add_parser("ros2", help="publish a run on ROS 2: odometry, delivered poses, /clock, formation "
+                       "markers (needs the [ros2] extra)")
+    _add_service_options(p)
+    p.set_defaults(func=_cmd_ros2)
 
     p = sub.add_parser("router", help="run a Zenoh router (for runs without an external zenohd)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
@@ -372,6 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeat", type=_positive_int, default=1, metavar="N",
                    help="run each zenoh case N times and report the median (stepping varies ~10%% "
                         "between runs on a loaded machine)")
+    p.add_argument("--ros2", action="store_true",
+                   help="also run each zenoh case with --ros2 (alternating) and print the ratio of RTFs")
     p.set_defaults(func=_cmd_bench)
     return parser
 

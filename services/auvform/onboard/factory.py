@@ -29,7 +29,7 @@ from auvform.control.trajectory import (
 from auvform.errors import ConfigError
 from auvform.onboard.navigation import OnboardNavigation, make_onboard_navigation
 from auvform.vehicle.mapping import ResolvedModel, read_description, resolve_model
-from auvform.vehicle.model_spec import ModelMapping
+from auvform.vehicle.model_spec import ModelMapping, Ros2Model
 
 # The planner's limits, each read from the mission (model.limits), else from the FMU's parameter
 # plan_<name>, else <name>: a value the mission sets in `parameters:` before the FMU's start value.
@@ -62,7 +62,10 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
 
 def resolved_model(spec: VehicleSpec) -> ResolvedModel:
     """The vehicle's FMU with its roles resolved (a built-in name: the FMI 2 build, roles by name)."""
-    return resolve_model(spec_model(spec), parameters=spec.parameters, where=f"vehicles[{spec.id}].model")
+    model = spec_model(spec)
+    if isinstance(model, Ros2Model):
+        raise ConfigError(f"vehicles[{spec.id}].model", "a ROS 2 vehicle has no FMU")
+    return resolve_model(model, parameters=spec.parameters, where=f"vehicles[{spec.id}].model")
 
 
 def fmu_parameters(spec: VehicleSpec) -> dict[str, float]:
@@ -78,15 +81,21 @@ def fmu_parameters(spec: VehicleSpec) -> dict[str, float]:
     return params
 
 
-def make_vehicle(spec: VehicleSpec):
+def make_vehicle(spec: VehicleSpec, *, clock: bool = True):
     """The vehicle FMU instance of a vehicle, with its initial state and parameters applied.
 
     A built-in FMI 2 model with its own roles takes the per-tick fast path (`FmuVehicle`); any other
-    mapping goes through `MappedVehicle`, which converts roles, units and frames.
+    mapping goes through `MappedVehicle`, which converts roles, units and frames. A ROS 2 vehicle is
+    a `Ros2Vehicle` (publishing `/clock` if `clock`: see `keeps_ros2_clock`).
     """
     from auvform.vehicle import FmuVehicle, fmu_path
 
     model = spec.model
+    if isinstance(model, Ros2Model):
+        from auvform.vehicle.ros2_vehicle import Ros2Vehicle
+
+        i = spec.initial
+        return Ros2Vehicle(model, instance_name=spec.id, clock=clock, initial=(i.x, i.y, i.z))
     if isinstance(model, str):
         return FmuVehicle(fmu_path(model), fmu_parameters(spec), instance_name=spec.id)
     if model.builtin is not None and model.fmi == 2 and model == ModelMapping(builtin=model.builtin,
@@ -99,6 +108,29 @@ def make_vehicle(spec: VehicleSpec):
                          initial={"x": i.x, "y": i.y, "z": i.z, "psi": i.psi, "u": i.u})
 
 
+def ros2_namespace(spec: VehicleSpec) -> str | None:
+    """The namespace of the vehicle's ROS 2 side (a ROS 2 vehicle, or a ROS 2 formation controller)."""
+    if isinstance(spec.model, Ros2Model):
+        return spec.model.namespace
+    if spec.role == "follower" and spec.controller.kind == "ros2":
+        return spec.controller.namespace
+    return None
+
+
+def keeps_ros2_clock(mission: Mission, vehicle_id: str) -> bool:
+    """Whether this vehicle publishes the run's `/clock`: the first vehicle of the mission with a ROS 2
+    side does (one clock, so that nodes following it never see time go back)."""
+    first = next((v.id for v in mission.vehicles if ros2_namespace(v) is not None), None)
+    return first == vehicle_id
+
+
+def prepare_fmus(mission: Mission) -> None:
+    """Build every built-in FMU the mission uses, once, before processes that need them start."""
+    for spec in mission.vehicles:
+        if not isinstance(spec.model, Ros2Model):
+            resolved_model(spec)
+
+
 def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
     """What the vehicle's planner must respect, from the mission or the FMU's parameters (see LIMIT_NAMES).
 
@@ -107,7 +139,8 @@ def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
     """
     model = spec_model(spec)
     where = f"vehicles[{spec.id}].model.limits"
-    starts = _parameter_starts(resolved_model(spec))
+    # A ROS 2 vehicle has no FMU parameters: its limits are the mission's (u_max, r_max required).
+    starts = {} if isinstance(model, Ros2Model) else _parameter_starts(resolved_model(spec))
     values: dict[str, float | None] = {}
     for name in LIMIT_NAMES:
         given = getattr(model.limits, name)
@@ -164,15 +197,23 @@ def formation_params(l_d: float, alpha_d: float, depth_offset: float) -> Formati
 def make_follower(mission: Mission, spec: VehicleSpec):
     """The follower's trajectory planner with its estimator, from the vehicle's spec."""
     assert spec.formation is not None
+    c = spec.controller
+    formation = formation_params(spec.formation.l_d, spec.formation.alpha_d, spec.formation.depth_offset)
+    if c.kind == "ros2":
+        from auvform.onboard.ros2_controller import Ros2Controller
+
+        assert c.namespace is not None and spec.leader is not None
+        return Ros2Controller(c.namespace, vehicle_id=spec.id, leader_id=spec.leader, formation=formation,
+                              hold_speed=vehicle_limits(spec).u_cruise, cmd_timeout_s=c.cmd_timeout_s,
+                              clock=keeps_ros2_clock(mission, spec.id))
     est = spec.estimator
     estimator = make_estimator(est.kind, **({"process_noise": est.process_noise,
                                              "measurement_noise": est.measurement_noise}
                                             if est.kind == "kalman" else {}))
-    c = spec.controller
     extra = {"d": c.desai_d, "k1": c.desai_k1, "k2": c.desai_k2} if c.kind == "desai" else {}
     return make_follower_controller(
         c.kind,
-        formation_params(spec.formation.l_d, spec.formation.alpha_d, spec.formation.depth_offset),
+        formation,
         Gains(kv=c.kv, kw=c.kw, horizon=c.horizon_s),
         vehicle_limits(spec),
         mission.timing.control_dt_s,
@@ -181,8 +222,9 @@ def make_follower(mission: Mission, spec: VehicleSpec):
     )
 
 
-def spec_model(spec: VehicleSpec) -> ModelMapping:
-    """The vehicle's model as a mapping (a built-in name is the built-in FMI 2 FMU, roles by name)."""
+def spec_model(spec: VehicleSpec) -> ModelMapping | Ros2Model:
+    """The vehicle's model as a mapping (a built-in name is the built-in FMI 2 FMU, roles by name), or
+    its ROS 2 model."""
     model = spec.model
     return ModelMapping(builtin=model) if isinstance(model, str) else model
 
@@ -197,7 +239,7 @@ class VehicleStart:
     """
 
     spec: VehicleSpec
-    model: ResolvedModel
+    model: ResolvedModel | None  # None for a ROS 2 vehicle: its body is outside the simulator
     parameters: dict[str, float]
     limits: VehicleLimits | None
     guidance: IdealTrajectoryFollower | LineOfSightGuidance | None
@@ -209,7 +251,7 @@ def vehicle_start(mission: Mission, vehicle_id: str) -> VehicleStart:
     """Everything vehicle `vehicle_id` needs to start but its FMU instance; a ConfigError naming the
     vehicle's field if it cannot start (the one check `validate`, `run` and the agent share)."""
     spec = mission.vehicle(vehicle_id)
-    model = resolved_model(spec)
+    model = None if isinstance(spec.model, Ros2Model) else resolved_model(spec)
     guidance = controller = None
     if spec.role == "leader":
         guidance = make_guidance(mission, spec, make_trajectory(mission.leader_trajectory))

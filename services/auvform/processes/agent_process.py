@@ -415,10 +415,11 @@ def main(args: argparse.Namespace) -> int:
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
     start = factory.vehicle_start(mission, spec.id)  # the check `validate` and `run` make too
-    vehicle = factory.make_vehicle(spec)
+    vehicle = factory.make_vehicle(spec, clock=factory.keeps_ros2_clock(mission, spec.id))
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
                            batch_size=AGENT_BATCH_SIZE)
     link = None
+    agent = None
     try:
         agent = Agent(mission, spec.id, vehicle, start=start)
         link = AgentLink(session, keys, mission, agent, stop.event)
@@ -445,6 +446,8 @@ def main(args: argparse.Namespace) -> int:
     finally:
         if link is not None:
             link.close()
+        if agent is not None:
+            agent.close()
         session.close()
         vehicle.close()
     return 0

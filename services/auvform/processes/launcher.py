@@ -220,6 +220,10 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             router, connect = spawn_router()
             group.procs["router"] = router
         notices = ExitNotices(connect, RunKeys("auvsim", run_id), list(mission.ids))
+        if getattr(args, "ros2", False):
+            from auvform.processes.ros2_gateway import start_gateway, wait_subscribed
+
+            group.procs["ros2"] = start_gateway(_service_argv("ros2", mission_path, args, run_id, connect))
         rec = [*_service_argv("recorder", mission_path, args, run_id, connect),
                "--out", str(out / "run.mcap")]
         if args.live is not None:
@@ -229,16 +233,19 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
         for v in mission.vehicles:
             argv = [*_service_argv("agent", mission_path, args, run_id, connect), "--id", v.id]
             group.start(f"agent:{v.id}", argv)
+        if "ros2" in group.procs:
+            wait_subscribed(group.procs["ros2"])  # before the mission service starts the run
         mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
         mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
         _supervise(group, mission_proc, router, notices)
         if mission_proc.returncode != 0:
             _stop_in_order(group)
             raise group.failure("mission")
-        group.wait([*agents, "recorder"], SHUTDOWN_TIMEOUT_S)
-        # An error of an agent or the recorder at the very end (after the mission service's) is the
-        # run's error too: the log may lack what it was to write.
-        for name in [*agents, "recorder"]:
+        services = [*agents, "recorder", *(["ros2"] if "ros2" in group.procs else [])]
+        group.wait(services, SHUTDOWN_TIMEOUT_S)
+        # An error of an agent, the recorder or the gateway at the very end (after the mission
+        # service's) is the run's error too: the log may lack what it was to write.
+        for name in services:
             code = group.procs[name].returncode
             if code is not None and code > 0:
                 raise group.failure(name)
@@ -278,7 +285,7 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     return path
 
 
-def _check_rerun(args: argparse.Namespace) -> None:
+def _check_rerun(args: argparse.Namespace) -> Mission:
     """Validate the mission recorded in `--from RUN.mcap` with the overrides, before anything is
     created; a problem names the log and its embedded mission (the copy written later is ours)."""
     from auvform.config.loader import load_mission_text
@@ -292,6 +299,7 @@ def _check_rerun(args: argparse.Namespace) -> None:
                                 seed if args.seed is None else args.seed,
                                 source=f"{args.from_run} (the mission recorded in the log)")
     _check_startup(mission, str(args.from_run))
+    return mission
 
 
 def _startup_mission(path: Path, args: argparse.Namespace) -> Mission:
@@ -328,10 +336,14 @@ def run_command(args: argparse.Namespace) -> int:
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")
     if args.mission is not None:  # validate before creating anything
-        name = _startup_mission(args.mission, args).name
+        mission = _startup_mission(args.mission, args)
+        name = mission.name
     else:
-        _check_rerun(args)
+        mission = _check_rerun(args)
         name = read_run_info(args.from_run).mission_name
+    from auvform.processes.ros2_gateway import check_run
+
+    check_run(mission, args)
     with claim_run_folder(args.out, name, force=args.force) as folder:
         return _run_in(folder.path, args)
 
