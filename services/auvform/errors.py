@@ -33,3 +33,11 @@ class FmuError(AuvsimError):
     """An FMU could not be built, loaded or stepped (missing file, corrupt archive, fmi2Error)."""
 
     exit_code = 3
+
+
+class VehicleLost(AuvsimError):
+    """A vehicle whose body or controller lives outside the simulator (a ROS 2 node) has gone silent.
+    Its agent ends as a vehicle that died: `auvsim run` drops it from the run (as after a kill -9)
+    instead of failing the run, which a process's own error does."""
+
+    exit_code = 4

@@ -194,8 +194,10 @@ def formation_params(l_d: float, alpha_d: float, depth_offset: float) -> Formati
     return FormationParams(l_d=l_d, alpha_d=alpha_d, depth_offset=depth_offset)
 
 
-def make_follower(mission: Mission, spec: VehicleSpec):
-    """The follower's trajectory planner with its estimator, from the vehicle's spec."""
+def make_follower(mission: Mission, spec: VehicleSpec, *, connect: bool = True):
+    """The follower's trajectory planner with its estimator, from the vehicle's spec. A ROS 2
+    controller is checked but, unless `connect`, not started (None): starting it opens a ROS 2 node
+    and waits for the team's controller to subscribe, which only the vehicle's own agent may do."""
     assert spec.formation is not None
     c = spec.controller
     formation = formation_params(spec.formation.l_d, spec.formation.alpha_d, spec.formation.depth_offset)
@@ -203,8 +205,11 @@ def make_follower(mission: Mission, spec: VehicleSpec):
         from auvform.onboard.ros2_controller import Ros2Controller
 
         assert c.namespace is not None and spec.leader is not None
+        hold_speed = vehicle_limits(spec).u_cruise
+        if not connect:
+            return None
         return Ros2Controller(c.namespace, vehicle_id=spec.id, leader_id=spec.leader, formation=formation,
-                              hold_speed=vehicle_limits(spec).u_cruise, cmd_timeout_s=c.cmd_timeout_s,
+                              hold_speed=hold_speed, cmd_timeout_s=c.cmd_timeout_s,
                               clock=keeps_ros2_clock(mission, spec.id))
     est = spec.estimator
     estimator = make_estimator(est.kind, **({"process_noise": est.process_noise,
@@ -247,9 +252,10 @@ class VehicleStart:
     navigation: OnboardNavigation | None
 
 
-def vehicle_start(mission: Mission, vehicle_id: str) -> VehicleStart:
+def vehicle_start(mission: Mission, vehicle_id: str, *, connect: bool = True) -> VehicleStart:
     """Everything vehicle `vehicle_id` needs to start but its FMU instance; a ConfigError naming the
-    vehicle's field if it cannot start (the one check `validate`, `run` and the agent share)."""
+    vehicle's field if it cannot start (the one check `validate`, `run` and the agent share). Only
+    the agent `connect`s: elsewhere a ROS 2 controller is checked, not started (see make_follower)."""
     spec = mission.vehicle(vehicle_id)
     model = None if isinstance(spec.model, Ros2Model) else resolved_model(spec)
     guidance = controller = None
@@ -257,7 +263,7 @@ def vehicle_start(mission: Mission, vehicle_id: str) -> VehicleStart:
         guidance = make_guidance(mission, spec, make_trajectory(mission.leader_trajectory))
         limits = guidance.limits if isinstance(guidance, LineOfSightGuidance) else None
     else:
-        controller = make_follower(mission, spec)
+        controller = make_follower(mission, spec, connect=connect)
         limits = vehicle_limits(spec)
     return VehicleStart(spec=spec, model=model, parameters=fmu_parameters(spec), limits=limits,
                         guidance=guidance, controller=controller,
@@ -268,4 +274,4 @@ def check_vehicles(mission: Mission) -> None:
     """Check that every vehicle of the mission can start (`vehicle_start`), building every built-in FMU
     it uses once; the first problem is raised as a ConfigError naming the vehicle's field."""
     for spec in mission.vehicles:
-        vehicle_start(mission, spec.id)
+        vehicle_start(mission, spec.id, connect=False)

@@ -31,7 +31,7 @@ import threading
 import time
 
 from auvform.control.base import ControllerInternals, ControlOutput, FormationParams
-from auvform.errors import AuvsimError
+from auvform.errors import VehicleLost
 from auvform.geometry import slot_xy
 from auvform.messages import ControllerMode
 from auvform.ros.conventions import (
@@ -50,7 +50,7 @@ START_GRACE_S = 30.0
 ACK_TIMEOUT_S = 2.0
 
 
-class ControllerGone(AuvsimError):
+class ControllerGone(VehicleLost):
     """A ROS 2 formation controller stopped sending references."""
 
 

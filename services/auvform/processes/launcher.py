@@ -32,7 +32,7 @@ from pathlib import Path
 
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
-from auvform.errors import AuvsimError, ConfigError
+from auvform.errors import AuvsimError, ConfigError, VehicleLost
 from auvform.processes.common import StopFlag
 from auvform.subprocesses import CHILD_PREEXEC, ERROR_FILE_ENV, describe_exit
 
@@ -191,10 +191,14 @@ def _supervise(group: ProcessGroup, mission_proc: subprocess.Popen, router: subp
             seen.add(name)
             if name.startswith("agent:"):
                 notices.exited(name.removeprefix("agent:"), proc.returncode)
-            if proc.returncode > 0:
+            lost = name.startswith("agent:") and proc.returncode == VehicleLost.exit_code
+            if proc.returncode > 0 and not lost:
                 _stop_in_order(group)
                 raise group.failure(name)
-            if proc.returncode < 0:
+            if lost:
+                print(f"auvsim run: {group.failure(name)} (dropped from the run)", file=sys.stderr,
+                      flush=True)
+            elif proc.returncode < 0:
                 print(f"auvsim run: {name.replace(':', ' ')} {describe_exit(proc.returncode)}",
                       file=sys.stderr, flush=True)
         time.sleep(0.1)
@@ -247,7 +251,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
         # service's) is the run's error too: the log may lack what it was to write.
         for name in services:
             code = group.procs[name].returncode
-            if code is not None and code > 0:
+            if code is not None and code > 0 and not (name in agents and code == VehicleLost.exit_code):
                 raise group.failure(name)
     except KeyboardInterrupt:
         interrupted = True

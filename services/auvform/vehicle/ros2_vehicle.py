@@ -25,7 +25,7 @@ import sys
 import threading
 import time
 
-from auvform.errors import AuvsimError
+from auvform.errors import VehicleLost
 from auvform.ros.conventions import (
     CLOCK_TOPIC,
     MAP_FRAME,
@@ -43,7 +43,7 @@ _NO_ACTUATORS = (0.0, 0.0, 0.0)
 INITIAL_TOLERANCE_M = 1.0
 
 
-class VehicleGone(AuvsimError):
+class VehicleGone(VehicleLost):
     """A ROS 2 vehicle stopped publishing its odometry (or never started)."""
 
 
