@@ -272,7 +272,7 @@ size="$("$engine" image inspect --format '{{.Size}}' "$image")"
 t1=$SECONDS
 "$engine" run --rm -v "$ROOT/mission:/app/mission:ro" "$image" validate "$mission" >"$work/validate.log" 2>&1 \
     || { cat "$work/validate.log" >&2; fail "$image: auvsim validate $mission failed in a container"; }
-say "$image: user $user (uid $uid), no compiler, $((size / 1000000)) MB; a container validates the mission (its FMUs loaded) in $((SECONDS - t1)) s"
+say "$image: user $user (uid $uid), no compiler, $((size / 1000000)) MB; a container validates the mission in $((SECONDS - t1)) s"
 
 # --- the router -------------------------------------------------------------------------------
 if [[ -z "$router" ]]; then
@@ -347,39 +347,54 @@ t1=$SECONDS
 started=1
 (cd "$proj" && "${compose[@]}" -p "$project" "${files[@]}" up -d --no-build >"$work/compose.log" 2>&1) \
     || { tail -30 "$work/compose.log" >&2; fail "compose up failed"; }
-recorder="$(service_ids recorder)"
-[[ -n "$recorder" ]] || { tail -30 "$work/compose.log" >&2; fail "compose up started no recorder container"; }
-say "waiting for the recorder (at most $timeout_s s)"
-if ! timeout "$timeout_s" "$engine" wait "$recorder" >/dev/null; then
-    "$engine" logs --tail 20 "$recorder" 2>&1 | sed 's/^/    /' >&2 || true
-    fail "the recorder did not finish within $timeout_s s"
-fi
-run_s=$((SECONDS - t1))
-failed=()
+declare -A cid=()
 for service in $(python3 -c "import yaml, sys; print(*yaml.safe_load(open(sys.argv[1]))['services'])" \
                  "$proj/docker-compose.yml"); do
-    [[ "$service" == router ]] && continue
-    id="$(service_ids "$service")"
-    [[ -n "$id" ]] || { failed+=("$service (no container)"); continue; }
-    # Every other process has ended before the recorder writes its last record.
-    code="$(timeout 60 "$engine" wait "$id" 2>/dev/null)" || code="still running"
-    if [[ "$code" != 0 ]]; then
-        failed+=("$service (exit $code)")
-        say "--- last lines of $service:"
-        "$engine" logs --tail 15 "$id" 2>&1 | sed 's/^/    /' >&2 || true
-    fi
+    cid[$service]="$(service_ids "$service")"
+    [[ -n "${cid[$service]}" ]] || { tail -30 "$work/compose.log" >&2; fail "compose up started no $service container"; }
 done
+state() { "$engine" inspect --format '{{.State.Status}} {{.State.ExitCode}}' "$1"; }
+show_logs() {
+    say "--- last lines of $1:"
+    "$engine" logs --tail 15 "${cid[$1]}" 2>&1 | sed 's/^/    /' >&2 || true
+}
+# The recorder ends last, once it has every agent's last data; a service that fails makes the
+# others wait for it (the recorder, for ever), so the check stops at the first failure.
+say "waiting for the recorder (at most $timeout_s s)"
+deadline=$((SECONDS + timeout_s))
+failed=()
+while [[ "$(state "${cid[recorder]}")" != exited* ]]; do
+    for service in "${!cid[@]}"; do
+        [[ "$service" == router ]] && continue
+        read -r status code < <(state "${cid[$service]}")
+        [[ "$status" == exited && "$code" != 0 ]] && failed+=("$service (exit $code)")
+    done
+    [[ ${#failed[@]} -gt 0 ]] && break
+    if [[ $SECONDS -ge $deadline ]]; then
+        show_logs recorder
+        fail "the recorder did not finish within $timeout_s s"
+    fi
+    sleep 2
+done
+run_s=$((SECONDS - t1))
+if [[ ${#failed[@]} -eq 0 ]]; then
+    for service in "${!cid[@]}"; do
+        [[ "$service" == router ]] && continue
+        read -r status code < <(state "${cid[$service]}")
+        # Every other process has ended before the recorder writes its last record.
+        [[ "$status" == exited && "$code" == 0 ]] || failed+=("$service ($status, exit $code)")
+    done
+fi
 if [[ ${#failed[@]} -gt 0 ]]; then
-    say "--- last lines of router:"
-    "$engine" logs --tail 15 "$(service_ids router)" 2>&1 | sed 's/^/    /' >&2 || true
-    fail "services failed: ${failed[*]}"
+    for service in "${!cid[@]}"; do show_logs "$service"; done
+    fail "services failed after $run_s s: ${failed[*]}"
 fi
 say "every service exited 0; the run took $run_s s from compose up"
 
 if [[ $tls -eq 1 ]]; then
     # An agent with the run's CA (it can check the router) but no certificate of its own: the router
     # requires one, so the session cannot open within its connect timeout.
-    router_id="$(service_ids router)"
+    router_id="${cid[router]}"
     network="$("$engine" inspect --format '{{range $k, $v := .NetworkSettings.Networks}}{{$k}} {{end}}' "$router_id" | awk '{print $1}')"
     mkdir -p "$work/nocert"
     cp "$proj/services/deploy/certs/router/ca.pem" "$work/nocert/ca.pem"
@@ -391,7 +406,7 @@ if [[ $tls -eq 1 ]]; then
 EOF
     chmod -R a+rX "$work/nocert"
     set +e
-    timeout 90 "$engine" run --rm --label "com.docker.compose.project=$project" --network "$network" \
+    timeout --foreground 90 "$engine" run --rm --label "com.docker.compose.project=$project" --network "$network" \
         -v "$work/nocert:/nocert:ro" "$image" agent --mission "$mission" --run-id "$run_id" \
         --connect tls/router:7447 --zenoh-config /nocert/client.json5 --id "${ids[0]}" >"$work/nocert.log" 2>&1
     code=$?
