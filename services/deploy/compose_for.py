@@ -219,7 +219,8 @@ def render(mission_file: str, *, prefix: str = DEFAULT_PREFIX) -> dict[str, str]
                  "  docker compose -f docker-compose.yml -f services/deploy/docker-compose.tls.yml up"]
     router_usage = ["", "The router from the auvsim image (`auvsim router`) instead of eclipse/zenoh:",
                     "  docker compose -f docker-compose.yml -f services/deploy/docker-compose.router.yml up"]
-    router_tls_usage = ["", "The router from the auvsim image, with mutual TLS and access control (after the TLS override):",
+    router_tls_usage = ["", "The router from the auvsim image, with mutual TLS and access control",
+                        "(this file goes after the TLS override):",
                         "  docker compose -f docker-compose.yml -f services/deploy/docker-compose.tls.yml \\",
                         "    -f services/deploy/docker-compose.router-tls.yml up"]
     acl_usage = ["", "The router's configuration in docker-compose.tls.yml: TLS only, client certificates",

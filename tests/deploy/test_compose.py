@@ -26,6 +26,9 @@ ROOT = Path(__file__).resolve().parents[2]
 COMPOSE = ROOT / "docker-compose.yml"
 TLS = ROOT / "services" / "deploy" / "docker-compose.tls.yml"
 ACL = ROOT / "services" / "deploy" / "zenoh" / "router-tls-acl.json5"
+ROUTER = ROOT / "services" / "deploy" / "docker-compose.router.yml"
+ROUTER_TLS = ROOT / "services" / "deploy" / "docker-compose.router-tls.yml"
+CHECK = ROOT / "services" / "deploy" / "check_compose.sh"
 DOCKERFILE = ROOT / "services" / "docker" / "Dockerfile"
 SHIPPED_MISSION = "mission/formation_change_acoustic.yaml"
 # zenohd's options that the compose files use (zenohd/src/main.rs of Zenoh 1.x).
@@ -142,6 +145,8 @@ def test_the_shipped_files_are_what_compose_for_makes_of_the_mission() -> None:
     assert files["compose"] == COMPOSE.read_text()
     assert files["tls"] == TLS.read_text()
     assert files["acl"] == ACL.read_text()
+    assert files["router"] == ROUTER.read_text()
+    assert files["router-tls"] == ROUTER_TLS.read_text()
 
 
 def test_compose_for_writes_one_service_per_vehicle_of_a_bigger_fleet(tmp_path: Path) -> None:
@@ -203,3 +208,63 @@ def test_every_auvsim_service_mounts_the_mission_folder_read_only(tmp_path: Path
                   for v in service["volumes"]]
         assert [str(ROOT / "mission"), "/app/mission", "ro"] in mounts or \
             [str(ROOT / "mission"), "/app/mission", True] in mounts, (name, mounts)
+
+
+def _router_args(config: dict[str, Any]) -> Any:
+    router = config["services"]["router"]
+    assert router["image"] == "auvform:latest"  # the image of every other service
+    args = build_parser().parse_args(router["command"])
+    assert args.verb == "router"
+    return args
+
+
+def test_the_router_override_runs_auvsim_router_from_the_auvsim_image(tmp_path: Path) -> None:
+    config = _config(tmp_path, COMPOSE, ROUTER)
+    args = _router_args(config)
+    assert args.listen == ["tcp/0.0.0.0:7447"] and args.zenoh_config is None
+    # Everything else is the base file's run.
+    ids = list(load_mission(ROOT / SHIPPED_MISSION).ids)
+    assert {a.connect[0] for a in _auvsim_services(config).values()} == {"tcp/router:7447"}
+    assert set(config["services"]) == {"router", "recorder", "mission", *ids}
+
+
+def test_the_tls_router_override_reads_the_access_control_and_the_routers_certificate(tmp_path: Path) -> None:
+    config = _config(tmp_path, COMPOSE, TLS, ROUTER_TLS)
+    args = _router_args(config)
+    assert args.listen == ["tls/0.0.0.0:7447"]
+    assert _image_path(str(args.zenoh_config)) == ACL
+    router = config["services"]["router"]
+    assert f"{ROOT}/services/deploy/certs/router:/certs:ro" in router["volumes"]
+    conf = zenoh.Config.from_file(str(ACL))
+    assert conf.get_json("transport/link/tls/listen_private_key") == '"/certs/key.pem"'
+    assert conf.get_json("access_control/default_permission") == '"deny"'
+    # The clients are the TLS override's, unchanged by the router's.
+    services = _auvsim_services(config)
+    assert {a.connect[0] for a in services.values()} == {"tls/router:7447"}
+
+
+def test_the_dockerfile_reads_pip_settings_only_as_build_secrets() -> None:
+    text = DOCKERFILE.read_text()
+    install = text[text.index("RUN --mount=type=secret,id=pip.conf"):].split("\n\n")[0]
+    assert "target=/etc/pip.conf" in install and "id=pip-cert" in install and "pip install ." in install
+    # Nothing of the machine's pip configuration is copied or passed as a (recorded) build argument.
+    declarations = [line for line in text.splitlines() if line.startswith(("COPY", "ARG", "ENV"))]
+    assert not any("pip" in line or "cert" in line.lower() for line in declarations), declarations
+    final = text[text.rindex("\nFROM "):]
+    assert "USER auvsim" in final and "gcc" not in final
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["/etc/passwd"], "MISSION '/etc/passwd': give a file under mission/"),
+    (["mission/../README.md"], "give a file under mission/"),
+    (["mission/no_such.yaml"], "MISSION 'mission/no_such.yaml': no such file"),
+    (["--router", "bogus"], "--router: expected zenohd or auvsim, got 'bogus'"),
+    (["--bogus"], "unknown option '--bogus'"),
+    ([SHIPPED_MISSION, SHIPPED_MISSION], "one MISSION only"),
+])
+def test_check_compose_rejects_bad_arguments_in_one_line_before_touching_any_engine(
+        argv: list[str], message: str) -> None:
+    res = subprocess.run(["bash", str(CHECK), *argv], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1 and message in res.stderr, res.stderr
+    assert res.stdout == ""
