@@ -69,8 +69,9 @@ mission="${mission#./}"
 [[ -f "$ROOT/$mission" ]] || usage_error "MISSION '$mission': no such file in $ROOT"
 timeout_s="${AUVSIM_CHECK_TIMEOUT:-600}"
 [[ "$timeout_s" =~ ^[0-9]+$ ]] || usage_error "AUVSIM_CHECK_TIMEOUT: expected seconds, got '$timeout_s'"
-command -v auvsim >/dev/null && python3 -c "import auvform" 2>/dev/null \
-    || usage_error "the auvform package is not installed here: activate the project's virtual environment (pip install -e .)"
+if ! command -v auvsim >/dev/null || ! python3 -c "import auvform" 2>/dev/null; then
+    usage_error "the auvform package is not installed here: activate the project's virtual environment (pip install -e .)"
+fi
 
 # --- engine and compose ------------------------------------------------------------------------
 engine="${AUVSIM_ENGINE:-}"
@@ -132,11 +133,11 @@ cleanup() {
     fi
     # Whatever compose left (podman-compose does not remove the network; a container of ours that
     # compose does not know, such as the agent without a certificate).
-    local ids
-    ids=$("$engine" ps -a -q --filter "label=com.docker.compose.project=$project" 2>/dev/null)
-    [[ -n "$ids" ]] && "$engine" rm -f $ids >/dev/null 2>&1
-    ids=$("$engine" network ls -q --filter "label=com.docker.compose.project=$project" 2>/dev/null)
-    [[ -n "$ids" ]] && "$engine" network rm $ids >/dev/null 2>&1
+    local ids=()
+    mapfile -t ids < <("$engine" ps -a -q --filter "label=com.docker.compose.project=$project" 2>/dev/null)
+    [[ ${#ids[@]} -gt 0 ]] && "$engine" rm -f "${ids[@]}" >/dev/null 2>&1
+    mapfile -t ids < <("$engine" network ls -q --filter "label=com.docker.compose.project=$project" 2>/dev/null)
+    [[ ${#ids[@]} -gt 0 ]] && "$engine" network rm "${ids[@]}" >/dev/null 2>&1
     if [[ -n "$("$engine" ps -a -q --filter "label=com.docker.compose.project=$project" 2>/dev/null)" ||
           -n "$("$engine" network ls -q --filter "label=com.docker.compose.project=$project" 2>/dev/null)" ]]; then
         say "warning: containers or networks of project $project are left: remove them by hand"
@@ -415,9 +416,12 @@ EOF
         cat "$work/nocert.log" >&2
         fail "an agent without a certificate ran against the TLS router"
     fi
+    # Refused by the router, not stopped by anything else (a bad configuration, a missing file).
+    refusal="$(grep -m1 "cannot open a Zenoh client session on tls/router:7447" "$work/nocert.log" || true)"
+    [[ -n "$refusal" ]] || { cat "$work/nocert.log" >&2; fail "the agent without a certificate failed, but not to connect"; }
     [[ "$("$engine" inspect --format '{{.State.Running}}' "$router_id")" == true ]] \
         || fail "the router is not running: the agent without a certificate proves nothing"
-    say "an agent container without a certificate is refused (exit $code: $(grep -m1 -i -E 'cannot|error' "$work/nocert.log" || tail -1 "$work/nocert.log"))"
+    say "an agent container without a certificate is refused (exit $code: ${refusal:0:120})"
 fi
 (cd "$proj" && "${compose[@]}" -p "$project" "${files[@]}" down >>"$work/compose.log" 2>&1) || say "warning: compose down failed"
 started=0
