@@ -69,6 +69,7 @@ mission="${mission#./}"
 [[ -f "$ROOT/$mission" ]] || usage_error "MISSION '$mission': no such file in $ROOT"
 timeout_s="${AUVSIM_CHECK_TIMEOUT:-600}"
 [[ "$timeout_s" =~ ^[0-9]+$ ]] || usage_error "AUVSIM_CHECK_TIMEOUT: expected seconds, got '$timeout_s'"
+[[ "${AUVSIM_UID:-0}" =~ ^[0-9]+$ ]] || usage_error "AUVSIM_UID: expected a numeric uid, got '$AUVSIM_UID'"
 if ! command -v auvsim >/dev/null || ! python3 -c "import auvform" 2>/dev/null; then
     usage_error "the auvform package is not installed here: activate the project's virtual environment (pip install -e .)"
 fi

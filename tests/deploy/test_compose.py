@@ -261,10 +261,12 @@ def test_the_dockerfile_reads_pip_settings_only_as_build_secrets() -> None:
     (["--router", "bogus"], "--router: expected zenohd or auvsim, got 'bogus'"),
     (["--bogus"], "unknown option '--bogus'"),
     ([SHIPPED_MISSION, SHIPPED_MISSION], "one MISSION only"),
+    (["--no-build", "--router"], "--router needs a value"),
 ])
 def test_check_compose_rejects_bad_arguments_in_one_line_before_touching_any_engine(
         argv: list[str], message: str) -> None:
-    res = subprocess.run(["bash", str(CHECK), *argv], capture_output=True, text=True, timeout=60)
+    env = {**os.environ, "AUVSIM_ENGINE": "no-such-engine"}  # reaching the engine would be a bug
+    res = subprocess.run(["bash", str(CHECK), *argv], capture_output=True, text=True, timeout=60, env=env)
     assert res.returncode == 2
     assert res.stderr.count("\n") == 1 and message in res.stderr, res.stderr
     assert res.stdout == ""
