@@ -135,6 +135,22 @@ def _cmd_router(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
+    from auvform.ros.bags import is_ros2_bag
+
+    bag_options = [flag for flag, given in (("--mission", args.bag_mission), ("--track", args.track),
+                                            ("--depth", args.depth), ("--origin", args.origin),
+                                            ("--max-gap", args.max_gap)) if given]
+    if is_ros2_bag(args.mcap):
+        from auvform.analysis.bag import analyze_bag_command
+
+        return analyze_bag_command(args.mcap, args.bag_mission, args.track, args.depth, args.origin,
+                                   args.max_gap, as_json=args.json, plots_dir=args.plots, csv_dir=args.csv,
+                                   band_m=args.band)
+    if bag_options:
+        from auvform.errors import ConfigError
+
+        raise ConfigError(bag_options[0], f"{args.mcap} is an auvsim log, not a ROS 2 bag: "
+                          f"{', '.join(bag_options)} apply to bags only")
     from auvform.analysis.report import analyze_command
 
     return analyze_command(args.mcap, as_json=args.json, plots_dir=args.plots, csv_dir=args.csv,
@@ -294,8 +310,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--zenoh-config", type=Path, default=None)
     p.set_defaults(func=_cmd_router)
 
-    p = sub.add_parser("analyze", help="metrics, plots and tables from a run's MCAP log")
-    p.add_argument("mcap", type=Path)
+    p = sub.add_parser("analyze", help="metrics, plots and tables from a run's MCAP log or a ROS 2 bag")
+    p.add_argument("mcap", type=Path, metavar="RUN.mcap|BAG",
+                   help="our run log, or a ROS 2 bag (rosbag2 folder, .mcap or .db3; needs the [bags] extra)")
+    p.add_argument("--mission", dest="bag_mission", type=Path, default=None, metavar="FLEET.yaml",
+                   help="for a bag: the mission that says who is who")
+    p.add_argument("--track", action="append", default=[], metavar="ID=TOPIC",
+                   help="for a bag: the topic of a vehicle's pose (Odometry, PoseStamped, "
+                   "PoseWithCovarianceStamped or NavSatFix; repeatable; else vehicles[].track)")
+    p.add_argument("--depth", action="append", default=[], metavar="ID=TOPIC",
+                   help="for a bag: a vehicle's depth topic (Float64/Float32 depth, or a pose's up)")
+    p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
+                   help="for a bag: the local origin of NavSatFix tracks (default: the first fix)")
+    p.add_argument("--max-gap", type=float, default=None, metavar="S",
+                   help="for a bag: samples further apart are a gap (default: max(2 s, 5 sample periods))")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNG plots into DIR")
     p.add_argument("--csv", type=Path, default=None, metavar="DIR", help="write tidy CSV tables into DIR")

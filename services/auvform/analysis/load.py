@@ -121,6 +121,9 @@ class Run:
     """NAVIGATION_DTYPE rows per vehicle with modelled navigation (none: it knew its pose)."""
     ranges: Mapping[str, np.ndarray] = field(default_factory=dict)
     """RANGE_DTYPE rows per measuring vehicle."""
+    max_gap_s: float | None = None
+    """Truth rows further apart than this are a gap that metrics do not interpolate across (tracks
+    from a ROS 2 bag, `auvform.analysis.bag`); None for our own logs, whose ticks are uniform."""
 
     @property
     def ids(self) -> list[str]:

@@ -68,8 +68,21 @@ class FormationErrors:
     bearing: np.ndarray
 
 
-def interpolate_track(rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
-    """x, y, z, psi of TRUTH_DTYPE `rows` at times `t`, and a mask of times inside the rows' span.
+def covered(tr: np.ndarray, t: np.ndarray, max_gap: float | None = None) -> np.ndarray:
+    """Which times `t` sorted row times `tr` cover: inside their span and, with `max_gap`, on a row or
+    between two rows at most `max_gap` apart (so nothing is interpolated across a gap)."""
+    inside = (t >= tr[0] - _TIME_TOL) & (t <= tr[-1] + _TIME_TOL)
+    if max_gap is None or len(tr) < 2:
+        return inside
+    i = np.clip(np.searchsorted(tr, t), 1, len(tr) - 1)
+    on_row = (np.abs(tr[i] - t) <= _TIME_TOL) | (np.abs(tr[i - 1] - t) <= _TIME_TOL)
+    return inside & (on_row | (tr[i] - tr[i - 1] <= max_gap + _TIME_TOL))
+
+
+def interpolate_track(rows: np.ndarray, t: np.ndarray,
+                      max_gap: float | None = None) -> tuple[np.ndarray, ...]:
+    """x, y, z, psi of TRUTH_DTYPE `rows` at times `t`, and a mask of the times the rows cover
+    (`covered`: inside their span, and not inside a gap longer than `max_gap` if given).
 
     Exact at the rows' own time stamps; the heading is unwrapped before interpolating.
     """
@@ -77,14 +90,15 @@ def interpolate_track(rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]
         nan = np.full(len(t), np.nan)
         return nan, nan, nan, nan, np.zeros(len(t), dtype=bool)
     tr = rows["t"]
-    inside = (t >= tr[0] - _TIME_TOL) & (t <= tr[-1] + _TIME_TOL)
+    inside = covered(tr, t, max_gap)
     return (np.interp(t, tr, rows["x"]), np.interp(t, tr, rows["y"]), np.interp(t, tr, rows["z"]),
             np.interp(t, tr, np.unwrap(rows["psi"])), inside)
 
 
 def formation_errors(follower: np.ndarray, segments: Sequence[Formation],
-                     truth: Mapping[str, np.ndarray]) -> FormationErrors:
-    """Formation errors of a follower's truth rows given its formations over time and every truth."""
+                     truth: Mapping[str, np.ndarray], max_gap: float | None = None) -> FormationErrors:
+    """Formation errors of a follower's truth rows given its formations over time and every truth
+    (leader rows more than `max_gap` apart are a gap: no error is computed inside it)."""
     t = follower["t"]
     n = len(t)
     out = {name: np.full(n, np.nan) for name in ("l_d", "slot_x", "slot_y", "slot_z", "position", "range",
@@ -96,7 +110,7 @@ def formation_errors(follower: np.ndarray, segments: Sequence[Formation],
         m = seg == j
         if not m.any() or formation.leader not in truth:
             continue
-        xl, yl, zl, psil, inside = interpolate_track(truth[formation.leader], t[m])
+        xl, yl, zl, psil, inside = interpolate_track(truth[formation.leader], t[m], max_gap)
         idx = np.flatnonzero(m)[inside]
         xl, yl, zl, psil = xl[inside], yl[inside], zl[inside], psil[inside]
         xf, yf = follower["x"][idx], follower["y"][idx]
@@ -138,8 +152,9 @@ def overshoot(range_error: np.ndarray) -> float | None:
 
 
 def control_effort(t: np.ndarray, u_ref: np.ndarray, r_ref: np.ndarray) -> float | None:
-    """Sum over ticks of (r_ref^2 + (du_ref/dt)^2) dt; None for fewer than two samples."""
-    if len(t) < 2:
+    """Sum over ticks of (r_ref^2 + (du_ref/dt)^2) dt; None for fewer than two samples, or when the
+    commands are unknown (all NaN, as in tracks read from a ROS 2 bag)."""
+    if len(t) < 2 or not (np.isfinite(u_ref).any() or np.isfinite(r_ref).any()):
         return None
     dt = np.diff(t)
     ok = dt > 0
@@ -148,17 +163,18 @@ def control_effort(t: np.ndarray, u_ref: np.ndarray, r_ref: np.ndarray) -> float
 
 
 def separation(t: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray,
-               others: Sequence[np.ndarray]) -> np.ndarray:
+               others: Sequence[np.ndarray], max_gap: float | None = None) -> np.ndarray:
     """Per sample of a track, the 3D distance to the nearest other vehicle (truth rows) at that time.
 
-    NaN where no other vehicle has truth around that time.
+    NaN where no other vehicle has truth around that time (inside its span and, with `max_gap`,
+    not inside a gap of its rows longer than that).
     """
     nearest = np.full(len(t), np.inf)
     for rows in others:
         if len(rows) == 0:
             continue
         tr = rows["t"]
-        inside = (t >= tr[0] - _TIME_TOL) & (t <= tr[-1] + _TIME_TOL)
+        inside = covered(tr, t, max_gap)
         d = np.sqrt((x - np.interp(t, tr, rows["x"])) ** 2 + (y - np.interp(t, tr, rows["y"])) ** 2
                     + (z - np.interp(t, tr, rows["z"])) ** 2)
         nearest = np.where(inside, np.minimum(nearest, d), nearest)
@@ -306,6 +322,7 @@ class _RunData:
     t_start: float
     t_end: float
     band_m: float | None
+    max_gap: float | None = None
 
     def band(self, l_d: np.ndarray) -> np.ndarray:
         """The settling band for samples whose formation distance is `l_d` (NaN: no formation)."""
@@ -324,10 +341,10 @@ class _RunData:
         warnings.extend(f"{fid}: no truth of its leader {f.leader}"
                         for f in segments if f.leader not in self.truth)
         tf = self.truth[fid]
-        errors = formation_errors(tf, segments, self.truth)
+        errors = formation_errors(tf, segments, self.truth, self.max_gap)
         band = self.band(errors.l_d)
         nearest = separation(tf["t"], tf["x"], tf["y"], tf["z"],
-                             [rows for vid, rows in self.truth.items() if vid != fid])
+                             [rows for vid, rows in self.truth.items() if vid != fid], self.max_gap)
         common = (tf, errors, band, nearest)
         link = (self.links, segments, self.address, self.address.get(fid, -1))
         valid_band = band[errors.valid]
@@ -395,7 +412,7 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
     schedule = run.schedule()
     t_start, t_end = run.t_start, run.t_end
     data = _RunData(truth, LinkEvents.of(events), {v.id: v.address for v in run.vehicles}, schedule,
-                    phase_bounds(schedule, t_start, t_end), t_start, t_end, band_m)
+                    phase_bounds(schedule, t_start, t_end), t_start, t_end, band_m, run.max_gap_s)
     quality = link_quality(run)
     followers: dict[str, Any] = {}
     total_delivered = total_sent = 0

@@ -40,7 +40,7 @@ def follower_errors(run: Run) -> dict[str, FormationErrors]:
     schedule = run.schedule()
     truth = {vid: run.truth[vid] for vid in run.truth}
     followers = dict.fromkeys([*run.follower_ids, *schedule.followers()])
-    return {fid: formation_errors(truth[fid], schedule.segments(fid), truth)
+    return {fid: formation_errors(truth[fid], schedule.segments(fid), truth, run.max_gap_s)
             for fid in followers if fid in truth}
 
 

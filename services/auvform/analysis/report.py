@@ -43,14 +43,18 @@ def _columns(rows: list[list[str]]) -> list[str]:
 
 def format_table(metrics: dict[str, Any]) -> str:
     """A readable report of run_metrics(): the run, one line per follower, then one per phase."""
-    lines = [
-        f"{metrics['file']}: mission '{metrics['mission']}', seed {metrics['seed']}, "
-        f"{metrics['duration_s']:g} s simulated, {len(metrics['vehicles'])} vehicles"
-        + (" (TRUNCATED LOG)" if metrics["truncated"] else ""),
-        _pdr_line(metrics),
-        f"settling band: {metrics['settling_band']}",
-        "",
-    ]
+    if metrics.get("source") == "ros2_bag":
+        lines = [f"{metrics['file']}: ROS 2 bag against mission '{metrics['mission']}', "
+                 f"{metrics['duration_s']:g} s of tracks, {len(metrics['vehicles'])} vehicles",
+                 *_track_lines(metrics)]
+    else:
+        lines = [
+            f"{metrics['file']}: mission '{metrics['mission']}', seed {metrics['seed']}, "
+            f"{metrics['duration_s']:g} s simulated, {len(metrics['vehicles'])} vehicles"
+            + (" (TRUNCATED LOG)" if metrics["truncated"] else ""),
+            _pdr_line(metrics),
+        ]
+    lines += [f"settling band: {metrics['settling_band']}", ""]
     head = ["follower", "leader", "rms_pos(m)", "max_pos(m)", "final(m)", "rms_range(m)", "rms_bear(deg)",
             "settle(s)", "overshoot(m)", "min_sep(m)", "effort", "PDR", "AoI(s)"]
     rows = [head]
@@ -94,7 +98,21 @@ def format_table(metrics: dict[str, Any]) -> str:
         lines += ["", "navigation (believed position against the truth):", *_columns(nav_rows), "",
                   "formation error the followers believed against the true one:",
                   *_columns([["follower", "believed_rms(m)", "true_rms(m)"], *believed])]
+    if metrics.get("unavailable"):
+        lines += ["", "not computable from a bag:",
+                  *(f"  {key}: {why}" for key, why in metrics["unavailable"].items())]
     return "\n".join(lines)
+
+
+def _track_lines(metrics: dict[str, Any]) -> list[str]:
+    """One line per track of a bag: its topic, samples, rate and gaps."""
+    lines = []
+    for vid, tr in metrics["tracks"].items():
+        gaps = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in tr["gaps"]) or "none"
+        lines.append(f"  {vid}: {tr['topic']} ({tr['type']}), {tr['samples']} samples at "
+                     f"{tr['mean_rate_hz']:.2f} Hz, t={tr['first_s']:.2f}-{tr['last_s']:.2f} s, "
+                     f"{tr['ticks']} ticks; gaps over {tr['gap_limit_s']:g} s: {gaps}")
+    return lines
 
 
 def summarize(run: Run) -> dict[str, Any]:

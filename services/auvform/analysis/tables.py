@@ -90,3 +90,22 @@ def write_tables(run: Run, metrics: dict[str, Any], out_dir: Path) -> list[Path]
                                 dict(run.navigation)))
         paths.append(_row_table(out_dir / "ranges.csv", "measured_by", RANGE_DTYPE, dict(run.ranges)))
     return paths
+
+
+def write_bag_tables(run: Run, metrics: dict[str, Any], out_dir: Path) -> list[Path]:
+    """The tables of a ROS 2 bag's analysis: truth.csv (the tracks on the control ticks, NaN where the
+    bag has no such quantity), formation_commands.csv, metrics.csv, tracks.csv and gaps.csv."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tracks = metrics["tracks"]
+    return [
+        _row_table(out_dir / "truth.csv", "vehicle", TRUTH_DTYPE, dict(run.truth)),
+        _write(out_dir / "formation_commands.csv", [f.name for f in fields(FormationCommand)],
+               (["" if v is None else v for v in asdict(c).values()] for c in run.formation_commands)),
+        _write(out_dir / "metrics.csv", *metric_rows(metrics)),
+        _write(out_dir / "tracks.csv", ["vehicle", "topic", "type", "samples", "mean_rate_hz", "first_s",
+                                        "last_s", "ticks", "gap_limit_s"],
+               ([vid, t["topic"], t["type"], t["samples"], t["mean_rate_hz"], t["first_s"], t["last_s"],
+                 t["ticks"], t["gap_limit_s"]] for vid, t in tracks.items())),
+        _write(out_dir / "gaps.csv", ["vehicle", "topic", "start_s", "end_s"],
+               ([vid, t["topic"], a, b] for vid, t in tracks.items() for a, b in t["gaps"])),
+    ]

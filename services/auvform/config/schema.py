@@ -117,8 +117,13 @@ class VehicleSpec:
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
     navigation: NavigationSpec = field(default_factory=NavigationSpec)
+    track: str | None = None
+    """The ROS 2 topic of this vehicle's pose in a field bag (`auvsim analyze BAG`); not used by runs."""
 
     def __post_init__(self) -> None:
+        require(self.track is None or (self.track.startswith("/") and len(self.track) > 1
+                                       and not any(c.isspace() for c in self.track)), "track",
+                f"must be a ROS 2 topic name such as /auv1/odom (got {self.track!r})")
         require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
                 f"must be a non-empty name of letters, digits, '-' or '_' (got {self.id!r})")
         for name, value in self.parameters.items():

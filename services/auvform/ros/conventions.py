@@ -157,3 +157,12 @@ def body_frd_to_flu(a: float, b: float, c: float) -> tuple[float, float, float]:
 def yaw_enu_from_quaternions(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
     """ENU yaw of arrays of quaternions (array form of `rpy_from_quaternion`'s yaw, for bags)."""
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def attitude_enu_to_ned_arrays(x: np.ndarray, y: np.ndarray, z: np.ndarray,
+                               w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Array form of `attitude_enu_to_ned`: NED/FRD (phi, theta, psi) of FLU orientations in ENU."""
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = yaw_enu_from_quaternions(x, y, z, w)
+    return roll, -pitch, yaw_enu_to_ned(yaw)

@@ -1,0 +1,261 @@
+"""The formation metrics of a ROS 2 bag: tracks aligned on the mission's control ticks, then the same
+metric functions as for our own logs (`auvform.analysis.metrics`).
+
+The mission says who is who (ids, roles, leaders, formations, inflection points); each vehicle's
+pose comes from one topic of the bag (`auvform.ros.bags`). docs/bags.md describes the method:
+
+* time: a sample's time is its header stamp (its log time where the stamp is zero); the mission's
+  t = 0 is the earliest sample of the named tracks.
+* alignment: every track is interpolated linearly (the heading unwrapped first) onto the common
+  grid t = k * control_dt_s, on the grid ticks inside its own span; nothing is extrapolated, so a
+  vehicle that starts late has no rows before its first sample.
+* gaps: two successive samples of a track further apart than its gap limit (`--max-gap`, by default
+  the larger of GAP_S and GAP_PERIODS times the track's median sample interval) are a gap: the ticks
+  strictly between them are dropped (no row), so no formation error, range, bearing or separation
+  is computed across it; each gap is reported.
+* inflection points fire at the same ticks as in a simulation for time triggers; a place trigger
+  fires at the first tick the leader's track is inside its radius.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from auvform.analysis.load import Run
+from auvform.analysis.metrics import run_metrics
+from auvform.config.schema import Mission
+from auvform.coordination.plan import MissionPlan
+from auvform.errors import ConfigError
+from auvform.messages import TRUTH_DTYPE, FormationCommand
+from auvform.recording.run_log import VehicleInfo
+from auvform.ros.bags import TRACK_FIELDS, BagError, Origin, Track, read_tracks
+
+GAP_S = 2.0
+"""Samples of a track further apart than this (and than GAP_PERIODS sample intervals) are a gap."""
+GAP_PERIODS = 5.0
+_ANGLES = ("phi", "theta", "psi")
+
+UNAVAILABLE = {
+    "control_effort": "the bag has no autopilot commands (u_ref, r_ref)",
+    "packet_delivery_ratio": "the bag has no acoustic modem events (frames sent and delivered)",
+    "mean_age_of_information_s": "the bag has no acoustic modem events (deliveries and their send times)",
+    "believed_rms_position_error_m": "the bag has no controller estimates of the leader",
+    "navigation": "a bag's track is the only pose it holds: there is no truth to compare it with",
+}
+"""The metrics of our own logs that a bag cannot give, and why (the report prints one line each)."""
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A stretch of a track without samples, longer than its gap limit (mission time, s)."""
+
+    start_s: float
+    end_s: float
+    dropped_ticks: int
+
+
+@dataclass(frozen=True)
+class AlignedTrack:
+    """A track on the mission's control ticks: TRUTH_DTYPE rows (NaN where the bag has no such
+    quantity), and what alignment did."""
+
+    rows: np.ndarray
+    samples: int
+    gap_limit_s: float
+    gaps: tuple[Gap, ...]
+
+
+def gap_limit(t: np.ndarray, max_gap_s: float | None = None) -> float:
+    """The gap limit of a track with sample times `t` (s): `max_gap_s` if given, else the larger of
+    GAP_S and GAP_PERIODS median sample intervals."""
+    if max_gap_s is not None:
+        return max_gap_s
+    median = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return max(GAP_S, GAP_PERIODS * median)
+
+
+def align(t: np.ndarray, values: Mapping[str, np.ndarray], dt: float, limit: float) -> AlignedTrack:
+    """Interpolate samples at sorted, distinct times `t` (s) onto the ticks k * dt inside their span,
+    dropping the ticks strictly inside gaps longer than `limit` (pure; module docstring)."""
+    tol = 1e-9
+    k0, k1 = math.ceil(t[0] / dt - tol), math.floor(t[-1] / dt + tol)
+    grid = np.arange(k0, k1 + 1) * dt
+    steps = np.diff(t)
+    wide = np.flatnonzero(steps > limit)
+    keep = np.ones(len(grid), dtype=bool)
+    gaps = []
+    for i in wide:
+        inside = (grid > t[i] + tol) & (grid < t[i + 1] - tol)
+        keep &= ~inside
+        gaps.append(Gap(float(t[i]), float(t[i + 1]), int(inside.sum())))
+    grid = grid[keep]
+    rows = np.full(len(grid), np.nan, dtype=TRUTH_DTYPE)
+    rows["t"] = grid
+    for name in TRACK_FIELDS:
+        v = values[name]
+        if name in _ANGLES:
+            finite = np.isfinite(v)
+            v = np.where(finite, np.unwrap(np.where(finite, v, 0.0)), np.nan)
+        rows[name] = np.interp(grid, t, v)
+    return AlignedTrack(rows, len(t), limit, tuple(gaps))
+
+
+def formation_commands(mission: Mission, leader: np.ndarray | None, n_ticks: int) -> list[FormationCommand]:
+    """The formation commands of `mission` over ticks 0..n_ticks, place triggers fired by the
+    leader's aligned rows (`MissionPlan`, as a simulation drives it)."""
+    plan = MissionPlan(mission)
+    dt = plan.dt
+    position: dict[int, tuple[float, float]] = {}
+    if leader is not None and len(leader):
+        ticks = np.rint(leader["t"] / dt).astype(np.int64).tolist()
+        position = dict(zip(ticks, zip(leader["x"].tolist(), leader["y"].tolist(), strict=True), strict=True))
+    commands = plan.initial_commands() + plan.due(0, position.get(0))
+    tick = 1
+    while tick <= n_ticks:
+        if not plan.place_triggers_pending:
+            nxt = plan.next_time_trigger_tick(tick - 1)
+            if nxt is None or nxt > n_ticks:
+                break
+            tick = nxt
+        commands += plan.due(tick, position.get(tick))
+        tick += 1
+    return commands
+
+
+def bag_run(path: Path, mission: Mission, tracks: Mapping[str, Track], *,
+            max_gap_s: float | None = None) -> tuple[Run, dict[str, AlignedTrack], int]:
+    """A Run of the bag's tracks (vehicle id -> Track) aligned on the mission's ticks, with the
+    mission's formation commands; also each aligned track and the mission's t = 0 (ns)."""
+    dt = mission.timing.control_dt_s
+    t0 = min(int(tr.t_ns[0]) for tr in tracks.values())
+    aligned: dict[str, AlignedTrack] = {}
+    warnings: list[str] = []
+    for vid, tr in tracks.items():
+        t = (tr.t_ns - t0) / 1e9
+        a = align(t, tr.values, dt, gap_limit(t, max_gap_s))
+        aligned[vid] = a
+        for g in a.gaps:
+            warnings.append(f"{vid} ({tr.topic}): no samples from t={g.start_s:.3f} s to {g.end_s:.3f} s "
+                            f"(a gap over {a.gap_limit_s:g} s): {g.dropped_ticks} tick(s) dropped")
+    for v in mission.vehicles:
+        if v.id not in tracks:
+            warnings.append(f"{v.id}: no track named for it in the bag")
+    truth = {vid: a.rows for vid, a in aligned.items()}
+    t_end = max(float(r["t"][-1]) for r in truth.values() if len(r))
+    leader = truth.get(mission.leader.id)
+    commands = formation_commands(mission, leader, round(t_end / dt))
+    vehicles = tuple(VehicleInfo(v.id, mission.address(v.id), v.role, tracks[v.id].topic if v.id in tracks
+                                 else "no track") for v in mission.vehicles)
+    run = Run(path=path, vehicles=vehicles, truth=truth, controller={}, modem={},
+              formation_commands=tuple(sorted(commands, key=lambda c: c.t)), mission_events=(),
+              metadata={}, info=None, summary=None, truncated=False, warnings=warnings,
+              max_gap_s=1.5 * dt)  # rows are on the ticks: a missing tick is a gap
+    return run, aligned, t0
+
+
+def bag_metrics(run: Run, mission: Mission, tracks: Mapping[str, Track], aligned: Mapping[str, AlignedTrack],
+                t0_ns: int, origin: Origin | None, band_m: float | None = None) -> dict[str, Any]:
+    """`run_metrics` of a bag's Run, plus what the bag was and what it cannot tell (`unavailable`)."""
+    metrics = run_metrics(run, band_m)
+    metrics["mission"] = mission.name
+    metrics["navigation"] = {}
+    metrics["source"] = "ros2_bag"
+    metrics["t0_ns"] = t0_ns
+    metrics["origin"] = None if origin is None else {"lat": origin.lat, "lon": origin.lon, "alt": origin.alt}
+    metrics["tracks"] = {
+        vid: {"topic": tr.topic, "type": tr.msgtype, "samples": aligned[vid].samples,
+              "mean_rate_hz": (aligned[vid].samples - 1) / tr.duration_s,
+              "first_s": float((tr.t_ns[0] - t0_ns) / 1e9), "last_s": float((tr.t_ns[-1] - t0_ns) / 1e9),
+              "ticks": len(aligned[vid].rows), "gap_limit_s": aligned[vid].gap_limit_s,
+              "gaps": [[g.start_s, g.end_s] for g in aligned[vid].gaps]}
+        for vid, tr in tracks.items()}
+    metrics["unavailable"] = dict(UNAVAILABLE)
+    return metrics
+
+
+def parse_tracks(items: list[str], flag: str) -> dict[str, str]:
+    """ID=TOPIC pairs of a repeatable option (ConfigError naming the option and the item)."""
+    out: dict[str, str] = {}
+    for item in items:
+        vid, sep, topic = item.partition("=")
+        vid, topic = vid.strip(), topic.strip()
+        if not sep or not vid or not topic.startswith("/"):
+            raise ConfigError(flag, f"expected ID=/topic, got {item!r}")
+        out[vid] = topic
+    return out
+
+
+def parse_origin(text: str | None) -> Origin | None:
+    """LAT,LON[,ALT] in degrees and metres (ConfigError naming --origin)."""
+    if text is None:
+        return None
+    try:
+        parts = [float(p) for p in text.split(",")]
+    except ValueError:
+        parts = []
+    if len(parts) not in (2, 3) or not all(math.isfinite(p) for p in parts) \
+            or not (-90 <= parts[0] <= 90 and -180 <= parts[1] <= 180):
+        raise ConfigError("--origin", f"expected LAT,LON[,ALT] in degrees (and metres), got {text!r}")
+    return Origin(*parts)
+
+
+def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list[str], depth_items: list[str],
+                        origin_text: str | None, max_gap_s: float | None, *, as_json: bool,
+                        plots_dir: Path | None, csv_dir: Path | None, band_m: float | None) -> int:
+    """`auvsim analyze BAG --mission M --track ID=TOPIC ...`: the report of `auvsim analyze RUN.mcap`
+    for what a bag can tell."""
+    import json
+
+    from auvform.analysis.report import format_table
+    from auvform.config.loader import load_mission
+    from auvform.recording.encode import json_compatible
+
+    if mission_path is None:
+        raise ConfigError("--mission", f"{path} is a ROS 2 bag: give the mission that says who is who")
+    if band_m is not None and not (math.isfinite(band_m) and band_m > 0):
+        raise ConfigError("--band", f"must be a positive number of metres (got {band_m})")
+    if max_gap_s is not None and not (math.isfinite(max_gap_s) and max_gap_s > 0):
+        raise ConfigError("--max-gap", f"must be a positive number of seconds (got {max_gap_s})")
+    mission = load_mission(mission_path)
+    tracks = {v.id: v.track for v in mission.vehicles if v.track is not None}
+    tracks.update(parse_tracks(track_items, "--track"))
+    depths = parse_tracks(depth_items, "--depth")
+    for flag, mapping in (("--track", tracks), ("--depth", depths)):
+        for vid in mapping:
+            if vid not in mission.ids:
+                raise ConfigError(flag, f"no vehicle {vid!r} in {mission_path} "
+                                  f"(have {', '.join(mission.ids)})")
+    if not tracks:
+        raise ConfigError("--track", "name the topic of each vehicle's pose: --track ID=/topic (or "
+                          "vehicles[].track in the mission)")
+    read, origin = read_tracks(path, tracks, depths, parse_origin(origin_text))
+    run, aligned, t0 = bag_run(path, mission, read, max_gap_s=max_gap_s)
+    metrics = bag_metrics(run, mission, read, aligned, t0, origin, band_m)
+    for w in metrics["warnings"]:
+        print(f"auvsim analyze: warning: {w}", file=sys.stderr)
+    print(json.dumps(json_compatible(metrics), indent=2) if as_json else format_table(metrics))
+    written: list[Path] = []
+    if plots_dir is not None:
+        from auvform.analysis.plots import follower_errors, formation_error, plan_view
+
+        plots_dir.mkdir(parents=True, exist_ok=True)
+        errors = follower_errors(run)
+        written += [plan_view(run, errors, plots_dir / "plan_view.png"),
+                    formation_error(run, errors, plots_dir / "formation_error.png", band_m)]
+    if csv_dir is not None:
+        from auvform.analysis.tables import write_bag_tables
+
+        written += write_bag_tables(run, metrics, csv_dir)
+    for p in written:
+        print(f"auvsim analyze: wrote {p}", file=sys.stderr)
+    return 0
+
+
+__all__ = ["BagError", "analyze_bag_command", "bag_metrics", "bag_run"]
