@@ -164,6 +164,8 @@ def bag_metrics(run: Run, mission: Mission, tracks: Mapping[str, Track], aligned
                 t0_ns: int, origin: Origin | None, band_m: float | None = None) -> dict[str, Any]:
     """`run_metrics` of a bag's Run, plus what the bag was and what it cannot tell (`unavailable`)."""
     metrics = run_metrics(run, band_m)
+    # A bag has no modem events at all: `unavailable` says so once, instead of this warning.
+    metrics["warnings"] = [w for w in metrics["warnings"] if not w.startswith("no transmissions recorded")]
     metrics["mission"] = mission.name
     metrics["navigation"] = {}
     metrics["source"] = "ros2_bag"
