@@ -9,7 +9,8 @@ The scenario (mission time t in s; NED; the bag holds it in ENU, as ROS does):
 
 * leader: due north at V m/s from the origin (x = V t, y = 0, heading 0), Odometry at 10 Hz.
 * f1: slot l_d = 10 m at alpha_d = 90 deg (starboard), offset outward by A sin(W1 t) until the
-  inflection point at T_IP; then l_d = 20 m, and f1 closes on it as 10 exp(-(t - T_IP) / TAU) m.
+  inflection point at T_IP (a whole number of periods); then l_d = 20 m, and f1 closes on it as
+  10 exp(-(t - T_IP) / TAU) m, TAU chosen for a track without a kink.
   PoseStamped at about 5 Hz. Position error |A sin(W1 t)|, then 10 exp(-(t - T_IP)/TAU); range error
   the signed offset; bearing error 0.
 * f2: slot l_d = 10 m at alpha_d = -90 deg (port), offset along track by B cos(W2 t).
@@ -32,7 +33,8 @@ import numpy as np
 V = 1.5
 A, W1 = 2.0, 2 * math.pi / 20.0
 B, W2 = 3.0, 2 * math.pi / 16.0
-T_IP, TAU = 60.0, 10.0
+T_IP = 60.0
+TAU = 10.0 / (A * W1)  # f1's track keeps its slope at T_IP (a kink would not interpolate to h^2)
 T2_START = 20.0
 GAP = (100.0, 110.0)
 T_END = 150.0
@@ -99,7 +101,7 @@ def interpolation_bound(vid: str) -> float:
     return h * h / 8.0 * curvature
 
 
-def _messages(ts, vid: str, t: np.ndarray):  # noqa: ANN001, ANN202 - rosbags' dynamic types
+def _messages(ts, vid: str, t: np.ndarray):
     g = ts.types
     x, y, psi = ned(vid, t)
     for ti, xi, yi, pi in zip(t, x, y, psi, strict=True):

@@ -86,6 +86,15 @@ def plan_view(run: Run, errors: dict[str, FormationErrors], path: Path) -> Path:
     return _save(fig, path)
 
 
+def _break_gaps(max_gap: float | None, t: np.ndarray, *series: np.ndarray) -> list[np.ndarray]:
+    """`t` and `series` with a NaN inserted wherever rows are more than `max_gap` apart, so that a
+    line is not drawn across a gap (tracks from a bag; our own logs have none)."""
+    if max_gap is None or len(t) < 2:
+        return [t, *series]
+    cuts = np.flatnonzero(np.diff(t) > max_gap) + 1
+    return [np.insert(np.asarray(a, dtype=float), cuts, np.nan) for a in (t, *series)]
+
+
 def formation_error(run: Run, errors: dict[str, FormationErrors], path: Path, band_m: float | None) -> Path:
     """Position, range and bearing error of every follower against time."""
     plt = _pyplot()
@@ -93,11 +102,13 @@ def formation_error(run: Run, errors: dict[str, FormationErrors], path: Path, ba
     fig, (ax_p, ax_r, ax_b) = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
     for fid, e in errors.items():
         c = colors.get(fid, "grey")
-        ax_p.plot(e.t, e.position, color=c, label=fid)
         band = np.full(len(e.t), band_m) if band_m is not None else DEFAULT_BAND_FRACTION * e.l_d
-        ax_p.plot(e.t, band, ":", color=c, linewidth=0.8)
-        ax_r.plot(e.t, e.range, color=c, label=fid)
-        ax_b.plot(e.t, np.degrees(e.bearing), color=c, label=fid)
+        t, position, band, range_error, bearing = _break_gaps(run.max_gap_s, e.t, e.position, band, e.range,
+                                                               np.degrees(e.bearing))
+        ax_p.plot(t, position, color=c, label=fid)
+        ax_p.plot(t, band, ":", color=c, linewidth=0.8)
+        ax_r.plot(t, range_error, color=c, label=fid)
+        ax_b.plot(t, bearing, color=c, label=fid)
     ax_p.plot([], [], ":", color="grey", label="settling band")
     for t in run.schedule().change_times(after=run.t_start):
         for ax in (ax_p, ax_r, ax_b):
