@@ -11,7 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvform.analysis.bag import align, bag_metrics, bag_run
+from auvform.analysis.bag import (
+    _read_mcap_topics,
+    align,
+    bag_metrics,
+    bag_run,
+    read_bag_topics,
+    read_bag_tracks,
+)
 from auvform.analysis.metrics import rms
 from auvform.analysis.report import format_table
 from auvform.cli import main
@@ -57,7 +64,7 @@ def _header(ts, t_ns: int, frame: str = "map"):
 def _analyse(bag: Path, mission: Path, **kw):
     m = load_mission(mission)
     tracks = {v.id: v.track for v in m.vehicles}
-    read, origin = bags.read_tracks(bag, tracks, kw.get("depths"), kw.get("origin"))
+    read, origin = read_bag_tracks(bag, tracks, kw.get("depths"), kw.get("origin"))
     run, aligned, t0 = bag_run(bag, m, read)
     return run, bag_metrics(run, m, read, aligned, t0, origin)
 
@@ -101,6 +108,20 @@ def test_metrics_equal_the_closed_form(example: dict, variant: str) -> None:
     assert f1["phases"][1]["settling_time_s"] == pytest.approx(math.ceil(ex.TAU * math.log(10) / 0.1) * 0.1)
     assert f1["min_separation_m"] == pytest.approx(10.0 - ex.A, abs=ex.interpolation_bound("f1") + 1e-9)
     assert metrics["followers"]["f2"]["min_separation_m"] == pytest.approx(10.0, abs=1e-6)
+
+
+def test_fast_mcap_reader_equals_rosbags_reader(example: dict) -> None:
+    """One .mcap file is read by our chunk reader; rosbags reads the same messages."""
+    _, bag = example["mcap-file"]
+    topics = list(ex.TOPICS.values())
+    fast = _read_mcap_topics(bag, topics)
+    assert fast is not None  # the fast reader took the file (no fallback to rosbags)
+    assert read_bag_topics(bag, topics)[topics[0]].payloads == fast[topics[0]].payloads
+    reference = bags.read_topics(bag, topics)
+    for topic in topics:
+        assert fast[topic].msgtype == reference[topic].msgtype
+        assert np.array_equal(fast[topic].log_ns, reference[topic].log_ns)
+        assert fast[topic].payloads == reference[topic].payloads
 
 
 def test_late_start_and_gap(example: dict) -> None:

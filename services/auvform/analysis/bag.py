@@ -35,7 +35,16 @@ from auvform.coordination.plan import MissionPlan
 from auvform.errors import ConfigError
 from auvform.messages import TRUTH_DTYPE, FormationCommand
 from auvform.recording.run_log import VehicleInfo
-from auvform.ros.bags import TRACK_FIELDS, BagError, Origin, Track, read_tracks
+from auvform.ros.bags import (
+    TRACK_FIELDS,
+    BagError,
+    Origin,
+    TopicMessages,
+    Track,
+    missing_topic,
+    read_topics,
+    tracks_from_topics,
+)
 
 GAP_S = 2.0
 """Samples of a track further apart than this (and than GAP_PERIODS sample intervals) are a gap."""
@@ -127,6 +136,66 @@ def formation_commands(mission: Mission, leader: np.ndarray | None, n_ticks: int
         commands += plan.due(tick, position.get(tick))
         tick += 1
     return commands
+
+
+def read_bag_topics(path: Path, topics: list[str]) -> dict[str, TopicMessages]:
+    """The raw messages of `topics`: from one finished .mcap file with our fast chunk reader
+    (`auvform.recording.log_reader`, several times faster than rosbags' reader on long bags), from
+    anything else (a folder, .db3, or an MCAP file that reader cannot fully take: unindexed, lz4
+    chunks, damage) with rosbags."""
+    if path.is_file() and path.suffix == ".mcap":
+        fast = _read_mcap_topics(path, topics)
+        if fast is not None:
+            return fast
+    return read_topics(path, topics)
+
+
+def _read_mcap_topics(path: Path, topics: list[str]) -> dict[str, TopicMessages] | None:
+    from mcap.exceptions import McapError
+    from mcap.reader import SeekingReader
+
+    from auvform.recording.log_reader import read_log
+
+    wanted = set(topics)
+    contents = read_log(path, lambda channel, schema: channel.topic in wanted, log_times=True)
+    if not contents.footer or contents.problems:
+        return None
+    try:
+        with open(path, "rb") as f:
+            summary = SeekingReader(f).get_summary()
+    except (McapError, OSError, ValueError):
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    counts = summary.statistics.channel_message_counts
+    available = {c.topic: contents.schemas[c.schema_id].name if c.schema_id in contents.schemas else ""
+                 for c in contents.channels.values()}
+    for topic in topics:
+        if topic not in available:
+            raise missing_topic(path, topic, available)
+    by_topic: dict[str, tuple[str, list[int], list[bytes]]] = {}
+    for cid, payloads in contents.messages.items():
+        if len(payloads) != counts.get(cid, -1):
+            return None  # messages outside chunks, or chunks it could not read: let rosbags read it
+        channel = contents.channels[cid]
+        msgtype, times, data = by_topic.setdefault(channel.topic, (available[channel.topic], [], []))
+        times.extend(contents.log_times[cid])
+        data.extend(payloads)
+    out = {}
+    for topic in topics:
+        msgtype, times, data = by_topic.get(topic, (available[topic], [], []))
+        log_ns = np.array(times, dtype=np.int64)
+        order = np.argsort(log_ns, kind="stable")
+        out[topic] = TopicMessages(topic, msgtype, log_ns[order], [data[i] for i in order])
+    return out
+
+
+def read_bag_tracks(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str] | None = None,
+                    origin: Origin | None = None) -> tuple[dict[str, Track], Origin | None]:
+    """`auvform.ros.bags.read_tracks` through `read_bag_topics`."""
+    depths = dict(depths or {})
+    raw = read_bag_topics(path, list(dict.fromkeys([*tracks.values(), *depths.values()])))
+    return tracks_from_topics(path, raw, tracks, depths, origin)
 
 
 def bag_run(path: Path, mission: Mission, tracks: Mapping[str, Track], *,
@@ -237,7 +306,7 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
     if not tracks:
         raise ConfigError("--track", "name the topic of each vehicle's pose: --track ID=/topic (or "
                           "vehicles[].track in the mission)")
-    read, origin = read_tracks(path, tracks, depths, parse_origin(origin_text))
+    read, origin = read_bag_tracks(path, tracks, depths, parse_origin(origin_text))
     run, aligned, t0 = bag_run(path, mission, read, max_gap_s=max_gap_s)
     metrics = bag_metrics(run, mission, read, aligned, t0, origin, band_m)
     for w in metrics["warnings"]:

@@ -47,6 +47,8 @@ class LogContents:
     channels: dict[int, Channel] = field(default_factory=dict)
     messages: dict[int, list[bytes]] = field(default_factory=dict)
     """Payloads of the wanted channels, by channel id, in file order."""
+    log_times: dict[int, list[int]] = field(default_factory=dict)
+    """Log times (ns) beside `messages`, when `read_log` was asked for them."""
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
     attachments: dict[str, bytes] = field(default_factory=dict)
     footer: bool = False
@@ -79,8 +81,10 @@ def _parse(reader: Callable[[ReadDataStream], _R], body: bytes) -> _R:
 class _Collector:
     """Accumulates records into a LogContents, deciding per channel whether to keep its messages."""
 
-    def __init__(self, want: WantChannel, decode_chunks: bool, check_crc: bool) -> None:
+    def __init__(self, want: WantChannel, decode_chunks: bool, check_crc: bool,
+                 log_times: bool = False) -> None:
         self.out = LogContents()
+        self.log_times = log_times
         self.check_crc = check_crc
         self.want = want
         self.decode_chunks = decode_chunks
@@ -94,6 +98,8 @@ class _Collector:
         if self.want(c, self.out.schemas.get(c.schema_id)):
             self.wanted.add(c.id)
             self.out.messages.setdefault(c.id, [])
+            if self.log_times:
+                self.out.log_times.setdefault(c.id, [])
 
     def chunk(self, body: bytes) -> None:
         """Decompress one Chunk record's body and take in the records inside."""
@@ -114,7 +120,10 @@ class _Collector:
             raise ValueError(f"unsupported chunk compression {compression!r}")
         if len(data) != size or (self.check_crc and crc != 0 and zlib.crc32(data) != crc):
             raise ValueError("chunk fails its size or CRC check")
-        self._records_in_chunk(data)
+        if self.log_times:
+            self._records_in_chunk_with_times(data)
+        else:
+            self._records_in_chunk(data)
         self.out.chunks += 1
         self.out.last_log_time_ns = max(self.out.last_log_time_ns, end_time)
 
@@ -139,8 +148,32 @@ class _Collector:
             pos = end
 
 
-def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True) -> LogContents:
-    """Read a run log: schemas, channels, metadata, attachments and the wanted channels' payloads.
+    def _records_in_chunk_with_times(self, data: bytes) -> None:
+        # `_records_in_chunk`, also keeping each wanted message's log time.
+        pos, n = 0, len(data)
+        wanted, messages, times = self.wanted, self.out.messages, self.out.log_times
+        unpack, payload_offset = _RECORD_HEAD_AND_ID.unpack_from, _RECORD_HEAD.size + _MESSAGE_HEAD.size
+        log_time = struct.Struct("<Q").unpack_from
+        message_op = int(Opcode.MESSAGE)
+        while pos < n:
+            op, length, cid = unpack(data, pos)
+            body = pos + 9
+            end = body + length
+            if op == message_op:
+                if cid in wanted:
+                    messages[cid].append(data[pos + payload_offset:end])
+                    times[cid].append(log_time(data, body + 6)[0])  # after channel id and sequence
+            elif op == Opcode.SCHEMA:
+                self.schema(_parse(Schema.read, data[body:end]))
+            elif op == Opcode.CHANNEL:
+                self.channel(_parse(Channel.read, data[body:end]))
+            pos = end
+
+
+def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True,
+             log_times: bool = False) -> LogContents:
+    """Read a run log: schemas, channels, metadata, attachments and the wanted channels' payloads
+    (and their log times with `log_times`).
 
     Raises AuvsimError for a file that is missing, empty or not MCAP. Damage after the start is not
     an error: what could be read is returned and `problems` says what was lost.
@@ -149,9 +182,9 @@ def read_log(path: Path, want: WantChannel, *, decode_chunks: bool = True) -> Lo
     data = _file_bytes(path)
     # A finished file is trusted like the mcap library's indexed reader trusts it (no chunk CRCs);
     # recovering a damaged one checks every chunk's CRC.
-    collector = _Collector(want, decode_chunks, check_crc=False)
+    collector = _Collector(want, decode_chunks, check_crc=False, log_times=log_times)
     if not _read_indexed(data, collector):
-        collector = _Collector(want, decode_chunks, check_crc=True)
+        collector = _Collector(want, decode_chunks, check_crc=True, log_times=log_times)
         _read_stream(data, collector)
     return collector.out
 

@@ -79,13 +79,15 @@ def is_ros2_bag(path: Path) -> bool:
         return True
     if path.suffix != ".mcap" or not path.is_file():
         return False
+    import struct
+
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as f:
             return make_reader(f).get_header().profile == "ros2"
-    except (McapError, OSError, ValueError):
+    except (McapError, OSError, ValueError, struct.error):  # not MCAP: our loader says what it is
         return False
 
 
@@ -129,8 +131,7 @@ def read_topics(path: Path, topics: Sequence[str]) -> dict[str, TopicMessages]:
         available = reader.topics
         for topic in topics:
             if topic not in available:
-                have = ", ".join(sorted(t for t, i in available.items() if i.msgtype in POSE_TYPES)) or "none"
-                raise BagError(f"{path}: no topic {topic} in the bag (its pose topics: {have})")
+                raise missing_topic(path, topic, {t: i.msgtype or "" for t, i in available.items()})
         wanted = [c for c in reader.connections if c.topic in topics]
         times: dict[str, list[int]] = {t: [] for t in topics}
         payloads: dict[str, list[bytes]] = {t: [] for t in topics}
@@ -421,8 +422,20 @@ def read_tracks(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str]
     """Each vehicle's Track from the bag at `path` (vehicle id -> topic), with optional depth topics
     per vehicle, and the geodetic origin used for NavSatFix tracks (`origin`, else the first fix)."""
     depths = dict(depths or {})
-    topics = list(dict.fromkeys([*tracks.values(), *depths.values()]))
-    raw = read_topics(path, topics)
+    raw = read_topics(path, list(dict.fromkeys([*tracks.values(), *depths.values()])))
+    return tracks_from_topics(path, raw, tracks, depths, origin)
+
+
+def missing_topic(path: Path, topic: str, available: Mapping[str, str]) -> BagError:
+    """The error for a topic the bag does not have (listing its pose topics)."""
+    have = ", ".join(sorted(t for t, kind in available.items() if kind in POSE_TYPES)) or "none"
+    return BagError(f"{path}: no topic {topic} in the bag (its pose topics: {have})")
+
+
+def tracks_from_topics(path: Path, raw: Mapping[str, TopicMessages], tracks: Mapping[str, str],
+                       depths: Mapping[str, str],
+                       origin: Origin | None) -> tuple[dict[str, Track], Origin | None]:
+    """`read_tracks` on topics already read (`read_topics`, or a faster reader of the same messages)."""
     for vid, topic in tracks.items():
         if raw[topic].msgtype not in POSE_TYPES:
             raise BagError(f"{path}: {topic} (the track of {vid}) has type {raw[topic].msgtype}, which is "
