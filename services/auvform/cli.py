@@ -157,6 +157,12 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
                            band_m=args.band)
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from auvform.analysis.export import export_command
+
+    return export_command(args.mcap, args.ros2, args.storage)
+
+
 def _cmd_validate(args: argparse.Namespace) -> int:
     from auvform.config.loader import load_mission, validate
     from auvform.errors import ConfigError
@@ -330,6 +336,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--band", type=float, default=None, metavar="M",
                    help="settling band in metres (default: 5 %% of l_d)")
     p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("export", help="write a run's MCAP log as a ROS 2 bag (needs the [bags] extra)")
+    p.add_argument("mcap", type=Path, metavar="RUN.mcap")
+    p.add_argument("--ros2", type=Path, required=True, metavar="OUT",
+                   help="the bag to write: OUT.mcap or OUT.db3 (one storage file), or a rosbag2 folder OUT")
+    p.add_argument("--storage", choices=("mcap", "sqlite3"), default=None,
+                   help="storage format (default: from OUT's suffix, else mcap)")
+    p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("paper", help="reproduce the paper's scenarios and print the table of figures")
     p.add_argument("--vehicle", choices=("Unicycle", "Remus100", "both"), default="both")

@@ -45,6 +45,7 @@ from auvform.ros.bags import (
     read_topics,
     tracks_from_topics,
 )
+from auvform.ros.conventions import topics_for
 
 GAP_S = 2.0
 """Samples of a track further apart than this (and than GAP_PERIODS sample intervals) are a gap."""
@@ -303,9 +304,8 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
             if vid not in mission.ids:
                 raise ConfigError(flag, f"no vehicle {vid!r} in {mission_path} "
                                   f"(have {', '.join(mission.ids)})")
-    if not tracks:
-        raise ConfigError("--track", "name the topic of each vehicle's pose: --track ID=/topic (or "
-                          "vehicles[].track in the mission)")
+    if not tracks:  # the topics of `auvsim export --ros2` and of the live ROS 2 topics
+        tracks = {v.id: topics_for(v.id).odom for v in mission.vehicles}
     read, origin = read_bag_tracks(path, tracks, depths, parse_origin(origin_text))
     run, aligned, t0 = bag_run(path, mission, read, max_gap_s=max_gap_s)
     metrics = bag_metrics(run, mission, read, aligned, t0, origin, band_m)

@@ -17,6 +17,7 @@ both paths agree on messages written by rosbags.
 from __future__ import annotations
 
 import contextlib
+import math
 import shutil
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
@@ -60,9 +61,10 @@ class BagError(AuvsimError):
 def _typestore() -> Any:
     from rosbags.typesys import Stores, get_typestore
 
-    # Humble's definitions of the standard messages; the types used here are the same in every
-    # ROS 2 distribution since Foxy (RIHS01 hashes of Humble and Jazzy agree for them).
-    return get_typestore(Stores.ROS2_HUMBLE)
+    # Jazzy's definitions (the current LTS, and the distribution of the ROS 2 wheels on PyPI). Reading
+    # does not depend on it: the fields a track needs are laid out alike in every ROS 2 distribution,
+    # and a bag carries its own definitions for readers such as Foxglove.
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 def _import_rosbags() -> None:
@@ -509,3 +511,86 @@ class BagWriter:
             connection = self._writer.add_connection(topic, msgtype, typestore=self.types)
             self._connections[topic] = connection
         self._writer.write(connection, int(t_ns), self.types.serialize_cdr(message, msgtype))
+
+
+# ------------------------------------------------------------------------------------------------
+# Messages of an exported run (NED/FRD in, ROS 2 ENU/FLU out)
+# ------------------------------------------------------------------------------------------------
+
+def _time(types: Any, t_ns: int) -> Any:
+    return types.types["builtin_interfaces/msg/Time"](sec=int(t_ns // 1_000_000_000),
+                                                      nanosec=int(t_ns % 1_000_000_000))
+
+
+def _header(types: Any, t_ns: int, frame: str = rc.MAP_FRAME) -> Any:
+    return types.types["std_msgs/msg/Header"](stamp=_time(types, t_ns), frame_id=frame)
+
+
+def _pose(types: Any, x: float, y: float, z: float, phi: float, theta: float, psi: float) -> Any:
+    g = types.types
+    e, n, u = rc.ned_to_enu(x, y, z)
+    qx, qy, qz, qw = rc.attitude_ned_to_enu(phi, theta, psi)
+    return g["geometry_msgs/msg/Pose"](position=g["geometry_msgs/msg/Point"](x=e, y=n, z=u),
+                                       orientation=g["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw))
+
+
+def odometry(types: Any, t_ns: int, child_frame: str, pose: tuple[float, ...], velocity: tuple[float, ...],
+             rates: tuple[float, ...], position_variance: float = 0.0) -> Any:
+    """nav_msgs/msg/Odometry in `map` of a NED pose (x, y, z, phi, theta, psi) with body-frame (FRD)
+    velocity (u, v, w) and rates (p, q, r); the twist is in the child frame, FLU (REP 105).
+    `position_variance` fills the horizontal position variances (m^2) of the pose covariance."""
+    g = types.types
+    vec = g["geometry_msgs/msg/Vector3"]
+    covariance = np.zeros(36)
+    covariance[0] = covariance[7] = position_variance
+    twist = g["geometry_msgs/msg/Twist"](linear=vec(*map(float, rc.body_frd_to_flu(*velocity))),
+                                         angular=vec(*map(float, rc.body_frd_to_flu(*rates))))
+    return g[ODOMETRY](
+        header=_header(types, t_ns), child_frame_id=child_frame,
+        pose=g["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(types, *map(float, pose)),
+                                                       covariance=covariance),
+        twist=g["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)))
+
+
+def pose_stamped(types: Any, t_ns: int, x: float, y: float, z: float, psi: float) -> Any:
+    """geometry_msgs/msg/PoseStamped in `map` of a NED position and heading, stamped `t_ns`."""
+    return types.types[POSE_STAMPED](header=_header(types, t_ns),
+                                     pose=_pose(types, float(x), float(y), float(z), 0.0, 0.0, float(psi)))
+
+
+def clock(types: Any, t_ns: int) -> Any:
+    """rosgraph_msgs/msg/Clock at `t_ns`."""
+    return types.types[CLOCK](clock=_time(types, t_ns))
+
+
+def formation_markers(types: Any, t_ns: int, links: Sequence[tuple[str, tuple[float, float, float],
+                                                                   tuple[float, float, float],
+                                                                   tuple[float, float, float]]]) -> Any:
+    """visualization_msgs/msg/MarkerArray of the formation at `t_ns`: per follower (name, leader
+    position, slot, follower position; NED) a sphere at its slot (namespace `slots`) and a line from
+    its leader through the slot to the follower (namespace `links`)."""
+    g = types.types
+    point = g["geometry_msgs/msg/Point"]
+    color = g["std_msgs/msg/ColorRGBA"]
+    markers = []
+
+    def marker(ns: str, i: int, kind: int, scale: float, rgba: tuple[float, ...], pose: Any,
+               points: list[Any]) -> Any:
+        return g["visualization_msgs/msg/Marker"](
+            header=_header(types, t_ns), ns=ns, id=i, type=kind, action=0, pose=pose,
+            scale=g["geometry_msgs/msg/Vector3"](x=scale, y=scale, z=scale), color=color(*rgba),
+            lifetime=g["builtin_interfaces/msg/Duration"](sec=0, nanosec=0), frame_locked=False,
+            points=points, colors=[], texture_resource="",
+            texture=g["sensor_msgs/msg/CompressedImage"](header=_header(types, 0), format="",
+                                                         data=np.zeros(0, dtype=np.uint8)),
+            uv_coordinates=[], text="", mesh_resource="",
+            mesh_file=g["visualization_msgs/msg/MeshFile"](filename="", data=np.zeros(0, dtype=np.uint8)),
+            mesh_use_embedded_materials=False)
+
+    for i, (_name, leader, slot, follower) in enumerate(links):
+        at_slot = _pose(types, *slot, 0.0, 0.0, 0.0)
+        markers.append(marker("slots", i, 2, 1.0, (0.2, 0.8, 0.2, 0.8), at_slot, []))
+        pts = [point(*map(float, rc.ned_to_enu(*p))) for p in (leader, slot, follower)]
+        identity = _pose(types, 0.0, 0.0, 0.0, 0.0, 0.0, math.pi / 2)  # ENU identity (yaw 0)
+        markers.append(marker("links", i, 4, 0.2, (0.9, 0.9, 0.9, 0.6), identity, pts))
+    return g[MARKER_ARRAY](markers=markers)
