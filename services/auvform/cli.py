@@ -139,13 +139,14 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
     bag_options = [flag for flag, given in (("--mission", args.bag_mission), ("--track", args.track),
                                             ("--depth", args.depth), ("--origin", args.origin),
-                                            ("--max-gap", args.max_gap)) if given]
+                                            ("--max-gap", args.max_gap), ("--leader-pose", args.leader_pose))
+                   if given]
     if is_ros2_bag(args.mcap):
         from auvform.analysis.bag import analyze_bag_command
 
         return analyze_bag_command(args.mcap, args.bag_mission, args.track, args.depth, args.origin,
-                                   args.max_gap, as_json=args.json, plots_dir=args.plots, csv_dir=args.csv,
-                                   band_m=args.band)
+                                   args.max_gap, args.leader_pose, as_json=args.json, plots_dir=args.plots,
+                                   csv_dir=args.csv, band_m=args.band)
     if bag_options:
         from auvform.errors import ConfigError
 
@@ -328,6 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="for a bag: a vehicle's depth topic (Float64/Float32 depth, or a pose's up)")
     p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
                    help="for a bag: the local origin of NavSatFix tracks (default: the first fix)")
+    p.add_argument("--leader-pose", action="append", default=[], metavar="ID=TOPIC",
+                   help="for a bag: the poses a follower's modem delivered, for its age of information "
+                   "(default /<id>/leader_pose where the bag has it)")
     p.add_argument("--max-gap", type=float, default=None, metavar="S",
                    help="for a bag: samples further apart are a gap (default: max(2 s, 5 sample periods))")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")

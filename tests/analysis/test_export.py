@@ -24,7 +24,8 @@ pytest.importorskip("rosbags")  # the [bags] extra: CI installs it
 
 SHORT = {"duration_s": 60, "ips": (20, 40)}
 NAV = "vehicles.f1.navigation={kind: dead_reckoning, dvl_noise_mps: 0.02, heading_noise: 0.5deg}"
-NOT_IN_A_BAG = {"control_effort", "packet_delivery_ratio", "mean_age_of_information_s"}
+# The bag has the frames each follower's modem delivered (so the age of information), not those sent.
+NOT_IN_A_BAG = {"control_effort", "packet_delivery_ratio"}
 
 
 @pytest.fixture(scope="module")
@@ -145,6 +146,8 @@ def test_analyze_of_the_export_gives_the_metrics_of_the_run(exported: dict[str, 
     assert main(["analyze", str(exported[storage]), "--mission", str(exported["mission"]), "--json"]) == 0
     theirs = json.loads(capsys.readouterr().out)
     assert theirs["inflection_points_s"] == ours["inflection_points_s"] == [20.0, 40.0]
+    assert set(theirs["unavailable"]) == {*NOT_IN_A_BAG, "believed_rms_position_error_m", "navigation"}
+    assert theirs["leader_pose_topics"] == {fid: f"/{fid}/leader_pose" for fid in ("f1", "f2", "f3")}
     for fid, m in ours["followers"].items():
         got = theirs["followers"][fid]
         for key in METRIC_KEYS:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,14 +33,17 @@ from auvform.analysis.metrics import run_metrics
 from auvform.config.schema import Mission
 from auvform.coordination.plan import MissionPlan
 from auvform.errors import ConfigError
-from auvform.messages import TRUTH_DTYPE, FormationCommand
+from auvform.formation import FormationSchedule
+from auvform.messages import MODEM_EVENT_DTYPE, TRUTH_DTYPE, FormationCommand, ModemEventKind
 from auvform.recording.run_log import VehicleInfo
 from auvform.ros.bags import (
+    POSE_STAMPED,
     TRACK_FIELDS,
     BagError,
     Origin,
     TopicMessages,
     Track,
+    decode_fields,
     missing_topic,
     read_topics,
     tracks_from_topics,
@@ -55,7 +58,8 @@ _ANGLES = ("phi", "theta", "psi")
 UNAVAILABLE = {
     "control_effort": "the bag has no autopilot commands (u_ref, r_ref)",
     "packet_delivery_ratio": "the bag has no acoustic modem events (frames sent and delivered)",
-    "mean_age_of_information_s": "the bag has no acoustic modem events (deliveries and their send times)",
+    "mean_age_of_information_s": "the bag has no leader-pose topics (the poses each follower's modem "
+                                 "delivered, stamped with their send times)",
     "believed_rms_position_error_m": "the bag has no controller estimates of the leader",
     "navigation": "a bag's track is the only pose it holds: there is no truth to compare it with",
 }
@@ -139,25 +143,28 @@ def formation_commands(mission: Mission, leader: np.ndarray | None, n_ticks: int
     return commands
 
 
-def read_bag_topics(path: Path, topics: list[str]) -> dict[str, TopicMessages]:
+def read_bag_topics(path: Path, topics: list[str],
+                    optional: list[str] | None = None) -> dict[str, TopicMessages]:
     """The raw messages of `topics`: from one finished .mcap file with our fast chunk reader
     (`auvform.recording.log_reader`, several times faster than rosbags' reader on long bags), from
     anything else (a folder, .db3, or an MCAP file that reader cannot fully take: unindexed, lz4
-    chunks, damage) with rosbags."""
+    chunks, damage) with rosbags. Of `optional`, the topics the bag has."""
+    optional = optional or []
     if path.is_file() and path.suffix == ".mcap":
-        fast = _read_mcap_topics(path, topics)
+        fast = _read_mcap_topics(path, topics, optional)
         if fast is not None:
             return fast
-    return read_topics(path, topics)
+    return read_topics(path, topics, optional)
 
 
-def _read_mcap_topics(path: Path, topics: list[str]) -> dict[str, TopicMessages] | None:
+def _read_mcap_topics(path: Path, topics: list[str],
+                      optional: Sequence[str] = ()) -> dict[str, TopicMessages] | None:
     from mcap.exceptions import McapError
     from mcap.reader import SeekingReader
 
     from auvform.recording.log_reader import read_log
 
-    wanted = set(topics)
+    wanted = {*topics, *optional}
     contents = read_log(path, lambda channel, schema: channel.topic in wanted, log_times=True)
     if not contents.footer or contents.problems:
         return None
@@ -174,6 +181,7 @@ def _read_mcap_topics(path: Path, topics: list[str]) -> dict[str, TopicMessages]
     for topic in topics:
         if topic not in available:
             raise missing_topic(path, topic, available)
+    topics = list(dict.fromkeys([*topics, *(t for t in optional if t in available)]))
     by_topic: dict[str, tuple[str, list[int], list[bytes]]] = {}
     for cid, payloads in contents.messages.items():
         if len(payloads) != counts.get(cid, -1):
@@ -194,15 +202,50 @@ def _read_mcap_topics(path: Path, topics: list[str]) -> dict[str, TopicMessages]
 def read_bag_tracks(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str] | None = None,
                     origin: Origin | None = None) -> tuple[dict[str, Track], Origin | None]:
     """`auvform.ros.bags.read_tracks` through `read_bag_topics`."""
+    found, origin, _ = read_bag(path, tracks, depths, origin)
+    return found, origin
+
+
+def read_bag(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str] | None = None,
+             origin: Origin | None = None, leader_poses: Mapping[str, str] | None = None,
+             ) -> tuple[dict[str, Track], Origin | None, dict[str, TopicMessages]]:
+    """The tracks (as `read_bag_tracks`), and per follower the messages of its leader-pose topic
+    (`leader_poses`: follower id -> topic) where the bag has it."""
     depths = dict(depths or {})
-    raw = read_bag_topics(path, list(dict.fromkeys([*tracks.values(), *depths.values()])))
-    return tracks_from_topics(path, raw, tracks, depths, origin)
+    leader_poses = dict(leader_poses or {})
+    raw = read_bag_topics(path, list(dict.fromkeys([*tracks.values(), *depths.values()])),
+                          list(leader_poses.values()))
+    found, origin = tracks_from_topics(path, raw, tracks, depths, origin)
+    poses = {fid: raw[topic] for fid, topic in leader_poses.items()
+             if topic in raw and raw[topic].msgtype == POSE_STAMPED and raw[topic].payloads}
+    return found, origin, poses
 
 
-def bag_run(path: Path, mission: Mission, tracks: Mapping[str, Track], *,
-            max_gap_s: float | None = None) -> tuple[Run, dict[str, AlignedTrack], int]:
+def deliveries(mission: Mission, schedule: FormationSchedule, fid: str, msgs: TopicMessages,
+               t0_ns: int) -> np.ndarray:
+    """MODEM_EVENT_DTYPE delivery rows of a follower's leader-pose topic: each message a frame of its
+    leader in force, delivered at its log time and sent at its stamp (the pose's own time)."""
+    stamps = decode_fields(msgs)["stamp_ns"]
+    rows = np.zeros(len(stamps), dtype=MODEM_EVENT_DTYPE)
+    rows["t"] = (msgs.log_ns - t0_ns) / 1e9
+    rows["t_tx"] = (stamps - t0_ns) / 1e9
+    rows["kind"] = ModemEventKind.DELIVERY
+    rows["receiver"] = mission.address(fid)
+    rows["seq"] = np.arange(len(rows)) & 0xFFFF
+    rows["latency"] = rows["t"] - rows["t_tx"]
+    rows["airtime"] = np.nan
+    for i, t in enumerate(rows["t"].tolist()):
+        f = schedule.at(fid, t + 1e-9)
+        rows["sender"][i] = mission.address(f.leader) if f is not None else -1
+    return rows
+
+
+def bag_run(path: Path, mission: Mission, tracks: Mapping[str, Track], *, max_gap_s: float | None = None,
+            leader_poses: Mapping[str, TopicMessages] | None = None,
+            ) -> tuple[Run, dict[str, AlignedTrack], int]:
     """A Run of the bag's tracks (vehicle id -> Track) aligned on the mission's ticks, with the
-    mission's formation commands; also each aligned track and the mission's t = 0 (ns)."""
+    mission's formation commands (and the deliveries of each follower's `leader_poses` topic as its
+    modem events); also each aligned track and the mission's t = 0 (ns)."""
     dt = mission.timing.control_dt_s
     t0 = min(int(tr.t_ns[0]) for tr in tracks.values())
     aligned: dict[str, AlignedTrack] = {}
@@ -223,16 +266,21 @@ def bag_run(path: Path, mission: Mission, tracks: Mapping[str, Track], *,
     commands = formation_commands(mission, leader, round(t_end / dt))
     vehicles = tuple(VehicleInfo(v.id, mission.address(v.id), v.role, tracks[v.id].topic if v.id in tracks
                                  else "no track") for v in mission.vehicles)
-    run = Run(path=path, vehicles=vehicles, truth=truth, controller={}, modem={},
-              formation_commands=tuple(sorted(commands, key=lambda c: c.t)), mission_events=(),
+    commands = sorted(commands, key=lambda c: c.t)
+    schedule = FormationSchedule(mission.leader.id, commands)
+    modem = {fid: deliveries(mission, schedule, fid, msgs, t0) for fid, msgs in (leader_poses or {}).items()}
+    run = Run(path=path, vehicles=vehicles, truth=truth, controller={}, modem=modem,
+              formation_commands=tuple(commands), mission_events=(),
               metadata={}, info=None, summary=None, truncated=False, warnings=warnings,
               max_gap_s=1.5 * dt)  # rows are on the ticks: a missing tick is a gap
     return run, aligned, t0
 
 
 def bag_metrics(run: Run, mission: Mission, tracks: Mapping[str, Track], aligned: Mapping[str, AlignedTrack],
-                t0_ns: int, origin: Origin | None, band_m: float | None = None) -> dict[str, Any]:
-    """`run_metrics` of a bag's Run, plus what the bag was and what it cannot tell (`unavailable`)."""
+                t0_ns: int, origin: Origin | None, band_m: float | None = None,
+                leader_pose_topics: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """`run_metrics` of a bag's Run, plus what the bag was and what it cannot tell (`unavailable`);
+    `leader_pose_topics` names the topics the followers' deliveries (`run.modem`) came from."""
     metrics = run_metrics(run, band_m)
     # A bag has no modem events at all: `unavailable` says so once, instead of this warning.
     metrics["warnings"] = [w for w in metrics["warnings"] if not w.startswith("no transmissions recorded")]
@@ -248,7 +296,16 @@ def bag_metrics(run: Run, mission: Mission, tracks: Mapping[str, Track], aligned
               "ticks": len(aligned[vid].rows), "gap_limit_s": aligned[vid].gap_limit_s,
               "gaps": [[g.start_s, g.end_s] for g in aligned[vid].gaps]}
         for vid, tr in tracks.items()}
-    metrics["unavailable"] = dict(UNAVAILABLE)
+    unavailable = dict(UNAVAILABLE)
+    if run.modem:
+        unavailable["mean_age_of_information_s"] = (
+            "only for followers whose leader-pose topic the bag has (" + ", ".join(sorted(run.modem)) + ")"
+            if set(run.modem) != set(metrics["followers"]) else "")
+        unavailable["packet_delivery_ratio"] = ("the bag has the frames delivered (leader-pose topics) but "
+                                                "not the frames sent")
+    metrics["unavailable"] = {k: v for k, v in unavailable.items() if v}
+    metrics["leader_pose_topics"] = {fid: topic for fid, topic in (leader_pose_topics or {}).items()
+                                     if fid in run.modem}
     return metrics
 
 
@@ -279,7 +336,8 @@ def parse_origin(text: str | None) -> Origin | None:
 
 
 def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list[str], depth_items: list[str],
-                        origin_text: str | None, max_gap_s: float | None, *, as_json: bool,
+                        origin_text: str | None, max_gap_s: float | None, leader_pose_items: list[str], *,
+                        as_json: bool,
                         plots_dir: Path | None, csv_dir: Path | None, band_m: float | None) -> int:
     """`auvsim analyze BAG --mission M --track ID=TOPIC ...`: the report of `auvsim analyze RUN.mcap`
     for what a bag can tell."""
@@ -299,16 +357,20 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
     tracks = {v.id: v.track for v in mission.vehicles if v.track is not None}
     tracks.update(parse_tracks(track_items, "--track"))
     depths = parse_tracks(depth_items, "--depth")
-    for flag, mapping in (("--track", tracks), ("--depth", depths)):
+    for flag, mapping in (("--track", tracks), ("--depth", depths),
+                          ("--leader-pose", parse_tracks(leader_pose_items, "--leader-pose"))):
         for vid in mapping:
             if vid not in mission.ids:
                 raise ConfigError(flag, f"no vehicle {vid!r} in {mission_path} "
                                   f"(have {', '.join(mission.ids)})")
     if not tracks:  # the topics of `auvsim export --ros2` and of the live ROS 2 topics
         tracks = {v.id: topics_for(v.id).odom for v in mission.vehicles}
-    read, origin = read_bag_tracks(path, tracks, depths, parse_origin(origin_text))
-    run, aligned, t0 = bag_run(path, mission, read, max_gap_s=max_gap_s)
-    metrics = bag_metrics(run, mission, read, aligned, t0, origin, band_m)
+    # The frames each follower's modem delivered, where the bag has them (`auvsim export` writes them).
+    pose_topics = {v.id: topics_for(v.id).leader_pose for v in mission.followers}
+    pose_topics.update(parse_tracks(leader_pose_items, "--leader-pose"))
+    read, origin, poses = read_bag(path, tracks, depths, parse_origin(origin_text), pose_topics)
+    run, aligned, t0 = bag_run(path, mission, read, max_gap_s=max_gap_s, leader_poses=poses)
+    metrics = bag_metrics(run, mission, read, aligned, t0, origin, band_m, pose_topics)
     for w in metrics["warnings"]:
         print(f"auvsim analyze: warning: {w}", file=sys.stderr)
     print(json.dumps(json_compatible(metrics), indent=2) if as_json else format_table(metrics))

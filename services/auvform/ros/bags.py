@@ -127,13 +127,15 @@ def _reader(path: Path) -> Iterator[Any]:
         reader.close()
 
 
-def read_topics(path: Path, topics: Sequence[str]) -> dict[str, TopicMessages]:
-    """The raw messages of `topics` (BagError naming a topic the bag does not have)."""
+def read_topics(path: Path, topics: Sequence[str], optional: Sequence[str] = ()) -> dict[str, TopicMessages]:
+    """The raw messages of `topics` (BagError naming a topic the bag does not have) and of those of
+    `optional` the bag has."""
     with _reader(path) as reader:
         available = reader.topics
         for topic in topics:
             if topic not in available:
                 raise missing_topic(path, topic, {t: i.msgtype or "" for t, i in available.items()})
+        topics = list(dict.fromkeys([*topics, *(t for t in optional if t in available)]))
         wanted = [c for c in reader.connections if c.topic in topics]
         times: dict[str, list[int]] = {t: [] for t in topics}
         payloads: dict[str, list[bytes]] = {t: [] for t in topics}
