@@ -525,9 +525,25 @@ def validate(path: Path | str, overrides: Iterable[str] = ()) -> list[Problem]:
     return []
 
 
+def _resolve_replays(mission: schema.Mission, path: Path) -> schema.Mission:
+    """Replay logs, relative to the mission file, become absolute; each must exist."""
+    vehicles = []
+    for spec in mission.vehicles:
+        if spec.replay is not None:
+            log = Path(spec.replay.log)
+            log = (log if log.is_absolute() else path.parent / log).resolve()
+            if not log.exists():
+                raise ConfigError(f"vehicles[{spec.id}].replay.log", f"no such log: {log}", source=str(path))
+            spec = dataclasses.replace(spec, replay=dataclasses.replace(spec.replay, log=str(log)))
+        vehicles.append(spec)
+    return dataclasses.replace(mission, vehicles=tuple(vehicles))
+
+
 def _check_vehicle_models(mission: schema.Mission, path: Path) -> schema.Mission:
     """Check every vehicle's model mapping against its FMU; FMU paths, relative to the mission file,
-    become absolute."""
+    become absolute (and so do replay logs)."""
+    if any(v.replay is not None for v in mission.vehicles):
+        mission = _resolve_replays(mission, path)
     if all(isinstance(v.model, str) for v in mission.vehicles):
         return mission
     from auvform.vehicle.mapping import fmu_file, resolve_model  # deferred: reads FMUs with fmpy

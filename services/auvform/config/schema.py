@@ -101,6 +101,24 @@ class EstimatorSpec:
 
 
 @dataclass(frozen=True)
+class ReplaySpec:
+    """A vehicle flown from a log instead of simulated: `log` is one of our run logs (then `vehicle`
+    names whose track) or a ROS 2 bag (then `track` names the topic of its pose). The path is
+    relative to the mission file."""
+
+    log: str
+    vehicle: str | None = None
+    track: str | None = None
+
+    def __post_init__(self) -> None:
+        require(bool(self.log), "log", "give the log to replay")
+        require((self.vehicle is None) != (self.track is None), "vehicle",
+                "give either vehicle (a vehicle of our own run log) or track (a topic of a ROS 2 bag)")
+        require(self.track is None or self.track.startswith("/"), "track",
+                f"must be a ROS 2 topic name such as /auv1/odom (got {self.track!r})")
+
+
+@dataclass(frozen=True)
 class VehicleSpec:
     """One AUV of the mission."""
 
@@ -119,6 +137,8 @@ class VehicleSpec:
     navigation: NavigationSpec = field(default_factory=NavigationSpec)
     track: str | None = None
     """The ROS 2 topic of this vehicle's pose in a field bag (`auvsim analyze BAG`); not used by runs."""
+    replay: ReplaySpec | None = None
+    """Fly this vehicle from a log instead of its model (`auvform.vehicle.replay`)."""
 
     def __post_init__(self) -> None:
         require(self.track is None or (self.track.startswith("/") and len(self.track) > 1

@@ -15,6 +15,7 @@ import time
 
 import zenoh
 
+from auvform.analysis.replay import make_vehicle
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.messages import (
@@ -29,7 +30,6 @@ from auvform.messages import (
     encode_batch,
     encode_json,
 )
-from auvform.onboard import factory
 from auvform.onboard.agent import Agent
 from auvform.processes.common import StopFlag, log, service_mission
 from auvform.transport.frame_replay import REPLAY_AFTER_S, InOrder, SentFrames, request_replay
@@ -374,7 +374,7 @@ def main(args: argparse.Namespace) -> int:
     stop = StopFlag()
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
-    vehicle = factory.make_vehicle(spec)
+    vehicle = make_vehicle(spec)
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
                            batch_size=AGENT_BATCH_SIZE)
     link = None

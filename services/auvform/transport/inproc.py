@@ -10,11 +10,11 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from auvform.analysis.replay import make_vehicle
 from auvform.config.schema import Mission
 from auvform.coordination.bookkeeping import MissionBook
 from auvform.coordination.lockstep import LockstepCoordinator
 from auvform.messages import AcousticFrame, FormationCommand, MissionEvent
-from auvform.onboard import factory
 from auvform.onboard.agent import Agent
 from auvform.recording.run_recording import RunRecording
 
@@ -90,7 +90,7 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
     interrupted = False
     try:
         for spec in mission.vehicles:
-            vehicle = factory.make_vehicle(spec)
+            vehicle = make_vehicle(spec)
             vehicles.append(vehicle)
             agents.append(Agent(mission, spec.id, vehicle))
         book.joined()
