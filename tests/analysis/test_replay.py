@@ -86,3 +86,18 @@ def test_replay_log_must_exist_and_name_a_track(tmp_path: Path, missions_dir: Pa
         load_mission(m, [f"vehicles.leader.replay={{log: {tmp_path / 'none.mcap'}, vehicle: leader}}"])
     with pytest.raises(ConfigError, match=r"vehicles\[leader\]\.replay\.vehicle: give either"):
         load_mission(m, [f"vehicles.leader.replay={{log: {m}}}"])
+
+
+@pytest.mark.parametrize("transport", ["inproc", "zenoh"])
+def test_a_log_without_the_replayed_vehicle_stops_the_run_before_it_starts(
+        missions_dir: Path, tmp_path: Path, auvsim, transport: str) -> None:
+    a = _run(auvsim, missions_dir / "formation_change_acoustic.yaml", tmp_path / "a", "--transport", "inproc")
+    out = tmp_path / "b"
+    res = auvsim("run", str(missions_dir / "formation_change_acoustic.yaml"), "--out", str(out), "--quiet",
+                 "--transport", transport, *SHORT,
+                 "--set", f"vehicles.leader.replay={{log: {a}, vehicle: nobody}}", timeout=60)
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        f"auvsim run: error: vehicles[leader].replay.vehicle: {a} has no track of 'nobody' "
+        "(it has leader, f1, f2, f3)"]
+    assert not out.exists()

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from auvform.config.schema import ReplaySpec, VehicleSpec
+from auvform.config.schema import Mission, ReplaySpec, VehicleSpec
 from auvform.errors import ConfigError
 from auvform.vehicle.replay import STATE_FIELDS, ReplayVehicle
 
@@ -28,6 +28,14 @@ def make_vehicle(spec: VehicleSpec) -> Any:
 
         return factory.make_vehicle(spec)
     return replay_vehicle(spec.replay, f"vehicles[{spec.id}].replay")
+
+
+def check_replays(mission: Mission) -> None:
+    """Load every replayed track of `mission` once, so that a log without the named track is a
+    ConfigError before a run creates anything (rather than an agent failing inside it)."""
+    for spec in mission.vehicles:
+        if spec.replay is not None:
+            replay_vehicle(spec.replay, f"vehicles[{spec.id}].replay")
 
 
 def replay_vehicle(replay: ReplaySpec, where: str) -> ReplayVehicle:

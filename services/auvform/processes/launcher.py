@@ -20,6 +20,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from auvform.analysis.replay import check_replays
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError
@@ -190,10 +191,13 @@ def run_command(args: argparse.Namespace) -> int:
         raise ConfigError("--from", "give either a mission file or --from RUN.mcap, not both")
     if args.mission is not None:
         mission = load_mission(args.mission, args.overrides, args.seed)  # validate before creating anything
+        check_replays(mission)
     out = args.out or Path("runs") / f"{time.strftime('%Y%m%d-%H%M%S')}"
     out.mkdir(parents=True, exist_ok=True)
     mission_path = _mission_source(args, out)
     mission = load_mission(mission_path, args.overrides, args.seed)
+    if args.mission is None:
+        check_replays(mission)
     if args.realtime and args.transport == "inproc":
         raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
