@@ -3,8 +3,8 @@
 The bag is written with rosbags (nav_msgs/msg/Odometry per vehicle, the fleet of
 tests/bench/analyze_hour.py: a leader on a straight line, 15 followers in line abreast with a small
 wobble), then reading the tracks, aligning them and the metrics are timed, as analyze_hour.py times
-our own log. Not a test: run `python tests/bench/analyze_bag_hour.py [--minutes 60] [--vehicles 16]
-[--storage mcap|sqlite3]`.
+our own log (wall time, and the CPU time, which depends less on a loaded machine). Not a test: run
+`python tests/bench/analyze_bag_hour.py [--minutes 60] [--vehicles 16] [--storage mcap|sqlite3]`.
 """
 
 from __future__ import annotations
@@ -88,6 +88,7 @@ def main() -> None:
         # One storage file, as `auvsim analyze field.mcap` reads it (a folder reads through rosbags).
         bag = next(folder.glob("*.mcap" if args.storage == "mcap" else "*.db3"))
         t1 = time.perf_counter()
+        cpu1 = time.process_time()
         mission = load_mission(mission_path)
         tracks, origin = read_bag_tracks(bag, {v.id: v.track for v in mission.vehicles if v.track})
         t2 = time.perf_counter()
@@ -95,10 +96,12 @@ def main() -> None:
         t3 = time.perf_counter()
         metrics = bag_metrics(run, mission, tracks, aligned, start, origin)
         t4 = time.perf_counter()
+        cpu = time.process_time() - cpu1
         size = bag.stat().st_size / 1e6
     print(f"{args.minutes:g} min, {args.vehicles} vehicles, 10 Hz, {args.storage}: {messages} Odometry "
           f"messages, {size:.0f} MB; writing {t1 - t0:.1f} s, reading and decoding {t2 - t1:.1f} s, "
-          f"aligning {t3 - t2:.1f} s, metrics {t4 - t3:.1f} s (analyze = {t4 - t1:.1f} s); "
+          f"aligning {t3 - t2:.1f} s, metrics {t4 - t3:.1f} s "
+          f"(analyze = {t4 - t1:.1f} s wall, {cpu:.1f} s CPU); "
           f"{len(metrics['followers'])} followers")
 
 
