@@ -343,15 +343,15 @@ def _depth_at(depth: TopicMessages | None, t_ns: np.ndarray) -> np.ndarray:
     """Depth (m, down positive) at `t_ns` from a depth topic (linear, held past its ends), or 0."""
     if depth is None:
         return np.zeros(len(t_ns))
-    f = decode_fields(depth)
     if depth.msgtype not in DEPTH_TYPES:
         raise BagError(f"{depth.topic}: cannot read type {depth.msgtype} as a depth "
                        f"(one of {', '.join(DEPTH_TYPES)})")
+    if not depth.payloads:
+        raise BagError(f"{depth.topic}: the depth topic has no messages")
+    f = decode_fields(depth)
     d_ns = _times(depth, f["stamp_ns"])
     values = f["data"] if "data" in f else -f["pz"]
     d_ns, v = _sorted_unique(d_ns, {"d": values})
-    if len(d_ns) == 0:
-        raise BagError(f"{depth.topic}: the depth topic has no messages")
     return np.interp(t_ns.astype(np.float64), d_ns.astype(np.float64), v["d"])
 
 
