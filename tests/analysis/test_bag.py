@@ -332,3 +332,22 @@ def test_mission_track_must_be_a_topic(tmp_path: Path) -> None:
     bad.write_text(ex.MISSION.replace("track: /f1/pose", "track: f1 pose"))
     with pytest.raises(ConfigError, match=r"vehicles\[f1\]\.track"):
         load_mission(bad)
+
+
+def test_a_depth_topic_of_another_type_is_one_line(example: dict, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture) -> None:
+    ts = _typestore()
+    g = ts.types
+    mission, field_bag = example["mcap-folder"]
+    raw = bags.read_topics(field_bag, ["/leader/odom"])["/leader/odom"]
+    odom = [(int(t), ts.deserialize_cdr(p, raw.msgtype))
+            for t, p in zip(raw.log_ns, raw.payloads, strict=True)]
+    text = [(1, g["std_msgs/msg/String"](data="x"))]
+    bag = _write(tmp_path / "b", {"/leader/odom": (raw.msgtype, odom),
+                                  "/leader/depth": ("std_msgs/msg/String", text)})
+    argv = ["analyze", str(bag), "--mission", str(mission), "--track", "leader=/leader/odom", "--track",
+            "f1=/leader/odom", "--track", "f2=/leader/odom", "--depth", "leader=/leader/depth"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("auvsim analyze: error: /leader/depth: cannot read type std_msgs/msg/String as a depth "
+                   f"(one of {', '.join(bags.DEPTH_TYPES)})")
