@@ -13,6 +13,7 @@ import pytest
 
 from auvform.analysis.bag import (
     _read_mcap_topics,
+    _single_mcap_of_folder,
     align,
     bag_metrics,
     bag_run,
@@ -110,11 +111,14 @@ def test_metrics_equal_the_closed_form(example: dict, variant: str) -> None:
     assert metrics["followers"]["f2"]["min_separation_m"] == pytest.approx(10.0, abs=1e-6)
 
 
-def test_fast_mcap_reader_equals_rosbags_reader(example: dict) -> None:
-    """One .mcap file is read by our chunk reader; rosbags reads the same messages."""
-    _, bag = example["mcap-file"]
+@pytest.mark.parametrize("variant", ["mcap-file", "mcap-folder"])
+def test_fast_mcap_reader_equals_rosbags_reader(example: dict, variant: str) -> None:
+    """One .mcap file (alone or in its folder) is read by our chunk reader; rosbags reads the same."""
+    _, bag = example[variant]
     topics = list(ex.TOPICS.values())
-    fast = _read_mcap_topics(bag, topics)
+    if bag.is_dir():
+        assert _single_mcap_of_folder(bag) == next(bag.glob("*.mcap"))
+    fast = _read_mcap_topics(bag if bag.is_file() else next(bag.glob("*.mcap")), topics)
     assert fast is not None  # the fast reader took the file (no fallback to rosbags)
     assert read_bag_topics(bag, topics)[topics[0]].payloads == fast[topics[0]].payloads
     reference = bags.read_topics(bag, topics)

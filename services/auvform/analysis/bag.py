@@ -145,16 +145,35 @@ def formation_commands(mission: Mission, leader: np.ndarray | None, n_ticks: int
 
 def read_bag_topics(path: Path, topics: list[str],
                     optional: list[str] | None = None) -> dict[str, TopicMessages]:
-    """The raw messages of `topics`: from one finished .mcap file with our fast chunk reader
-    (`auvform.recording.log_reader`, several times faster than rosbags' reader on long bags), from
-    anything else (a folder, .db3, or an MCAP file that reader cannot fully take: unindexed, lz4
-    chunks, damage) with rosbags. Of `optional`, the topics the bag has."""
+    """The raw messages of `topics`: from one finished .mcap file (alone, or the one file of a rosbag2
+    folder) with our fast chunk reader (`auvform.recording.log_reader`, several times faster than
+    rosbags' reader on long bags), from anything else (.db3, several files, rosbag2's message
+    compression, or an MCAP file that reader cannot fully take: unindexed, lz4 chunks, damage) with
+    rosbags. Of `optional`, the topics the bag has."""
     optional = optional or []
-    if path.is_file() and path.suffix == ".mcap":
-        fast = _read_mcap_topics(path, topics, optional)
+    single = path if path.is_file() and path.suffix == ".mcap" else _single_mcap_of_folder(path)
+    if single is not None:
+        fast = _read_mcap_topics(single, topics, optional)
         if fast is not None:
             return fast
     return read_topics(path, topics, optional)
+
+
+def _single_mcap_of_folder(path: Path) -> Path | None:
+    """The storage file of a rosbag2 folder that holds one MCAP file without rosbag2's own
+    compression (what `ros2 bag record` writes by default), else None."""
+    import yaml
+
+    try:
+        info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        files = info["relative_file_paths"]
+        plain = not info.get("compression_mode") and not info.get("compression_format")
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
+    if info.get("storage_identifier") != "mcap" or not plain or len(files) != 1:
+        return None
+    single = path / str(files[0])
+    return single if single.is_file() and single.suffix == ".mcap" else None
 
 
 def _read_mcap_topics(path: Path, topics: list[str],
