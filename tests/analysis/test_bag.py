@@ -26,8 +26,6 @@ from auvform.cli import main
 from auvform.config.loader import load_mission
 from auvform.ros import bags
 
-pytest.importorskip("rosbags")  # the [bags] extra: CI installs it (a missing extra is not a failure to hide)
-
 _EXAMPLE = Path(__file__).parents[1] / "bags" / "example_bag.py"
 _spec = importlib.util.spec_from_file_location("example_bag", _EXAMPLE)
 assert _spec is not None and _spec.loader is not None

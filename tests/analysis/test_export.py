@@ -20,8 +20,6 @@ from auvform.messages import ModemEventKind
 from auvform.ros import conventions as rc
 from auvform.transport.inproc import run_inproc
 
-pytest.importorskip("rosbags")  # the [bags] extra: CI installs it
-
 SHORT = {"duration_s": 60, "ips": (20, 40)}
 NAV = "vehicles.f1.navigation={kind: dead_reckoning, dvl_noise_mps: 0.02, heading_noise: 0.5deg}"
 # The bag has the frames each follower's modem delivered (so the age of information), not those sent.

@@ -43,7 +43,6 @@ def test_replaying_a_runs_leader_from_its_own_log_gives_the_run_exactly(
 
 def test_a_follower_flies_against_a_leader_recorded_in_a_bag(missions_dir: Path, tmp_path: Path,
                                                               auvsim) -> None:
-    pytest.importorskip("rosbags")
     mission = tmp_path / "m.yaml"
     shutil.copy(missions_dir / "formation_change_acoustic.yaml", mission)
     a = _run(auvsim, mission, tmp_path / "a", "--transport", "inproc")
