@@ -93,7 +93,8 @@ def expected_errors(vid: str, t: np.ndarray) -> dict[str, np.ndarray]:
 
 def interpolation_bound(vid: str) -> float:
     """Largest error of linear interpolation of the track between its samples: h^2/8 max|f''| with h
-    the longest sample interval (outside gaps) and f'' the offset signal's second derivative."""
+    the longest sample interval (outside gaps) and f'' the offset signal's second derivative (the
+    interpolation error theorem for n = 1, Burden and Faires, Numerical Analysis, theorem 3.3)."""
     t = sample_times(vid)
     steps = np.diff(t)
     h = float(steps[steps < 2.0].max())
