@@ -200,11 +200,11 @@ def test_navsatfix_leader_with_a_depth_topic(tmp_path: Path) -> None:
     m = load_mission(mission)
     gps_bag = _write(tmp_path / "gps", {"/leader/fix": ("sensor_msgs/msg/NavSatFix", fixes),
                                         "/leader/depth": ("std_msgs/msg/Float64", depth)})
-    read, origin = bags.read_tracks(gps_bag, {"leader": "/leader/fix"}, {"leader": "/leader/depth"})
+    read, origin = read_bag_tracks(gps_bag, {"leader": "/leader/fix"}, {"leader": "/leader/depth"})
     assert origin == bags.Origin(pytest.approx(lat0), pytest.approx(lon0), pytest.approx(0.0))
     assert np.allclose(read["leader"].values["z"], 5.0)
     assert np.allclose(read["leader"].values["psi"], 0.0, atol=1e-6)  # course over ground: north
-    ref_read, _ = bags.read_tracks(bag, {"f1": ex.TOPICS["f1"], "f2": ex.TOPICS["f2"]})
+    ref_read, _ = read_bag_tracks(bag, {"f1": ex.TOPICS["f1"], "f2": ex.TOPICS["f2"]})
     run, aligned, t0 = bag_run(gps_bag, m, {**read, **ref_read})
     got = bag_metrics(run, m, {**read, **ref_read}, aligned, t0, origin)
     for fid in ("f1", "f2"):
@@ -212,7 +212,7 @@ def test_navsatfix_leader_with_a_depth_topic(tmp_path: Path) -> None:
             assert got["followers"][fid][key] == pytest.approx(reference["followers"][fid][key], abs=1e-5)
     # Given an origin 10 m south of the first fix, every north coordinate is 10 m larger.
     south = pymap3d.ned2geodetic(-10.0, 0.0, 0.0, lat0, lon0, 0.0)
-    shifted, _ = bags.read_tracks(gps_bag, {"leader": "/leader/fix"},
+    shifted, _ = read_bag_tracks(gps_bag, {"leader": "/leader/fix"},
                                   origin=bags.Origin(float(south[0]), float(south[1]), 0.0))
     assert np.allclose(shifted["leader"].values["x"] - read["leader"].values["x"], 10.0, atol=1e-4)
 

@@ -39,7 +39,6 @@ from auvform.recording.run_log import VehicleInfo
 from auvform.ros.bags import (
     POSE_STAMPED,
     TRACK_FIELDS,
-    BagError,
     Origin,
     TopicMessages,
     Track,
@@ -220,7 +219,7 @@ def _read_mcap_topics(path: Path, topics: list[str],
 
 def read_bag_tracks(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str] | None = None,
                     origin: Origin | None = None) -> tuple[dict[str, Track], Origin | None]:
-    """`auvform.ros.bags.read_tracks` through `read_bag_topics`."""
+    """Each vehicle's Track from the bag (`read_bag_topics`, `auvform.ros.bags.tracks_from_topics`)."""
     found, origin, _ = read_bag(path, tracks, depths, origin)
     return found, origin
 
@@ -409,5 +408,3 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
         print(f"auvsim analyze: wrote {p}", file=sys.stderr)
     return 0
 
-
-__all__ = ["BagError", "analyze_bag_command", "bag_metrics", "bag_run"]

@@ -103,12 +103,6 @@ class TopicMessages:
     payloads: list[bytes]
 
 
-def bag_topics(path: Path) -> dict[str, str]:
-    """Topic name -> message type of a bag (BagError if it cannot be opened)."""
-    with _reader(path) as reader:
-        return {topic: info.msgtype or "" for topic, info in reader.topics.items()}
-
-
 @contextlib.contextmanager
 def _reader(path: Path) -> Iterator[Any]:
     _import_rosbags()
@@ -421,15 +415,6 @@ def first_fix(msgs: Sequence[TopicMessages]) -> Origin | None:
     return None if best is None else best[1]
 
 
-def read_tracks(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str] | None = None,
-                origin: Origin | None = None) -> tuple[dict[str, Track], Origin | None]:
-    """Each vehicle's Track from the bag at `path` (vehicle id -> topic), with optional depth topics
-    per vehicle, and the geodetic origin used for NavSatFix tracks (`origin`, else the first fix)."""
-    depths = dict(depths or {})
-    raw = read_topics(path, list(dict.fromkeys([*tracks.values(), *depths.values()])))
-    return tracks_from_topics(path, raw, tracks, depths, origin)
-
-
 def missing_topic(path: Path, topic: str, available: Mapping[str, str]) -> BagError:
     """The error for a topic the bag does not have (listing its pose topics)."""
     have = ", ".join(sorted(t for t, kind in available.items() if kind in POSE_TYPES)) or "none"
@@ -439,7 +424,9 @@ def missing_topic(path: Path, topic: str, available: Mapping[str, str]) -> BagEr
 def tracks_from_topics(path: Path, raw: Mapping[str, TopicMessages], tracks: Mapping[str, str],
                        depths: Mapping[str, str],
                        origin: Origin | None) -> tuple[dict[str, Track], Origin | None]:
-    """`read_tracks` on topics already read (`read_topics`, or a faster reader of the same messages)."""
+    """Each vehicle's Track (vehicle id -> topic) from topics already read (`read_topics`, or a faster
+    reader of the same messages), with optional depth topics per vehicle, and the geodetic origin used
+    for NavSatFix tracks (`origin`, else the first fix)."""
     for vid, topic in tracks.items():
         if raw[topic].msgtype not in POSE_TYPES:
             raise BagError(f"{path}: {topic} (the track of {vid}) has type {raw[topic].msgtype}, which is "

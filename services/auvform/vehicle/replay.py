@@ -42,11 +42,6 @@ class ReplayVehicle:
         """The vehicle's simulation time (s)."""
         return self._time
 
-    @property
-    def t_end(self) -> float:
-        """The time of the track's last sample (s)."""
-        return float(self._t[-1])
-
     def set_inputs(self, *values: float) -> None:
         """Commands are ignored: the track is what it is."""
 
