@@ -21,6 +21,7 @@ import time
 
 import zenoh
 
+from auvform.analysis.replay import make_vehicle
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.messages import (
@@ -415,7 +416,7 @@ def main(args: argparse.Namespace) -> int:
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
     start = factory.vehicle_start(mission, spec.id)  # the check `validate` and `run` make too
-    vehicle = factory.make_vehicle(spec, clock=factory.keeps_ros2_clock(mission, spec.id))
+    vehicle = make_vehicle(spec, clock=factory.keeps_ros2_clock(mission, spec.id))
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config,
                            batch_size=AGENT_BATCH_SIZE)
     link = None

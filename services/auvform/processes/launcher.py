@@ -30,6 +30,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from auvform.analysis.replay import check_replays
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError, VehicleLost
@@ -321,6 +322,7 @@ def _check_startup(mission: Mission, source: str) -> None:
 
     try:
         check_vehicles(mission)
+        check_replays(mission)
     except ConfigError as exc:
         raise ConfigError(exc.field, exc.detail, source=exc.source or source) from None
 
