@@ -12,8 +12,8 @@ PACKAGE = Path(auvform.__file__).parent
 # Lowest first. A new module or subpackage takes its place here.
 LAYERS = [
     "__init__", "errors", "validation", "progress", "subprocesses", "state", "messages", "geometry",
-    "formation", "comms", "control", "navigation", "vehicle", "config", "onboard", "coordination",
-    "recording", "analysis", "transport", "experiments", "processes", "cli",
+    "formation", "environment", "comms", "control", "navigation", "vehicle", "config", "onboard",
+    "coordination", "recording", "analysis", "transport", "experiments", "processes", "cli",
 ]
 
 

@@ -3,7 +3,7 @@
 #define UNICYCLE_CONFIG_H
 
 #define MODEL_IDENTIFIER Unicycle
-#define MODEL_GUID "{a3e9c0d2-6f14-4b8a-8c57-1e2d9b4f0a63}"
+#define MODEL_GUID "{5b1f7c3e-2a90-4d6b-9e48-7c0a3d12f5b9}"
 
 /* Real value references: the order of the <ModelVariables> in modelDescription.xml. */
 typedef enum {
@@ -19,6 +19,8 @@ typedef enum {
     VR_U_MIN, VR_U_MAX, VR_R_MAX, VR_W_MAX,
     /* solver */
     VR_H_INTERNAL,
+    /* inputs: the water's velocity over ground (after the others, so their value references stay) */
+    VR_CURRENT_NORTH, VR_CURRENT_EAST,
     N_REALS
 } RealRef;
 

@@ -2,7 +2,7 @@
  * model.c - the paper's idealised vehicle: planar unicycle kinematics with first-order speed, yaw-rate
  * and depth responses and hard limits.
  *
- *     x' = u cos(psi)    y' = u sin(psi)    psi' = r
+ *     x' = u cos(psi) + c_n    y' = u sin(psi) + c_e    psi' = r
  *     u' = (sat(u_ref, u_min, u_max) - u) / tau_u
  *     r' = (sat(r_ref, -r_max, r_max) - r) / tau_r
  *     z' = w = sat((z_ref - z) / tau_z, -w_max, w_max)
@@ -12,6 +12,12 @@
  * With h_internal <= tau/2 (checked) RK4's error per step is below (h/tau)^5 / 120, about 3e-9 at the
  * defaults, and the lags cannot overshoot their limits, so the state stays inside [u_min, u_max] and
  * |r| <= r_max.
+ *
+ * The current (c_n, c_e), the water's velocity over ground in NED, is an input: the vehicle moves
+ * through the water with u along psi and the water carries it, so over ground it moves with the sum
+ * (the kinematics of a vehicle in an irrotational current, Fossen 2021, chapter 10).  u, v stay
+ * the velocity through the water.  With no current the sums are skipped, so the arithmetic is the
+ * still-water model's to the bit.
  */
 #include <math.h>
 #include <stdio.h>
@@ -49,6 +55,9 @@ const RealVariable MODEL_REALS[N_REALS] = {
     [VR_W_MAX] = FIXED("w_max", 0.5, 0.0, 10.0),
 
     [VR_H_INTERNAL] = FIXED("h_internal", 0.01, 1e-4, 0.1),
+
+    [VR_CURRENT_NORTH] = {"current_north", CAUSALITY_INPUT, VARIABILITY_CONTINUOUS, 0.0, -5.0, 5.0},
+    [VR_CURRENT_EAST] = {"current_east", CAUSALITY_INPUT, VARIABILITY_CONTINUOUS, 0.0, -5.0, 5.0},
 };
 
 /* No Integer variables: one unused slot (see model.h). */
@@ -107,6 +116,10 @@ void model_derivatives(const ModelData *m, const double *x, double *dx)
     const double r_target = clamp(P[VR_R_REF], -P[VR_R_MAX], P[VR_R_MAX]);
     dx[S_X] = x[S_U] * cos(x[S_PSI]);
     dx[S_Y] = x[S_U] * sin(x[S_PSI]);
+    if (P[VR_CURRENT_NORTH] != 0.0 || P[VR_CURRENT_EAST] != 0.0) {
+        dx[S_X] += P[VR_CURRENT_NORTH];
+        dx[S_Y] += P[VR_CURRENT_EAST];
+    }
     dx[S_Z] = heave_rate(m, x[S_Z]);
     dx[S_PSI] = x[S_R];
     dx[S_U] = (u_target - x[S_U]) * m->k.inv_tau_u;

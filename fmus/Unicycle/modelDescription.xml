@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="Unicycle"
-  guid="{a3e9c0d2-6f14-4b8a-8c57-1e2d9b4f0a63}"
+  guid="{5b1f7c3e-2a90-4d6b-9e48-7c0a3d12f5b9}"
   description="Idealised vehicle of the paper: planar unicycle kinematics with first-order, limited surge speed, yaw rate and depth responses"
   generationTool="auvform fmus (hand-written C99)"
   variableNamingConvention="flat"
@@ -187,6 +187,16 @@
     <ScalarVariable name="h_internal" valueReference="27" causality="parameter" variability="fixed"
         description="Internal RK4 step; doStep sub-steps any communication step">
       <Real unit="s" min="0.0001" max="0.1" start="0.01"/>
+    </ScalarVariable>
+    <!-- 29 -->
+    <ScalarVariable name="current_north" valueReference="28" causality="input" variability="continuous"
+        description="North component of the water's velocity over ground (ocean current), held over a step">
+      <Real unit="m/s" min="-5.0" max="5.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- 30 -->
+    <ScalarVariable name="current_east" valueReference="29" causality="input" variability="continuous"
+        description="East component of the water's velocity over ground (ocean current), held over a step">
+      <Real unit="m/s" min="-5.0" max="5.0" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
 

@@ -239,6 +239,11 @@ seq and time of transmission, the range the receiver measured (m) and the true d
 sender at transmission to the receiver at arrival (m)."""
 
 
+CURRENT_DTYPE = np.dtype([(name, "<f8") for name in ("t", "north", "east")])
+"""The ocean current (m/s, NED) at a vehicle's true position and depth at one control tick, which its
+FMU feels over the step from there. Recorded only in a mission with an `environment.current`."""
+
+
 class FixKind:
     """Values of NAVIGATION_DTYPE['fix']: the position fix applied at that tick, if any."""
 
@@ -256,11 +261,13 @@ class BatchKind:
     LINK = 4  # physical channels only
     NAVIGATION = 5  # only from vehicles whose navigation is not perfect
     RANGE = 6
+    CURRENT = 7  # only in a mission with an ocean current
 
 
 _BATCH_DTYPES = {BatchKind.TRUTH: TRUTH_DTYPE, BatchKind.CONTROLLER: CONTROLLER_DTYPE,
                  BatchKind.MODEM: MODEM_EVENT_DTYPE, BatchKind.LINK: LINK_DTYPE,
-                 BatchKind.NAVIGATION: NAVIGATION_DTYPE, BatchKind.RANGE: RANGE_DTYPE}
+                 BatchKind.NAVIGATION: NAVIGATION_DTYPE, BatchKind.RANGE: RANGE_DTYPE,
+                 BatchKind.CURRENT: CURRENT_DTYPE}
 _BATCH_HEADER = struct.Struct("<4sBBHI")  # magic, kind, version, vehicle address, row count
 _BATCH_MAGIC = b"AUVB"
 

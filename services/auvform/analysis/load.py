@@ -25,6 +25,7 @@ from auvform.errors import AuvsimError
 from auvform.formation import FormationSchedule
 from auvform.messages import (
     CONTROLLER_DTYPE,
+    CURRENT_DTYPE,
     LINK_DTYPE,
     MODEM_EVENT_DTYPE,
     NAVIGATION_DTYPE,
@@ -45,7 +46,8 @@ from auvform.recording.run_log import RunInfo, VehicleInfo
 
 _ROW_DTYPES = {topics.TRUTH_SCHEMA: TRUTH_DTYPE, topics.CONTROLLER_SCHEMA: CONTROLLER_DTYPE,
                topics.MODEM_SCHEMA: MODEM_EVENT_DTYPE, topics.LINK_SCHEMA: LINK_DTYPE,
-               topics.NAVIGATION_SCHEMA: NAVIGATION_DTYPE, topics.RANGE_SCHEMA: RANGE_DTYPE}
+               topics.NAVIGATION_SCHEMA: NAVIGATION_DTYPE, topics.RANGE_SCHEMA: RANGE_DTYPE,
+               topics.CURRENT_SCHEMA: CURRENT_DTYPE}
 # String fields of our row messages and the integer codes they stand for.
 _CODES: dict[str, dict[str, dict[str, int]]] = {
     topics.TRUTH_SCHEMA: {},
@@ -55,6 +57,7 @@ _CODES: dict[str, dict[str, dict[str, int]]] = {
     topics.LINK_SCHEMA: {"reason": {v: k for k, v in DropReason.NAMES.items()}},
     topics.NAVIGATION_SCHEMA: {"fix": {v: k for k, v in FixKind.NAMES.items()}},
     topics.RANGE_SCHEMA: {},
+    topics.CURRENT_SCHEMA: {},
 }
 _OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
 
@@ -121,6 +124,8 @@ class Run:
     """NAVIGATION_DTYPE rows per vehicle with modelled navigation (none: it knew its pose)."""
     ranges: Mapping[str, np.ndarray] = field(default_factory=dict)
     """RANGE_DTYPE rows per measuring vehicle."""
+    current: Mapping[str, np.ndarray] = field(default_factory=dict)
+    """CURRENT_DTYPE rows per vehicle (runs with an ocean current only)."""
 
     @property
     def ids(self) -> list[str]:
@@ -294,6 +299,7 @@ def load_run(path: Path | str) -> Run:
         metadata=contents.metadata, info=info, summary=summary, truncated=truncated,
         warnings=warnings, link=rows[topics.LINK_SCHEMA],
         navigation=rows[topics.NAVIGATION_SCHEMA], ranges=rows[topics.RANGE_SCHEMA],
+        current=rows[topics.CURRENT_SCHEMA],
     )
 
 

@@ -66,7 +66,8 @@ class _Problems:
         return False, None
 
 # Fields whose values are angles (radians, or strings like "pi/2" or "90deg").
-_ANGLE_FIELDS = {"psi", "alpha_d", "heading", "angle", "heading_bias_sigma", "heading_noise"}
+_ANGLE_FIELDS = {"psi", "alpha_d", "heading", "angle", "heading_bias_sigma", "heading_noise",
+                 "direction", "phase", "axis"}  # the last three: environment.current
 _ANGLE_RE = re.compile(
     r"^\s*(?P<sign>[-+])?\s*(?:(?P<num>\d+(?:\.\d*)?)\s*\*?\s*)?pi\s*(?:/\s*(?P<den>\d+(?:\.\d*)?))?\s*$"
 )
@@ -504,7 +505,7 @@ def load_mission(path: Path | str, overrides: Iterable[str] = (), seed: int | No
     path = Path(path)
     mission = mission_from_data(load_mission_data(read_mission_text(path), str(path)), overrides, seed,
                                 source=str(path))
-    return _check_vehicle_models(mission, path)
+    return _check_environment(_check_vehicle_models(mission, path), path)
 
 
 def validate(path: Path | str, overrides: Iterable[str] = ()) -> list[Problem]:
@@ -519,10 +520,21 @@ def validate(path: Path | str, overrides: Iterable[str] = ()) -> list[Problem]:
     if mission is None:
         return problems
     try:
-        _check_vehicle_models(mission, path)
+        _check_environment(_check_vehicle_models(mission, path), path)
     except ConfigError as exc:
         return [Problem(exc.field, exc.detail)]
     return []
+
+
+def _check_environment(mission: schema.Mission, path: Path) -> schema.Mission:
+    """The environment checked against the vehicles and its files (a gridded file's path, relative to
+    the mission file, becomes absolute)."""
+    from auvform.config.environment import resolve_environment
+
+    try:
+        return resolve_environment(mission, path.parent)
+    except ConfigError as exc:
+        raise ConfigError(exc.field, exc.detail, source=str(path)) from None
 
 
 def _check_vehicle_models(mission: schema.Mission, path: Path) -> schema.Mission:
@@ -551,4 +563,6 @@ def resolved_config(mission: schema.Mission) -> dict[str, Any]:
     data = dataclasses.asdict(mission)
     if data["channel"].get("propagation", 0) is None:
         del data["channel"]["propagation"]  # the statistical default: logged as before it existed
+    if data["environment"]["current"] is None:
+        del data["environment"]  # still water: logged as before currents existed
     return data

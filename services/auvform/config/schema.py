@@ -17,6 +17,7 @@ from typing import Literal
 
 from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
+from auvform.environment.spec import EnvironmentSpec
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
 from auvform.validation import finite, non_negative, positive, require
@@ -301,6 +302,7 @@ class Mission:
     channel: ChannelParams = field(default_factory=ChannelParams.perfect)
     inflection_points: tuple[InflectionPoint, ...] = ()
     recording: RecordingSpec = field(default_factory=RecordingSpec)
+    environment: EnvironmentSpec = field(default_factory=EnvironmentSpec)
 
     def vehicle(self, vehicle_id: str) -> VehicleSpec:
         """The vehicle with this id (ConfigError if there is none)."""

@@ -16,6 +16,8 @@ Order of one control tick at time t_k (documented because results depend on it):
    believed one: `auvform.onboard.navigation`);
 4. if the modem's TDMA slot (or, without TDMA, every tick) is due, it broadcasts the pose of t_k;
 5. the command is applied and the vehicle is stepped to t_k+1; the truth row for t_k is recorded.
+   In a current (`environment.current`), the vehicle's FMU is first given the current at its true
+   position and depth at t_k, held over the step (a row of the current telemetry records it).
 """
 
 from __future__ import annotations
@@ -37,8 +39,11 @@ from auvform.comms.receiver import (
     ScheduledHearing,
 )
 from auvform.config.schema import Mission
+from auvform.environment.current import make_current
+from auvform.errors import ConfigError
 from auvform.messages import (
     CONTROLLER_DTYPE,
+    CURRENT_DTYPE,
     TRUTH_DTYPE,
     AcousticFrame,
     BatchKind,
@@ -120,6 +125,15 @@ class Agent:
             self.receiver.observe(self.nav, self.nav.fix_source)
         est = self.spec.estimator
         self._range_noise = est.range_noise if est.fuse_range else None
+        # The ocean current (None in still water: the loop then runs the still-water code). A vehicle
+        # that is not an FMU of ours or a mapped one (replayed, ROS 2) moves as it moves.
+        self.current = make_current(mission.environment)
+        self._current_rows: list[tuple[float, float, float]] = []
+        if self.current is not None and not getattr(vehicle, "feels_current", True):
+            raise ConfigError(f"vehicles[{vehicle_id}].model.current",
+                              "the mission has an environment.current but no variable of this vehicle's "
+                              "FMU takes it: map current_north/current_east or current_speed/"
+                              "current_direction")
         self._last_pose = vehicle.pose()
         self.receiver.record_position(0, vehicle.state_tuple())
 
@@ -169,6 +183,9 @@ class Agent:
         rows = self._controller_rows
         nav = self.nav
         fuse_range = self._range_noise is not None
+        current = self.current
+        set_current = getattr(vehicle, "set_current", None) if current is not None else None
+        current_rows = self._current_rows
         for k in range(self.tick, tick_end):
             t = k * dt
             st = vehicle.state_tuple()  # x y z phi theta psi u v w p q r rudder stern rpm
@@ -195,6 +212,11 @@ class Agent:
             if nav is not None:
                 nav.recent_ranges.clear()
             truth.append((t, *st, *cmd))  # cmd is (u_ref, r_ref, z_ref)
+            if current is not None:
+                cn, ce = current.velocity(t, st[0], st[1], st[2])
+                if set_current is not None:
+                    set_current(cn, ce)
+                current_rows.append((t, cn, ce))
             vehicle.set_inputs(*cmd)
             vehicle.step(dt)
         self.tick = max(self.tick, tick_end)
@@ -232,6 +254,9 @@ class Agent:
         if self._controller_rows:
             out.append((BatchKind.CONTROLLER, np.array(self._controller_rows, dtype=CONTROLLER_DTYPE)))
             self._controller_rows.clear()
+        if self._current_rows:
+            out.append((BatchKind.CURRENT, np.array(self._current_rows, dtype=CURRENT_DTYPE)))
+            self._current_rows.clear()
         events = self.modem.drain_events()
         if len(events):
             out.append((BatchKind.MODEM, events))

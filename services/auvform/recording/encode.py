@@ -17,6 +17,7 @@ import orjson
 
 from auvform.messages import (
     CONTROLLER_DTYPE,
+    CURRENT_DTYPE,
     LINK_DTYPE,
     MODEM_EVENT_DTYPE,
     NAVIGATION_DTYPE,
@@ -36,6 +37,7 @@ _STRING_FIELDS: dict[np.dtype, dict[str, Mapping[int, str]]] = {
     LINK_DTYPE: {"reason": DropReason.NAMES},
     NAVIGATION_DTYPE: {"fix": FixKind.NAMES},
     RANGE_DTYPE: {},
+    CURRENT_DTYPE: {},
 }
 
 
@@ -108,3 +110,4 @@ MODEM_ENCODER = RowEncoder(MODEM_EVENT_DTYPE)
 LINK_ENCODER = RowEncoder(LINK_DTYPE)
 NAVIGATION_ENCODER = RowEncoder(NAVIGATION_DTYPE)
 RANGE_ENCODER = RowEncoder(RANGE_DTYPE)
+CURRENT_ENCODER = RowEncoder(CURRENT_DTYPE)

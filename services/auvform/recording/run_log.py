@@ -27,6 +27,7 @@ from auvform.errors import AuvsimError, ConfigError
 from auvform.formation import FormationSchedule
 from auvform.messages import (
     CONTROLLER_DTYPE,
+    CURRENT_DTYPE,
     LINK_DTYPE,
     MODEM_EVENT_DTYPE,
     NAVIGATION_DTYPE,
@@ -42,6 +43,7 @@ from auvform.recording import topics
 from auvform.recording.display import SCENE_LAG_S, DisplayDecimator, DisplayMessage, log_entry, to_ns
 from auvform.recording.encode import (
     CONTROLLER_ENCODER,
+    CURRENT_ENCODER,
     LINK_ENCODER,
     MODEM_ENCODER,
     NAVIGATION_ENCODER,
@@ -332,6 +334,14 @@ class RunLogWriter:
         rows = self._rows(vehicle_id, rows, RANGE_DTYPE)
         self._ensure_channel(topics.range_topic(vehicle_id), topics.RANGE_SCHEMA, vehicle_id)
         self._write_rows(topics.range_topic(vehicle_id), rows, RANGE_ENCODER)
+        self._maybe_flush()
+
+    def write_current(self, vehicle_id: str, rows: np.ndarray) -> None:
+        """The ocean current at one vehicle (CURRENT_DTYPE rows; channel registered when first written,
+        so that logs of runs in still water do not change)."""
+        rows = self._rows(vehicle_id, rows, CURRENT_DTYPE)
+        self._ensure_channel(topics.current_topic(vehicle_id), topics.CURRENT_SCHEMA, vehicle_id)
+        self._write_rows(topics.current_topic(vehicle_id), rows, CURRENT_ENCODER)
         self._maybe_flush()
 
     def write_formation_command(self, cmd: FormationCommand) -> None:

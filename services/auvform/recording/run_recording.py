@@ -84,6 +84,8 @@ class RunRecording:
             self.writer.write_navigation(vehicle_id, rows)
         elif kind == BatchKind.RANGE:
             self.writer.write_ranges(vehicle_id, rows)
+        elif kind == BatchKind.CURRENT:
+            self.writer.write_current(vehicle_id, rows)
 
     def add_formation(self, cmd: FormationCommand) -> None:
         self.writer.write_formation_command(cmd)

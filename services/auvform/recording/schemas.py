@@ -138,6 +138,15 @@ def _range() -> Schema:
     })
 
 
+def _current() -> Schema:
+    return _object(topics.CURRENT_SCHEMA, "The ocean current at a vehicle's true position and depth, "
+                   "felt by its dynamics over the control step from t.", {
+        "t": {"type": "number", "description": "simulation time (s)"},
+        "north": {"type": ["number", "null"], "description": "current towards north (m/s)"},
+        "east": {"type": ["number", "null"], "description": "current towards east (m/s)"},
+    })
+
+
 def _formation() -> Schema:
     return _object(topics.FORMATION_SCHEMA, "A formation change for one follower, effective from t.", {
         "t": {"type": "number", "description": "effective simulation time (s)"},
@@ -336,9 +345,10 @@ PHYSICAL_SCHEMAS: dict[str, Schema] = {**SCHEMAS, topics.MODEM_SCHEMA: _modem(ph
 NAVIGATION_SCHEMAS: dict[str, Schema] = {
     topics.NAVIGATION_SCHEMA: _navigation(),
     topics.RANGE_SCHEMA: _range(),
+    topics.CURRENT_SCHEMA: _current(),
 }
-"""Schemas registered only in logs of runs with modelled navigation, when first written (so that the
-logs of other runs stay as they were)."""
+"""Schemas registered only in logs of runs with modelled navigation (or, the current's, an ocean
+current), when first written (so that the logs of other runs stay as they were)."""
 
 
 

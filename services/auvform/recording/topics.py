@@ -21,6 +21,8 @@ LINK_SCHEMA = "auvsim.LinkQuality"  # physical channels only
 # Only in logs of runs with modelled navigation (registered when first written).
 NAVIGATION_SCHEMA = "auvsim.Navigation"
 RANGE_SCHEMA = "auvsim.Range"
+# Only in logs of runs with an ocean current (registered when first written).
+CURRENT_SCHEMA = "auvsim.Current"
 
 # Foxglove's well-known schemas (Foxglove recognises them by name).
 POSE_SCHEMA = "foxglove.PoseInFrame"
@@ -80,6 +82,12 @@ def navigation_topic(vehicle_id: str) -> str:
 def range_topic(vehicle_id: str) -> str:
     """One-way-travel-time ranges one vehicle measured, one message per delivered frame."""
     return f"/{vehicle_id}/ranges"
+
+
+def current_topic(vehicle_id: str) -> str:
+    """The ocean current at one vehicle (NED, m/s), one message per control tick; only in runs with an
+    `environment.current`."""
+    return f"/{vehicle_id}/current"
 
 
 def believed_pose_topic(vehicle_id: str) -> str:

@@ -8,6 +8,7 @@ value-reference and value arrays built once, so a control tick converts no Pytho
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import threading
 import weakref
@@ -136,6 +137,9 @@ class FmuVehicle:
         all_names = POSE_NAMES + VELOCITY_NAMES + (ACTUATOR_NAMES if self._has_actuators else ())
         self._all_vrs, self._all_values = self._output_arrays(all_names)
         self._missing_actuators = () if self._has_actuators else (0.0, 0.0, 0.0)
+        self._current_polar, self._current_vrs = self._current_variables()
+        self._current_values = (ctypes.c_double * 2)()
+        self._c_two = ctypes.c_size_t(2)
         # Arguments of the raw per-tick calls, converted once.
         self._n_inputs = len(self.input_names)
         self._c_n_inputs = ctypes.c_size_t(self._n_inputs)
@@ -230,6 +234,44 @@ class FmuVehicle:
                 )
         vrs = (ctypes.c_uint * len(names))(*(self._variables[n].valueReference for n in names))
         return vrs, (ctypes.c_double * len(names))()
+
+    def _current_variables(self) -> tuple[bool, Any]:
+        """Which variables take the current: the inputs current_north and current_east (False), else the
+        tunable parameters current_speed and current_direction (True); (False, None) if neither."""
+        def settable(name: str, causality: str, variability: str | None = None) -> bool:
+            v = self._variables.get(name)
+            return v is not None and v.causality == causality and (variability is None
+                                                                    or v.variability == variability)
+
+        for names, polar, causality, variability in (
+                (("current_north", "current_east"), False, "input", None),
+                (("current_speed", "current_direction"), True, "parameter", "tunable")):
+            if all(settable(n, causality, variability) for n in names):
+                return polar, (ctypes.c_uint * 2)(*(self._variables[n].valueReference for n in names))
+        return False, None
+
+    @property
+    def feels_current(self) -> bool:
+        """Whether the FMU has variables that take an ocean current (see `set_current`)."""
+        return self._current_vrs is not None
+
+    def set_current(self, north: float, east: float) -> None:
+        """The water's velocity over ground (m/s, NED) for the next steps: the FMU's current inputs, or
+        its tunable current_speed and current_direction (set between steps, as FMI allows for tunable
+        parameters). FmuError if it has neither, or refuses the value (out of its declared range)."""
+        if self._current_vrs is None:
+            raise FmuError(f"{self.model_identifier}: no variables take an ocean current (inputs "
+                           "current_north, current_east or tunable current_speed, current_direction)")
+        values = self._current_values
+        if self._current_polar:
+            values[0] = math.hypot(north, east)
+            values[1] = math.atan2(east, north)
+        else:
+            values[0] = north
+            values[1] = east
+        status = self._set_real(self._component, self._current_vrs, self._c_two, values)
+        if status > _FMI2_WARNING:
+            raise self._error(f"setting the current ({north:g}, {east:g}) m/s north, east", status)
 
     def _output_arrays(self, names: Sequence[str]) -> tuple[Any, Any]:
         missing = [n for n in names if n not in self._variables]

@@ -27,6 +27,7 @@ from auvform.vehicle.mapping import (
     OUTPUT_ROLES,
     ResolvedModel,
     commands_from_ned,
+    current_in_frame,
     initial_from_ned,
     read_description,
     state_to_ned,
@@ -94,6 +95,9 @@ class MappedVehicle:
             self._output_roles = tuple(model.outputs)
             self._output_vrs = [variables[model.outputs[r]].valueReference for r in self._output_roles]
             self._output_scale = [model.scale[model.outputs[r]] for r in self._output_roles]
+            self._current_roles = tuple(model.current)
+            self._current_vrs = [variables[model.current[r]].valueReference for r in self._current_roles]
+            self._current_scale = [model.scale[model.current[r]] for r in self._current_roles]
             self._bind()
             self._initialize()
         except BaseException:
@@ -117,6 +121,9 @@ class MappedVehicle:
         self._c_out_vrs = (ctypes.c_uint * n_out)(*self._output_vrs)
         self._c_out = (ctypes.c_double * n_out)()
         self._c_n_out = ctypes.c_size_t(n_out)
+        self._c_cur_vrs = (ctypes.c_uint * len(self._current_vrs))(*self._current_vrs)
+        self._c_cur = (ctypes.c_double * len(self._current_vrs))()
+        self._c_n_cur = ctypes.c_size_t(len(self._current_vrs))
         self._c_time, self._c_dt = ctypes.c_double(), ctypes.c_double()
         # FMI 3 doStep's flags and last successful time; FMI 2 takes an fmi2Boolean (int).
         self._c_flags = [ctypes.c_bool() for _ in range(3)]
@@ -235,6 +242,29 @@ class MappedVehicle:
             status = self._c_set(self._c_component, self._c_in_vrs, self._c_n_in, self._c_in)
         if status > 1:
             self._check(status, f"setting the inputs ({', '.join(self.model.inputs.values())})")
+
+    @property
+    def feels_current(self) -> bool:
+        """Whether the mapping has variables that take an ocean current (its `current` roles)."""
+        return bool(self._current_roles)
+
+    def set_current(self, north: float, east: float) -> None:
+        """The water's velocity over ground (m/s, NED) for the next steps, through the current roles (in
+        the FMU's units and frame); FmuError if the mapping has none or the FMU refuses the value."""
+        if not self._current_roles:
+            raise FmuError(f"{self.model.path.name} ({self.instance_name}): no variables take an ocean "
+                           "current: map the roles current_north/current_east or current_speed/"
+                           "current_direction (model.current)")
+        in_frame = current_in_frame(self.model.frame, self.model.current, north, east)
+        scaled = zip(self._current_roles, self._current_scale, strict=True)
+        self._c_cur[:] = [in_frame[r] / s for r, s in scaled]
+        component, vrs, n, values = self._c_component, self._c_cur_vrs, self._c_n_cur, self._c_cur
+        if self._fmi3:
+            status = self._c_set(component, vrs, n, values, n)
+        else:
+            status = self._c_set(component, vrs, n, values)
+        if status > 1:
+            self._check(status, f"setting the current ({', '.join(self.model.current.values())})")
 
     def step(self, dt: float) -> None:
         """Advance the FMU by `dt` seconds."""

@@ -17,13 +17,14 @@ import functools
 import math
 import zipfile
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from auvform.errors import ConfigError
 from auvform.geometry import wrap_angle
 from auvform.vehicle.model_spec import (
+    CURRENT_ROLES,
     INITIAL_ROLES,
     INPUT_ROLES,
     OUTPUT_ROLES,
@@ -41,6 +42,7 @@ _KIND_OF_ROLE: dict[str, str] = {
     "u": "speed", "v": "speed", "w": "speed",
     "p": "rate", "q": "rate", "r": "rate",
     "u_ref": "speed", "r_ref": "rate", "z_ref": "length",
+    "current_north": "speed", "current_east": "speed", "current_speed": "speed", "current_direction": "angle",
 }
 _UNITS: dict[str, dict[str, float]] = {
     "length": {"m": 1.0},
@@ -70,6 +72,7 @@ class ResolvedModel:
     scale: Mapping[str, float]
     frame: str
     builtin: str | None = None
+    current: Mapping[str, str] = field(default_factory=dict)
 
 
 @functools.lru_cache(maxsize=32)
@@ -168,7 +171,8 @@ def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters:
         if variables[name].variability not in ("fixed", "tunable"):
             raise ConfigError(f"{where}.initial.{role}", f"{name!r} is not a fixed or tunable parameter")
 
-    role_of = {name: role for part in (inputs, outputs, initial) for role, name in part.items()}
+    current = _current_roles(model, variables, path.name, where)
+    role_of = {name: role for part in (inputs, outputs, initial, current) for role, name in part.items()}
     for name in model.units:
         if name not in role_of:
             raise ConfigError(f"{where}.units.{name}",
@@ -196,7 +200,59 @@ def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters:
                               f"(parameters: {', '.join(valid) or 'none'})")
     return ResolvedModel(path=path, fmi_version=str(md.fmiVersion), interface=interface,
                          model_identifier=identifier, inputs=inputs, outputs=outputs, initial=initial,
-                         scale=scale, frame=model.frame, builtin=model.builtin)
+                         scale=scale, frame=model.frame, builtin=model.builtin, current=current)
+
+
+def _current_roles(model: ModelMapping, variables: Mapping[str, Any], fmu_name: str,
+                   where: str) -> dict[str, str]:
+    """The variables that take the current, by role: north/east components, or speed/direction.
+
+    Each must be a real input or tunable parameter; roles left out are variables of the role's name
+    where the FMU has them (the built-in Remus100 has the tunable current_speed and current_direction,
+    the Unicycle the inputs current_north and current_east).
+    """
+    chosen: dict[str, str] = {}
+    for role in CURRENT_ROLES:
+        name = model.current.get(role, role)
+        variable = variables.get(name)
+        if variable is None:
+            if role in model.current:
+                raise ConfigError(f"{where}.current.{role}", f"{fmu_name} has no variable {name!r}")
+            continue
+        settable = variable.causality == "input" or (variable.causality == "parameter"
+                                                       and variable.variability == "tunable")
+        if variable.type not in _REAL_TYPES or not settable:
+            if role in model.current:
+                raise ConfigError(f"{where}.current.{role}", f"{name!r} must be a real input or tunable "
+                                  f"parameter (it is a {variable.variability} {variable.causality} "
+                                  f"{variable.type})")
+            continue
+        chosen[role] = name
+    pairs = (("current_north", "current_east"), ("current_speed", "current_direction"))
+    for pair in pairs:
+        given = [r for r in pair if r in chosen]
+        if len(given) == 1:
+            missing = next(r for r in pair if r not in chosen)
+            if given[0] in model.current:
+                raise ConfigError(f"{where}.current.{missing}", f"is required with {given[0]}: map it too")
+            del chosen[given[0]]
+    if "current_north" in chosen:  # components first: no angle to wrap
+        chosen.pop("current_speed", None)
+        chosen.pop("current_direction", None)
+    return chosen
+
+
+def current_in_frame(frame: str, roles: Mapping[str, str], north: float, east: float) -> dict[str, float]:
+    """The current (north, east; m/s) as the values of the current roles a mapping has (SI, in `frame`):
+    components, or speed and the direction it flows towards (NED: clockwise from north; ENU:
+    counter-clockwise from east)."""
+    if "current_north" in roles:
+        return {"current_north": north, "current_east": east}
+    speed = math.hypot(north, east)
+    direction = math.atan2(east, north)
+    if frame != "NED":
+        direction = wrap_angle(math.pi / 2.0 - direction)
+    return {"current_speed": speed, "current_direction": direction}
 
 
 # ----------------------------------------------------------------------------------------------

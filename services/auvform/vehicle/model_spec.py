@@ -20,6 +20,9 @@ INPUT_ROLES: tuple[str, ...] = ("u_ref", "r_ref", "z_ref")
 OUTPUT_ROLES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 REQUIRED_OUTPUT_ROLES: tuple[str, ...] = ("x", "y", "z", "psi", "u")
 INITIAL_ROLES: tuple[str, ...] = ("x", "y", "z", "psi", "u")
+# The water's velocity over ground (environment.current), set before every step: components north and
+# east, or speed and the direction it flows towards (in the mapping's frame, like psi).
+CURRENT_ROLES: tuple[str, ...] = ("current_north", "current_east", "current_speed", "current_direction")
 
 
 @dataclass(frozen=True)
@@ -52,7 +55,11 @@ class ModelMapping:
     as FMI `fmi` 2 or 3). `inputs` maps the roles u_ref, r_ref, z_ref to the FMU's input variables,
     `outputs` the roles x y z phi theta psi u v w p q r to its outputs (x y z psi u required, the others
     read as 0 when absent), `initial` the roles x y z psi u to the parameters that receive the vehicle's
-    `initial:` state. An input or output role left out is the FMU's variable of the role's name, an
+    `initial:` state. `current` maps the roles current_north and current_east (m/s), or current_speed
+    (m/s) and current_direction (where the water flows towards, an angle like psi in the frame), to
+    inputs or tunable parameters that receive the mission's current before every step (needed only
+    when the mission has an `environment.current`). An input or output role left out is the FMU's
+    variable of the role's name, an
     initial role the parameter of that name with a 0 (x0 y0 z0 psi0 u0), where the FMU has one. `units`
     gives the unit of any of those variables (rad deg rad/s deg/s m m/s; SI by default) and `frame` the
     frame they are all in: NED (x north, y east, z down, yaw clockwise from north) or ENU (x east,
@@ -65,6 +72,7 @@ class ModelMapping:
     inputs: dict[str, str] = field(default_factory=dict)
     outputs: dict[str, str] = field(default_factory=dict)
     initial: dict[str, str] = field(default_factory=dict)
+    current: dict[str, str] = field(default_factory=dict)
     units: dict[str, VariableUnit] = field(default_factory=dict)
     frame: Literal["NED", "ENU"] = "NED"
     limits: LimitsSpec = field(default_factory=LimitsSpec)
@@ -73,7 +81,8 @@ class ModelMapping:
         require((self.fmu is None) != (self.builtin is None), "fmu",
                 "give either fmu (a path) or builtin (Remus100 or Unicycle)")
         require(self.fmu is None or bool(self.fmu.strip()), "fmu", "must be a path to an .fmu file")
-        for name, roles in (("inputs", INPUT_ROLES), ("outputs", OUTPUT_ROLES), ("initial", INITIAL_ROLES)):
+        for name, roles in (("inputs", INPUT_ROLES), ("outputs", OUTPUT_ROLES), ("initial", INITIAL_ROLES),
+                            ("current", CURRENT_ROLES)):
             for role, variable in getattr(self, name).items():
                 require(role in roles, f"{name}.{role}", f"unknown role (roles: {' '.join(roles)})")
                 require(bool(variable), f"{name}.{role}", "must name a variable of the FMU")
