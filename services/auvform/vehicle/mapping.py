@@ -176,7 +176,7 @@ def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters:
     for name in model.units:
         if name not in role_of:
             raise ConfigError(f"{where}.units.{name}",
-                              "is not a variable of the mapping's inputs, outputs or initial")
+                              "is not a variable of the mapping's inputs, outputs, initial or current")
     scale: dict[str, float] = {}
     for name, role in role_of.items():
         kind = _KIND_OF_ROLE[role]
