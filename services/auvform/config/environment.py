@@ -21,6 +21,11 @@ def resolve_environment(mission: Mission, base_dir: Path | None) -> Mission:
     run, which the agent sets on the FMU at every tick.
     """
     current = mission.environment.current
+    for v in mission.vehicles:
+        if v.knows_current and (current is None or current.kind != "uniform"):
+            raise ConfigError(f"vehicles[{v.id}].knows_current",
+                              "needs an environment.current of kind uniform (the water frame of any "
+                              "other field is not a translation)")
     if current is None:
         return mission
     for v in mission.vehicles:

@@ -103,7 +103,13 @@ class EstimatorSpec:
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    """One AUV of the mission."""
+    """One AUV of the mission.
+
+    `knows_current`: its guidance or formation controller knows the mission's uniform current and plans
+    in the frame that moves with the water (its own pose, its leader's samples and the leader's
+    trajectory shifted by -current * t), so that a fleet that all know it flies its still-water
+    formation carried by the current (see docs/currents.md).
+    """
 
     id: str
     role: Role
@@ -118,6 +124,7 @@ class VehicleSpec:
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
     navigation: NavigationSpec = field(default_factory=NavigationSpec)
+    knows_current: bool = False
 
     def __post_init__(self) -> None:
         require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",

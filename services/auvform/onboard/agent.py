@@ -89,6 +89,12 @@ def make_receiver(mission: Mission, vehicle_id: str) -> Receiver:
     return Receiver(modem, senders, dt, hearing)
 
 
+def _in_water_frame(pose: Pose, water: tuple[float, float]) -> Pose:
+    """A pose over ground in the frame that moves with a uniform current (coinciding at t = 0)."""
+    t = pose.t
+    return pose._replace(x=pose.x - water[0] * t, y=pose.y - water[1] * t)
+
+
 class Agent:
     """One vehicle's onboard software, advanced tick by tick in simulation time.
 
@@ -129,6 +135,10 @@ class Agent:
         # that is not an FMU of ours or a mapped one (replayed, ROS 2) moves as it moves.
         self.current = make_current(mission.environment)
         self._current_rows: list[tuple[float, float, float]] = []
+        # A vehicle that knows a uniform current plans in the frame moving with the water.
+        self._water: tuple[float, float] | None = None
+        if self.current is not None and self.spec.knows_current:
+            self._water = self.current.velocity(0.0, 0.0, 0.0, 0.0)
         if self.current is not None and not getattr(vehicle, "feels_current", True):
             raise ConfigError(f"vehicles[{vehicle_id}].model.current",
                               "the mission has an environment.current but no variable of this vehicle's "
@@ -186,6 +196,7 @@ class Agent:
         current = self.current
         set_current = getattr(vehicle, "set_current", None) if current is not None else None
         current_rows = self._current_rows
+        water = self._water
         for k in range(self.tick, tick_end):
             t = k * dt
             st = vehicle.state_tuple()  # x y z phi theta psi u v w p q r rudder stern rpm
@@ -195,16 +206,18 @@ class Agent:
                 self._last_pose = vehicle.pose()
                 return False
             pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4]) if nav is None else nav.pose(t, st)
+            plan_pose = pose if water is None else _in_water_frame(pose, water)
             if controller is not None:
                 for delivery in deliveries:
-                    controller.observe_leader(delivery.frame.pose())
+                    sample = delivery.frame.pose()
+                    controller.observe_leader(sample if water is None else _in_water_frame(sample, water))
                     if fuse_range:
                         self._fuse_range(delivery.frame)
-                out = controller.step(pose, t)
+                out = controller.step(plan_pose, t)
                 cmd = out.command
                 rows.append(out.internals.as_tuple(receiver.leader))
             else:
-                cmd = self.guidance.command(pose, t)
+                cmd = self.guidance.command(plan_pose, t)
             if modem.tx_due(t - dt, t):
                 origin = None if nav is None else (st[0], st[1], st[2])  # where the sound leaves from
                 send(modem.transmit(pose, t, origin))

@@ -1,0 +1,74 @@
+"""Whole fleets in a current, stepped in-process as `run_inproc` steps them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from auvform.config.loader import load_mission, mission_from_data
+from auvform.errors import ConfigError
+from auvform.messages import BatchKind
+
+ROOT = Path(__file__).resolve().parents[2]
+CURRENT = {"kind": "uniform", "speed": 0.3, "direction": "90deg"}  # a cross-current towards east
+
+
+def _mission(current: dict | None, knows: bool = False, duration: float = 150.0):
+    raw = yaml.safe_load((ROOT / "mission" / "formation_change.yaml").read_text())
+    raw["timing"]["duration_s"] = duration
+    raw["inflection_points"][0]["at"] = {"t": duration / 3}
+    raw["inflection_points"][1]["at"] = {"t": 2 * duration / 3}
+    if current is not None:
+        raw["environment"] = {"current": current}
+    for v in raw["vehicles"]:
+        v["knows_current"] = knows
+    return mission_from_data(raw)
+
+
+def test_a_fleet_that_knows_a_uniform_current_flies_its_formation_translated_by_the_drift(fly) -> None:
+    still = fly(_mission(None))
+    carried = fly(_mission(CURRENT, knows=True))
+    for vid, kinds in still.items():
+        a, b = kinds[BatchKind.TRUTH], carried[vid][BatchKind.TRUTH]
+        assert np.array_equal(a["t"], b["t"])
+        drift_east = 0.3 * b["t"]
+        # Frames carry positions at the link's resolution: the water-frame poses differ by that.
+        assert np.abs(b["x"] - a["x"]).max() < 0.02, vid
+        assert np.abs(b["y"] - drift_east - a["y"]).max() < 0.02, vid
+        assert b["y"][-1] - a["y"][-1] == pytest.approx(0.3 * b["t"][-1], abs=0.02)
+    # The formation itself (followers relative to the leader) is the still-water one.
+    for vid in ("f1", "f2", "f3"):
+        rel_still = still[vid][BatchKind.TRUTH]["y"] - still["leader"][BatchKind.TRUTH]["y"]
+        rel_carried = carried[vid][BatchKind.TRUTH]["y"] - carried["leader"][BatchKind.TRUTH]["y"]
+        assert np.abs(rel_carried - rel_still).max() < 0.03
+
+
+def test_the_current_at_each_vehicle_is_recorded_only_when_there_is_one(fly) -> None:
+    carried = fly(_mission(CURRENT, duration=20.0))
+    still = fly(_mission(None, duration=20.0))
+    for vid in carried:
+        rows = carried[vid][BatchKind.CURRENT]
+        assert np.array_equal(rows["t"], carried[vid][BatchKind.TRUTH]["t"])
+        assert np.allclose(rows["north"], 0.0, atol=1e-15) and np.all(rows["east"] == 0.3)
+        assert BatchKind.CURRENT not in still[vid]
+
+
+def test_a_fleet_that_ignores_the_current_is_pushed_off_its_line(fly) -> None:
+    carried = fly(_mission(CURRENT, knows=False))
+    leader = carried["leader"][BatchKind.TRUTH]
+    # The ideal leader's weak pull onto its schedule leaves a steady offset downstream, not 45 m.
+    assert 0.2 < leader["y"][-1] < 10.0
+
+
+def test_knowing_the_current_needs_a_uniform_one(tmp_path: Path) -> None:
+    raw = yaml.safe_load((ROOT / "mission" / "formation_change.yaml").read_text())
+    raw["vehicles"][1]["knows_current"] = True
+    raw["environment"] = {"current": {"kind": "tidal", "amplitude": 0.3}}
+    path = tmp_path / "m.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError) as exc:
+        load_mission(path)
+    assert exc.value.field == "vehicles[f1].knows_current"
