@@ -72,3 +72,25 @@ def test_knowing_the_current_needs_a_uniform_one(tmp_path: Path) -> None:
     with pytest.raises(ConfigError) as exc:
         load_mission(path)
     assert exc.value.field == "vehicles[f1].knows_current"
+
+
+def test_a_gridded_file_of_a_constant_current_gives_the_run_of_the_uniform_kind(fly, tmp_path: Path) -> None:
+    import xarray as xr
+
+    dims = ("time", "y", "x")
+    shape = (2, 3, 3)
+    east = {"standard_name": "eastward_sea_water_velocity", "units": "m s-1"}
+    north = {"standard_name": "northward_sea_water_velocity", "units": "m s-1"}
+    ds = xr.Dataset(
+        {"uo": (dims, np.full(shape, 0.3), east), "vo": (dims, np.zeros(shape), north)},
+        coords={"time": ("time", [0.0, 1000.0], {"units": "s"}),
+                "y": ("y", [-500.0, 0.0, 500.0], {"units": "m", "standard_name": "projection_y_coordinate"}),
+                "x": ("x", [-500.0, 0.0, 500.0], {"units": "m", "standard_name": "projection_x_coordinate"})})
+    grid = tmp_path / "constant.nc"
+    ds.to_netcdf(grid, engine="h5netcdf")
+    uniform = fly(_mission(CURRENT, duration=60.0))
+    gridded = fly(_mission({"kind": "gridded", "file": str(grid)}, duration=60.0))
+    for vid, kinds in uniform.items():
+        a, b = kinds[BatchKind.TRUTH], gridded[vid][BatchKind.TRUTH]
+        assert np.abs(b["x"] - a["x"]).max() < 1e-9 and np.abs(b["y"] - a["y"]).max() < 1e-9, vid
+        assert np.allclose(gridded[vid][BatchKind.CURRENT]["east"], 0.3, rtol=0, atol=1e-15)
