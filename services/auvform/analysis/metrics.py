@@ -386,6 +386,7 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
     `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
     """
     from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
+    from auvform.analysis.path import leader_path_metrics
 
     truth = {vid: run.truth[vid] for vid in run.truth}
     events = run.modem_events()
@@ -424,6 +425,7 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
             "dropped": len(_reception_keys(events[events["kind"] == ModemEventKind.DROP])),
         },
         "drops_by_reason": _drops_by_reason(events),
+        "leader": leader_path_metrics(run),
         "followers": followers,
         "navigation": navigation_metrics(run),
         "warnings": warnings,

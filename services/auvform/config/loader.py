@@ -566,3 +566,14 @@ def resolved_config(mission: schema.Mission) -> dict[str, Any]:
     if data["environment"]["current"] is None:
         del data["environment"]  # still water: logged as before currents existed
     return data
+
+
+def spec_from_data(cls: Any, raw: Any, path: str) -> Any:
+    """One schema object (e.g. a logged `leader_trajectory`) from plain data, validated like a mission's
+    field at `path`; ConfigError naming the first problem."""
+    problems = _Problems()
+    ok, value = problems.collect(lambda: _build_dataclass(cls, raw, path, problems))
+    if problems.found or not ok:
+        first = problems.found[0] if problems.found else Problem(path, "invalid")
+        raise ConfigError(first.path, first.message)
+    return value

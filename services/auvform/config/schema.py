@@ -105,6 +105,10 @@ class EstimatorSpec:
 class VehicleSpec:
     """One AUV of the mission.
 
+    `guidance` (leader only): `ideal` (the paper's), `los` (line of sight with lookahead
+    `los_lookahead_m`) or `ilos` (integral line of sight, integral gain `ilos_kappa`; holds its path in a
+    steady cross-current: auvform.control.guidance).
+
     `knows_current`: its guidance or formation controller knows the mission's uniform current and plans
     in the frame that moves with the water (its own pose, its leader's samples and the leader's
     trajectory shifted by -current * t), so that a fleet that all know it flies its still-water
@@ -116,8 +120,9 @@ class VehicleSpec:
     model: VehicleModel | ModelMapping = "Unicycle"
     initial: InitialState = field(default_factory=InitialState)
     parameters: dict[str, float] = field(default_factory=dict)
-    guidance: Literal["ideal", "los"] = "ideal"
+    guidance: Literal["ideal", "los", "ilos"] = "ideal"
     los_lookahead_m: float = 10.0
+    ilos_kappa: float = 0.5
     leader: str | None = None
     fallback_leader: str | None = None
     formation: FormationSpec | None = None
@@ -132,6 +137,7 @@ class VehicleSpec:
         for name, value in self.parameters.items():
             finite(f"parameters.{name}", value)
         positive("los_lookahead_m", self.los_lookahead_m)
+        positive("ilos_kappa", self.ilos_kappa)
         if self.role == "follower":
             require(self.leader is not None, "leader", "a follower must name its leader")
             require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")

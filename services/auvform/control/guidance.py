@@ -6,6 +6,8 @@
 * LineOfSightGuidance - for a vehicle that cannot follow the schedule exactly (Remus100): lookahead
   line-of-sight path following on the closest point of the path, with curvature feed-forward and a small
   along-track speed correction to stay on schedule.
+* IntegralLineOfSightGuidance - the same with integral action on the cross-track error (ILOS), so that a
+  steady current across the path is crabbed into instead of leaving a standing offset.
 """
 
 from __future__ import annotations
@@ -123,3 +125,54 @@ class LineOfSightGuidance:
     def reset(self) -> None:
         """Forget the tracked path point (e.g. after the vehicle was moved)."""
         self._t_path = None
+
+
+class IntegralLineOfSightGuidance(LineOfSightGuidance):
+    """Integral line-of-sight path following (ILOS): LOS whose desired heading also integrates the
+    cross-track error y_e, in the form of Borhaug, Pavlov and Pettersen (2008, "Integral LOS control for
+    path following of underactuated marine surface vessels in the presence of constant ocean currents",
+    IEEE CDC), which Lekkas and Fossen (2014, "Integral LOS path following for curved paths based on a
+    monotone cubic Hermite spline parametrization", IEEE TCST 22(6)) carry to curved paths and Fossen
+    (2021, "Handbook of Marine Craft Hydrodynamics and Motion Control", 2nd ed., ch. 12) presents:
+
+        psi_d = psi_path - atan((y_e + kappa y_int) / Delta)
+        y_int' = Delta y_e / (Delta^2 + (y_e + kappa y_int)^2)
+
+    with Delta the lookahead distance and kappa > 0 the integral gain. The integral grows slowly when
+    the vehicle is far from the path (the denominator), which limits wind-up. In a steady current of
+    component v_c across the path, at speed U through the water, plain LOS settles where the heading
+    offset atan(y_e / Delta) equals the crab angle asin(v_c / U), a standing error y_e = Delta tan(crab
+    angle); ILOS drives y_e to zero with kappa y_int taking that part. The integral is advanced by
+    forward Euler between calls, with the error of the previous call.
+    """
+
+    def __init__(self, trajectory: Trajectory, lookahead: float, k_psi: float, limits: VehicleLimits, *,
+                 kappa: float = 0.5, k_along: float = 0.1):
+        super().__init__(trajectory, lookahead, k_psi, limits, k_along=k_along)
+        if not (math.isfinite(kappa) and kappa > 0.0):
+            raise ConfigError("ilos_kappa", f"must be a finite number > 0 (got {kappa})")
+        self.kappa = kappa
+        self.y_int = 0.0
+        self._last: tuple[float, float] | None = None  # (t, y_e) of the previous call
+
+    def command(self, own: Pose, t: float) -> AutopilotCommand:
+        """The command at time t for a vehicle at `own`."""
+        tau, s = self._closest_point(own, t)
+        _, cross = _path_errors(own, s)
+        delta, kappa = self.lookahead, self.kappa
+        if self._last is not None:
+            t_prev, y_prev = self._last
+            e = y_prev + kappa * self.y_int
+            self.y_int += (t - t_prev) * delta * y_prev / (delta * delta + e * e)
+        self._last = (t, cross)
+        psi_d = s.psi - math.atan2(cross + kappa * self.y_int, delta)
+        lim = self.limits
+        r = clamp(s.yaw_rate + self.k_psi * wrap_angle(psi_d - own.psi), -lim.r_max, lim.r_max)
+        u = clamp(s.speed + self.k_along * (t - tau) * s.speed, lim.u_min, lim.u_max)
+        return AutopilotCommand(u, r, s.z)
+
+    def reset(self) -> None:
+        """Forget the tracked path point and the integral."""
+        super().reset()
+        self.y_int = 0.0
+        self._last = None

@@ -6,7 +6,11 @@ from __future__ import annotations
 from auvform.config.schema import Mission, TrajectorySpec, VehicleSpec
 from auvform.control import FormationParams, Gains, VehicleLimits, make_follower_controller
 from auvform.control.estimators import make_estimator
-from auvform.control.guidance import IdealTrajectoryFollower, LineOfSightGuidance
+from auvform.control.guidance import (
+    IdealTrajectoryFollower,
+    IntegralLineOfSightGuidance,
+    LineOfSightGuidance,
+)
 from auvform.control.trajectory import (
     BlendedPath,
     QuinticTrajectory,
@@ -147,6 +151,9 @@ def make_guidance(mission: Mission, spec: VehicleSpec, trajectory: Trajectory):
     """The leader's guidance: the ideal vehicle of the paper, or line-of-sight path following."""
     if spec.guidance == "ideal":
         return IdealTrajectoryFollower(trajectory)
+    if spec.guidance == "ilos":
+        return IntegralLineOfSightGuidance(trajectory, lookahead=spec.los_lookahead_m, k_psi=0.5,
+                                           limits=vehicle_limits(spec), kappa=spec.ilos_kappa)
     return LineOfSightGuidance(trajectory, lookahead=spec.los_lookahead_m, k_psi=0.5,
                                limits=vehicle_limits(spec))
 
