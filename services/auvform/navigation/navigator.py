@@ -10,7 +10,10 @@ with s the DVL's scale-factor error, delta = heading bias + heading noise (the c
 the step, a rotation clockwise seen from above), n white noise per axis (a white body-frame velocity
 error is white in NED too). The estimate integrates d_measured, so its error grows by
 d_measured - d per step; with every error zero that increment is exactly 0.0 and the estimate is
-exactly the truth. Depth comes from the pressure sensor (truth plus white noise) and heading from
+exactly the truth. A water-track DVL (`dvl: water_track`) sees d less the current's displacement
+c dt over the step instead, so in a current the estimate drifts by -c per second on top of the errors
+above (as at sea, where the vehicle does not know the current); bottom track sees d. Depth comes from
+the pressure sensor (truth plus white noise) and heading from
 the compass (truth plus bias plus noise): neither drifts.
 
 Over a straight run of length D in time T at speed u, the expected squared horizontal error is
@@ -88,6 +91,7 @@ class Navigator:
         self._gps_rng = Normals(nav_rng(seed, address, PURPOSE_GPS))
         self._usbl_rng = Normals(nav_rng(seed, address, PURPOSE_USBL))
         self.filter = PositionFilter()
+        self._water_track = spec.dvl == "water_track"
         self._prev: tuple[float, float] | None = None
         self._delta = self.heading_bias  # compass error during the step now ending
         self._since_fix_m = 0.0
@@ -104,17 +108,25 @@ class Navigator:
         self._pending_fix = FixKind.NONE
         self.rows: list[tuple[float, ...]] = []
 
-    def step(self, t: float, st: tuple[float, ...]) -> Pose:
-        """The believed pose at a control tick, from the true state there (x y z phi theta psi ...)."""
+    def step(self, t: float, st: tuple[float, ...], current: tuple[float, float] | None = None) -> Pose:
+        """The believed pose at a control tick, from the true state there (x y z phi theta psi ...).
+
+        `current` is the ocean current (north, east; m/s) the vehicle moved in over the step now ending
+        (None: still water). A water-track DVL measures the motion through the water, the true motion
+        less the current's; bottom track the true motion.
+        """
         spec = self.spec
         x, y = st[0], st[1]
         f = self.filter
         if self._prev is not None:
             dx, dy = x - self._prev[0], y - self._prev[1]
+            wx, wy = dx, dy  # what the DVL sees move
+            if current is not None and self._water_track:
+                wx, wy = dx - current[0] * self.dt, dy - current[1] * self.dt
             delta = self._delta
             c, s = math.cos(delta), math.sin(delta)
             g = 1.0 + self.scale_error
-            mx, my = g * (c * dx - s * dy), g * (s * dx + c * dy)
+            mx, my = g * (c * wx - s * wy), g * (s * wx + c * wy)
             sv = spec.dvl_noise_mps * self.dt
             if sv > 0.0:
                 mx += sv * self._dvl.next()

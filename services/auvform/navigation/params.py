@@ -89,16 +89,19 @@ class FixesSpec:
 class NavigationSpec:
     """One vehicle's navigation sensors and fixes (see the module docstring).
 
-    DVL: `dvl_noise_mps` white velocity noise (m/s, 1 sigma per horizontal body axis),
-    `dvl_scale_sigma` the spread of the vehicle's constant scale-factor error (a fraction: 0.002 is
-    0.2 %). Heading: `heading_bias_sigma` the spread of its constant bias, `heading_noise` white noise
-    (angles, 1 sigma). `depth_noise_m` white noise of the pressure sensor (1 sigma). Clock:
-    `clock_offset_s` and `clock_drift_ppm` set the vehicle's clock (its time reads
+    DVL: `dvl` says what it measures the velocity against: `bottom_track` (the seabed: velocity over ground,
+    the default) or `water_track` (the water: velocity through it, so that dead reckoning drifts with the
+    current, which the vehicle does not know). `dvl_noise_mps` white velocity noise (m/s, 1 sigma per
+    horizontal body axis), `dvl_scale_sigma` the spread of the vehicle's constant scale-factor error (a
+    fraction: 0.002 is 0.2 %). Heading: `heading_bias_sigma` the spread of its constant bias,
+    `heading_noise` white noise (angles, 1 sigma). `depth_noise_m` white noise of the pressure sensor (1
+    sigma). Clock: `clock_offset_s` and `clock_drift_ppm` set the vehicle's clock (its time reads
     t + offset + drift * t): they bias the one-way-travel-time ranges it measures and those measured
     to it.
     """
 
     kind: Literal["perfect", "dead_reckoning"] = "perfect"
+    dvl: Literal["bottom_track", "water_track"] = "bottom_track"
     dvl_noise_mps: float = 0.0
     dvl_scale_sigma: float = 0.0
     heading_bias_sigma: float = 0.0
@@ -120,6 +123,8 @@ class NavigationSpec:
                       "depth_noise_m")
             given = [n for n in errors if getattr(self, n) != 0.0]
             require(not given, given[0] if given else "kind",
+                    "only used with kind: dead_reckoning (kind is perfect)")
+            require(self.dvl == "bottom_track", "dvl",
                     "only used with kind: dead_reckoning (kind is perfect)")
             require(self.fixes == FixesSpec(), "fixes",
                     "only used with kind: dead_reckoning (kind is perfect)")

@@ -135,6 +135,7 @@ class Agent:
         # that is not an FMU of ours or a mapped one (replayed, ROS 2) moves as it moves.
         self.current = make_current(mission.environment)
         self._current_rows: list[tuple[float, float, float]] = []
+        self._felt: tuple[float, float] | None = None  # the current over the step now ending
         # A vehicle that knows a uniform current plans in the frame moving with the water.
         self._water: tuple[float, float] | None = None
         if self.current is not None and self.spec.knows_current:
@@ -205,7 +206,10 @@ class Agent:
             if deliveries is None:
                 self._last_pose = vehicle.pose()
                 return False
-            pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4]) if nav is None else nav.pose(t, st)
+            if nav is None:
+                pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4])
+            else:
+                pose = nav.pose(t, st, self._felt)
             plan_pose = pose if water is None else _in_water_frame(pose, water)
             if controller is not None:
                 for delivery in deliveries:
@@ -230,6 +234,7 @@ class Agent:
                 if set_current is not None:
                     set_current(cn, ce)
                 current_rows.append((t, cn, ce))
+                self._felt = (cn, ce)
             vehicle.set_inputs(*cmd)
             vehicle.step(dt)
         self.tick = max(self.tick, tick_end)

@@ -72,9 +72,10 @@ class OnboardNavigation:
         """A frame's identity (seq alone wraps)."""
         return frame.sender, frame.seq, round(frame.t_tx * 1000.0)
 
-    def pose(self, t: float, st: tuple[float, ...]) -> Pose:
-        """The pose the vehicle believes at a control tick, from its true state (x y z phi theta psi ...)."""
-        return self.navigator.step(t, st)
+    def pose(self, t: float, st: tuple[float, ...], current: tuple[float, float] | None = None) -> Pose:
+        """The pose the vehicle believes at a control tick, from its true state (x y z phi theta psi ...)
+        and the current (north, east; m/s) it moved in over the step now ending (None: still water)."""
+        return self.navigator.step(t, st, current)
 
     def heard(self, frame: AcousticFrame, own_x: float, own_y: float, own_z: float) -> None:
         """A frame heard on the medium (every frame of every sender, in each sender's send order), the
