@@ -221,3 +221,21 @@ def test_a_gridded_mission_file_is_relative_to_the_mission_and_checked_at_load(t
 def test_uniform_is_the_same_object_whatever_the_position() -> None:
     field = UniformCurrent(0.3, 1.0)
     assert field.velocity(0, 0, 0, 0) == field.velocity(1e4, -3e3, 2e3, 100.0)
+
+
+def test_gridded_interpolation_is_scipys_regular_grid_interpolator() -> None:
+    from scipy.interpolate import RegularGridInterpolator
+
+    rng = np.random.default_rng(7)
+    grids = tuple(np.sort(rng.uniform(lo, hi, n)) for lo, hi, n in ((0, 100, 4), (0, 30, 3), (-50, 50, 5),
+                                                                    (-50, 50, 6)))
+    values = rng.normal(size=(4, 3, 5, 6, 2))
+    field = GriddedCurrent(("time", "depth", "north", "east"), grids, values)
+    reference = RegularGridInterpolator(grids, values, method="linear")
+    for _ in range(200):
+        point = [rng.uniform(g[0], g[-1]) for g in grids]
+        t, z, x, y = point
+        assert field.velocity(t, x, y, z) == pytest.approx(tuple(reference([point])[0]), abs=1e-12)
+    corner = [g[-1] for g in grids]  # the upper edge of every axis
+    at_corner = field.velocity(corner[0], corner[2], corner[3], corner[1])
+    assert at_corner == pytest.approx(tuple(values[-1, -1, -1, -1]))

@@ -14,7 +14,10 @@ the way ROMS, HYCOM and Copernicus Marine publish currents:
   and `time` (seconds from the mission start, or CF calendar units with the mission's `start_time`).
   A dimension that is missing, or of length 1, is one along which the field does not vary.
 
-Between grid points the velocity is SciPy's `RegularGridInterpolator` (linear in each coordinate).
+Between grid points the velocity is multilinear in the coordinates of the grid cell around the point:
+what SciPy's `RegularGridInterpolator(method="linear")` computes (the tests compare the two), evaluated
+here on the cell's 2^d corners alone, because SciPy 1.17's evaluation of one point on a 24 x 10 x 50 x
+50 grid takes about 3 ms (`tests/bench/bench_currents.py`), too slow for every agent at 10 Hz.
 Outside the grid, `outside: hold` clamps every coordinate to the grid's range (the value at the
 nearest edge, held: a grid that ends in time holds its last current), `outside: error` stops the run
 with a message naming the coordinate. Everything wrong with the file is a ConfigError naming the file
@@ -23,6 +26,7 @@ and the variable, raised at load.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from pathlib import Path
 from typing import Any
 
@@ -79,20 +83,27 @@ class GriddedCurrent:
         self._lo = [float(g[0]) for g in self.grids]
         self._hi = [float(g[-1]) for g in self.grids]
         self._constant: tuple[float, float] | None = None
-        self._interp: Any = None
         if not axes:
             self._constant = (float(self.values[0]), float(self.values[1]))
-        else:
-            from scipy.interpolate import RegularGridInterpolator
-
-            self._interp = RegularGridInterpolator(self.grids, self.values, method="linear")
+        # Python lists and flat corner offsets: one point's cell is found with bisect and summed over its
+        # 2^d corners without building an array.
+        self._points = [g.tolist() for g in self.grids]
+        flat = self.values.reshape(-1, 2)
+        self._north = flat[:, 0].tolist()
+        self._east = flat[:, 1].tolist()
+        sizes = [len(g) for g in self.grids]
+        strides = [int(np.prod(sizes[i + 1:], dtype=np.int64)) for i in range(len(sizes))]
+        self._strides = strides
+        self._corners = [[(bits >> (len(sizes) - 1 - i)) & 1 for i in range(len(sizes))]
+                         for bits in range(2 ** len(sizes))]
+        self._corner_offsets = [sum(b * st for b, st in zip(bits, strides, strict=True))
+                                for bits in self._corners]
         self._geo = "lat" in axes or "lon" in axes
         self._lon_shift = 0.0
         if "lon" in axes:
             lon = self.grids[axes.index("lon")]
             # A grid on 0..360 east: positions west of Greenwich (negative longitudes) go onto it.
             self._lon_shift = 360.0 if lon[0] >= 0.0 and lon[-1] > 180.0 else 0.0
-        self._point = np.zeros((1, len(axes)))
 
     @classmethod
     def from_file(cls, path: Path, *, outside: str = "hold", origin: GeoOrigin | None = None,
@@ -225,7 +236,8 @@ class GriddedCurrent:
             if lon < 0.0:
                 lon += self._lon_shift
             coords["lat"], coords["lon"] = lat, lon
-        point = self._point
+        base = 0
+        weights = []
         for i, axis in enumerate(self.axes):
             v = coords[axis]
             lo, hi = self._lo[i], self._hi[i]
@@ -234,7 +246,19 @@ class GriddedCurrent:
                     raise CurrentOutsideGrid(f"{self.source}: {axis} = {v:g} is outside the current's grid "
                                              f"[{lo:g}, {hi:g}] (at t = {t:g} s; outside: error)")
                 v = lo if v < lo else hi
-            point[0, i] = v
-        out = self._interp(point)[0]
-        return float(out[0]), float(out[1])
+            g = self._points[i]
+            j = min(bisect_right(g, v) - 1, len(g) - 2)  # the cell [g[j], g[j+1]], the last one at hi
+            w = (v - g[j]) / (g[j + 1] - g[j])
+            base += j * self._strides[i]
+            weights.append(w)
+        north = east = 0.0
+        vn, ve = self._north, self._east
+        for bits, offset in zip(self._corners, self._corner_offsets, strict=True):
+            weight = 1.0
+            for b, w in zip(bits, weights, strict=True):
+                weight *= w if b else 1.0 - w
+            if weight != 0.0:
+                north += weight * vn[base + offset]
+                east += weight * ve[base + offset]
+        return north, east
 
