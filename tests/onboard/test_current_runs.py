@@ -24,7 +24,7 @@ def _mission(current: dict | None, knows: bool = False, duration: float = 150.0)
     if current is not None:
         raw["environment"] = {"current": current}
     for v in raw["vehicles"]:
-        v["knows_current"] = knows
+        v["current_compensation"] = "known" if knows else "none"
     return mission_from_data(raw)
 
 
@@ -65,13 +65,13 @@ def test_a_fleet_that_ignores_the_current_is_pushed_off_its_line(fly) -> None:
 
 def test_knowing_the_current_needs_a_uniform_one(tmp_path: Path) -> None:
     raw = yaml.safe_load((ROOT / "mission" / "formation_change.yaml").read_text())
-    raw["vehicles"][1]["knows_current"] = True
+    raw["vehicles"][1]["current_compensation"] = "known"
     raw["environment"] = {"current": {"kind": "tidal", "amplitude": 0.3}}
     path = tmp_path / "m.yaml"
     path.write_text(yaml.safe_dump(raw))
     with pytest.raises(ConfigError) as exc:
         load_mission(path)
-    assert exc.value.field == "vehicles[f1].knows_current"
+    assert exc.value.field == "vehicles[f1].current_compensation"
 
 
 def test_a_gridded_file_of_a_constant_current_gives_the_run_of_the_uniform_kind(fly, tmp_path: Path) -> None:
@@ -94,3 +94,32 @@ def test_a_gridded_file_of_a_constant_current_gives_the_run_of_the_uniform_kind(
         a, b = kinds[BatchKind.TRUTH], gridded[vid][BatchKind.TRUTH]
         assert np.abs(b["x"] - a["x"]).max() < 1e-9 and np.abs(b["y"] - a["y"]).max() < 1e-9, vid
         assert np.allclose(gridded[vid][BatchKind.CURRENT]["east"], 0.3, rtol=0, atol=1e-15)
+
+
+def _metrics(mission, tmp_path: Path, name: str) -> dict:
+    from auvform.analysis.load import load_run
+    from auvform.analysis.metrics import run_metrics
+    from auvform.transport.inproc import run_inproc
+
+    out = tmp_path / f"{name}.mcap"
+    run_inproc(mission, out)
+    return run_metrics(load_run(out))
+
+
+def test_followers_estimating_the_current_keep_the_formation_where_ignoring_it_loses_them(tmp_path) -> None:
+    """The l-alpha follower steers by its course over ground (departure 7 of auvform.control.lalpha):
+    a Unicycle that slows to u = 0 at the column change, in a cross-current, has the current's
+    direction as its course, which turning does not change, and spins at r_max while the water carries
+    it off. Planning in the water frame of its estimated current, it flies the still-water formation."""
+    raw = yaml.safe_load((ROOT / "mission" / "formation_change.yaml").read_text())
+    still = _metrics(mission_from_data(raw), tmp_path, "still")
+    raw["environment"] = {"current": {"kind": "uniform", "speed": 0.1, "direction": "90deg"}}
+    ignoring = _metrics(mission_from_data(raw), tmp_path, "ignoring")
+    for v in raw["vehicles"]:
+        if v["role"] == "follower":
+            v["current_compensation"] = "estimated"
+    estimating = _metrics(mission_from_data(raw), tmp_path, "estimating")
+    for fid in ("f1", "f2", "f3"):
+        rms = estimating["followers"][fid]["rms_position_error_m"]
+        assert rms == pytest.approx(still["followers"][fid]["rms_position_error_m"], abs=0.05), fid
+    assert ignoring["followers"]["f1"]["rms_position_error_m"] > 20.0

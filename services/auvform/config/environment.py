@@ -22,10 +22,13 @@ def resolve_environment(mission: Mission, base_dir: Path | None) -> Mission:
     """
     current = mission.environment.current
     for v in mission.vehicles:
-        if v.knows_current and (current is None or current.kind != "uniform"):
-            raise ConfigError(f"vehicles[{v.id}].knows_current",
-                              "needs an environment.current of kind uniform (the water frame of any "
-                              "other field is not a translation)")
+        if v.current_compensation != "none" and current is None:
+            raise ConfigError(f"vehicles[{v.id}].current_compensation",
+                              "the mission has no environment.current to compensate")
+        if v.current_compensation == "known" and current is not None and current.kind != "uniform":
+            raise ConfigError(f"vehicles[{v.id}].current_compensation",
+                              f"known needs an environment.current of kind uniform (got {current.kind}): "
+                              "use estimated")
     if current is None:
         return mission
     for v in mission.vehicles:

@@ -109,10 +109,12 @@ class VehicleSpec:
     `los_lookahead_m`) or `ilos` (integral line of sight, integral gain `ilos_kappa`; holds its path in a
     steady cross-current: auvform.control.guidance).
 
-    `knows_current`: its guidance or formation controller knows the mission's uniform current and plans
-    in the frame that moves with the water (its own pose, its leader's samples and the leader's
-    trajectory shifted by -current * t), so that a fleet that all know it flies its still-water
-    formation carried by the current (see docs/currents.md).
+    `current_compensation` (in a mission with an `environment.current`): `none` (default: guidance and
+    controller plan over ground as in still water), `known` (the mission's current, which must be
+    uniform, is known exactly: the vehicle plans in the frame moving with the water, so a fleet that
+    all know it flies its still-water formation carried by the current) or `estimated` (followers: the
+    current measured by the vehicle's own DVL, low-pass filtered over `current_tau_s`; needs bottom
+    track). See auvform.onboard.water_frame and docs/currents.md.
     """
 
     id: str
@@ -129,7 +131,8 @@ class VehicleSpec:
     controller: ControllerSpec = field(default_factory=ControllerSpec)
     estimator: EstimatorSpec = field(default_factory=EstimatorSpec)
     navigation: NavigationSpec = field(default_factory=NavigationSpec)
-    knows_current: bool = False
+    current_compensation: Literal["none", "known", "estimated"] = "none"
+    current_tau_s: float = 10.0
 
     def __post_init__(self) -> None:
         require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
@@ -138,6 +141,11 @@ class VehicleSpec:
             finite(f"parameters.{name}", value)
         positive("los_lookahead_m", self.los_lookahead_m)
         positive("ilos_kappa", self.ilos_kappa)
+        positive("current_tau_s", self.current_tau_s)
+        require(self.current_compensation != "estimated" or self.role == "follower", "current_compensation",
+                "estimated is a follower controller's option (a leader flies its path: guidance ilos)")
+        require(self.current_compensation != "estimated" or self.navigation.dvl == "bottom_track",
+                "current_compensation", "estimated needs a DVL with bottom track (navigation.dvl)")
         if self.role == "follower":
             require(self.leader is not None, "leader", "a follower must name its leader")
             require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")

@@ -52,6 +52,7 @@ from auvform.messages import (
 )
 from auvform.onboard import factory
 from auvform.onboard.navigation import make_onboard_navigation
+from auvform.onboard.water_frame import WaterFrame
 from auvform.state import Pose
 
 REALTIME_LATE_BOUND_S = 2.0
@@ -87,12 +88,6 @@ def make_receiver(mission: Mission, vehicle_id: str) -> Receiver:
     else:
         hearing = GrantedHearing(dt)
     return Receiver(modem, senders, dt, hearing)
-
-
-def _in_water_frame(pose: Pose, water: tuple[float, float]) -> Pose:
-    """A pose over ground in the frame that moves with a uniform current (coinciding at t = 0)."""
-    t = pose.t
-    return pose._replace(x=pose.x - water[0] * t, y=pose.y - water[1] * t)
 
 
 class Agent:
@@ -136,10 +131,13 @@ class Agent:
         self.current = make_current(mission.environment)
         self._current_rows: list[tuple[float, float, float]] = []
         self._felt: tuple[float, float] | None = None  # the current over the step now ending
-        # A vehicle that knows a uniform current plans in the frame moving with the water.
-        self._water: tuple[float, float] | None = None
-        if self.current is not None and self.spec.knows_current:
-            self._water = self.current.velocity(0.0, 0.0, 0.0, 0.0)
+        # A vehicle that compensates the current plans in the frame moving with the water.
+        self.water: WaterFrame | None = None
+        compensation = self.spec.current_compensation
+        if self.current is not None and compensation == "known":
+            self.water = WaterFrame(self.dt, known=self.current.velocity(0.0, 0.0, 0.0, 0.0))
+        elif self.current is not None and compensation == "estimated":
+            self.water = WaterFrame(self.dt, tau_s=self.spec.current_tau_s)
         if self.current is not None and not getattr(vehicle, "feels_current", True):
             raise ConfigError(f"vehicles[{vehicle_id}].model.current",
                               "the mission has an environment.current but no variable of this vehicle's "
@@ -197,7 +195,7 @@ class Agent:
         current = self.current
         set_current = getattr(vehicle, "set_current", None) if current is not None else None
         current_rows = self._current_rows
-        water = self._water
+        water = self.water
         for k in range(self.tick, tick_end):
             t = k * dt
             st = vehicle.state_tuple()  # x y z phi theta psi u v w p q r rudder stern rpm
@@ -210,11 +208,14 @@ class Agent:
                 pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4])
             else:
                 pose = nav.pose(t, st, self._felt)
-            plan_pose = pose if water is None else _in_water_frame(pose, water)
+            plan_pose = pose
+            if water is not None:
+                water.advance(t, self._felt)
+                plan_pose = water.own(pose)
             if controller is not None:
                 for delivery in deliveries:
                     sample = delivery.frame.pose()
-                    controller.observe_leader(sample if water is None else _in_water_frame(sample, water))
+                    controller.observe_leader(sample if water is None else water.sample(sample, t))
                     if fuse_range:
                         self._fuse_range(delivery.frame)
                 out = controller.step(plan_pose, t)
