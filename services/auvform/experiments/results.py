@@ -21,7 +21,7 @@ from auvform.experiments.stats import mean_ci
 
 RUN_ITEMS = ("packet_delivery_ratio", "frames_transmitted", "frames_delivered", "frames_dropped",
              "duration_s", "wall_s", "nav_rms_error_m", "nav_error_per_distance",
-             "believed_rms_position_error_m")
+             "believed_rms_position_error_m", "leader_rms_cross_track_error_m")
 """Run-level columns (prefixed `run.`)."""
 
 
@@ -41,7 +41,8 @@ def flatten_metrics(record: Mapping[str, Any]) -> dict[str, float | None]:
     run = {"packet_delivery_ratio": m.get("packet_delivery_ratio"),
            "frames_transmitted": frames.get("transmitted"), "frames_delivered": frames.get("delivered"),
            "frames_dropped": frames.get("dropped"), "duration_s": m.get("duration_s"),
-           "wall_s": record.get("wall_s"), **_navigation_items(m)}
+           "wall_s": record.get("wall_s"), **_navigation_items(m),
+           "leader_rms_cross_track_error_m": (m.get("leader") or {}).get("rms_cross_track_error_m")}
     out.update({f"run.{k}": run[k] for k in RUN_ITEMS})
     return out
 
