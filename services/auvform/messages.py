@@ -239,9 +239,10 @@ seq and time of transmission, the range the receiver measured (m) and the true d
 sender at transmission to the receiver at arrival (m)."""
 
 
-CURRENT_DTYPE = np.dtype([(name, "<f8") for name in ("t", "north", "east")])
-"""The ocean current (m/s, NED) at a vehicle's true position and depth at one control tick, which its
-FMU feels over the step from there. Recorded only in a mission with an `environment.current`."""
+CURRENT_DTYPE = np.dtype([(name, "<f8") for name in ("t", "x", "y", "z", "north", "east")])
+"""The ocean current (north, east; m/s) at a vehicle's true position (x, y, z; NED, m) at one control
+tick, which its FMU feels over the step from there. Recorded only in a mission with an
+`environment.current`."""
 
 
 class FixKind:

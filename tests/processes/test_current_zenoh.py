@@ -24,7 +24,7 @@ def test_zenoh_and_inproc_agree_in_a_tidal_current(missions_dir: Path, tmp_path:
     for res in (a, c):
         assert res.returncode == 0, res.stderr
     pa, pc = (payloads(tmp_path / d / "run.mcap") for d in "ac")
-    assert "/f1/current" in pa and "/leader/current" in pa
+    assert "/f1/current" in pa and "/leader/current" in pa and "/scene/current" in pa
     assert pa == pc
     run = load_run(tmp_path / "a" / "run.mcap")
     rows = run.current["f2"]

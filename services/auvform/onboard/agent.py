@@ -129,7 +129,7 @@ class Agent:
         # The ocean current (None in still water: the loop then runs the still-water code). A vehicle
         # that is not an FMU of ours or a mapped one (replayed, ROS 2) moves as it moves.
         self.current = make_current(mission.environment)
-        self._current_rows: list[tuple[float, float, float]] = []
+        self._current_rows: list[tuple[float, ...]] = []
         self._felt: tuple[float, float] | None = None  # the current over the step now ending
         # A vehicle that compensates the current plans in the frame moving with the water.
         self.water: WaterFrame | None = None
@@ -234,7 +234,7 @@ class Agent:
                 cn, ce = current.velocity(t, st[0], st[1], st[2])
                 if set_current is not None:
                     set_current(cn, ce)
-                current_rows.append((t, cn, ce))
+                current_rows.append((t, st[0], st[1], st[2], cn, ce))
                 self._felt = (cn, ce)
             vehicle.set_inputs(*cmd)
             vehicle.step(dt)

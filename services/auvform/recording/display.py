@@ -128,6 +128,27 @@ def slot_entity(follower_id: str, t: float, follower: Sample, slot: tuple[float,
     )
 
 
+# Arrow length per m/s of current in the scene's current layer.
+CURRENT_ARROW_M_PER_MPS = 10.0
+
+
+def current_entity(vehicle_id: str, t: float, x: float, y: float, z: float, north: float, east: float,
+                   rgb: tuple[float, float, float]) -> Json:
+    """The current at a vehicle: an arrow from its position (NED) along the water's motion, 10 m long
+    per m/s (an empty entity in still water)."""
+    speed = math.hypot(north, east)
+    if speed == 0.0:
+        return _entity(f"{vehicle_id}/current", t)
+    e, n, u = ned_to_enu(x, y, z)
+    yaw = math.atan2(north, east)  # ENU: counter-clockwise from east
+    length = CURRENT_ARROW_M_PER_MPS * speed
+    pose = {"position": {"x": e, "y": n, "z": u},
+            "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2.0), "w": math.cos(yaw / 2.0)}}
+    return _entity(f"{vehicle_id}/current", t, arrows=[{
+        "pose": pose, "shaft_length": 0.8 * length, "shaft_diameter": 0.1, "head_length": 0.2 * length,
+        "head_diameter": 0.3, "color": _color(rgb, 0.7)}])
+
+
 Held = tuple[str | None, float, float, float]
 """(leader id, l_d, alpha_d, desired depth) a follower's controller reports for one tick."""
 
@@ -166,6 +187,7 @@ class DisplayDecimator:
         self._next_truth: dict[str, int] = {}
         self._next_believed: dict[str, int] = {}
         self._next_held: dict[str, int] = {}
+        self._next_current: dict[str, int] = {}
         self._pending: dict[int, _Tick] = {}
         self._order: list[int] = []  # the pending ticks, as a heap
         self._newest_complete = -1  # the newest tick that has been complete
@@ -224,6 +246,20 @@ class DisplayDecimator:
                 continue
             out.append(DisplayMessage(topics.believed_pose_topic(vehicle_id), topics.POSE_SCHEMA, to_ns(t),
                                       dumps_finite(pose_in_frame(t, enu_pose(x, y, z, 0.0, 0.0, psi)))))
+        return out
+
+    def add_current(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
+        """Current-layer scene updates for these current rows of one vehicle (CURRENT_DTYPE, in time
+        order), decimated like its pose: one arrow entity per vehicle, replaced at each display tick."""
+        out: list[DisplayMessage] = []
+        for i in self._first_of_each_tick(rows, self._next_current, vehicle_id):
+            r = rows[i]
+            values = tuple(float(r[n]) for n in ("t", "x", "y", "z", "north", "east"))
+            if not all(math.isfinite(v) for v in values):
+                continue
+            entity = current_entity(vehicle_id, values[0], *values[1:], self._rgb(vehicle_id))
+            out.append(DisplayMessage(topics.CURRENT_SCENE_TOPIC, topics.SCENE_SCHEMA, to_ns(values[0]),
+                                      dumps_finite({"deletions": [], "entities": [entity]})))
         return out
 
     def add_controller(self, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:

@@ -342,6 +342,10 @@ class RunLogWriter:
         rows = self._rows(vehicle_id, rows, CURRENT_DTYPE)
         self._ensure_channel(topics.current_topic(vehicle_id), topics.CURRENT_SCHEMA, vehicle_id)
         self._write_rows(topics.current_topic(vehicle_id), rows, CURRENT_ENCODER)
+        if topics.CURRENT_SCENE_TOPIC not in self._channel_ids:
+            self._register(topics.CURRENT_SCENE_TOPIC, topics.SCENE_SCHEMA, {})
+        for msg in self._display.add_current(vehicle_id, rows):
+            self._write_display(msg)
         self._maybe_flush()
 
     def write_formation_command(self, cmd: FormationCommand) -> None:

@@ -142,6 +142,9 @@ def _current() -> Schema:
     return _object(topics.CURRENT_SCHEMA, "The ocean current at a vehicle's true position and depth, "
                    "felt by its dynamics over the control step from t.", {
         "t": {"type": "number", "description": "simulation time (s)"},
+        "x": {"type": ["number", "null"], "description": "the vehicle's true north position (m)"},
+        "y": {"type": ["number", "null"], "description": "the vehicle's true east position (m)"},
+        "z": {"type": ["number", "null"], "description": "the vehicle's true depth (m)"},
         "north": {"type": ["number", "null"], "description": "current towards north (m/s)"},
         "east": {"type": ["number", "null"], "description": "current towards east (m/s)"},
     })

@@ -36,6 +36,8 @@ FORMATION_TOPIC = "/mission/formation"
 SUMMARY_TOPIC = "/run/summary"
 TF_TOPIC = "/tf"
 SCENE_TOPIC = "/scene"
+# The current at each vehicle as arrows (runs with an ocean current only; registered when first written).
+CURRENT_SCENE_TOPIC = "/scene/current"
 LOG_TOPIC = "/log"
 
 # The fixed frame of the display (ENU) and the channel metadata key naming a per-vehicle channel's vehicle.
