@@ -58,7 +58,8 @@ def test_unknown_parameter_is_named_with_the_valid_ones(remus_fmu):
 
 
 def test_unknown_input_name(unicycle_fmu):
-    with pytest.raises(FmuError, match="'rpm_cmd' is not a Real input; inputs: r_ref, u_ref, z_ref"):
+    inputs = "current_east, current_north, r_ref, u_ref, z_ref"
+    with pytest.raises(FmuError, match=f"'rpm_cmd' is not a Real input; inputs: {inputs}"):
         FmuVehicle(unicycle_fmu, input_names=("rpm_cmd",))
 
 
