@@ -290,6 +290,7 @@ def rerun_fmu_overrides(config_json: str) -> list[str]:
 
     A rerun (`auvsim run --from RUN.mcap`) writes the logged mission text into its output folder, where
     a relative `fmu:` path no longer leads to the FMU; the logged resolved configuration has it absolute.
+    The same holds for a gridded current's `environment.current.file`, which gets an override too.
     """
     import json
 
@@ -299,12 +300,17 @@ def rerun_fmu_overrides(config_json: str) -> list[str]:
         model = vehicle.get("model")
         if isinstance(model, dict) and model.get("fmu"):
             overrides.append(f"vehicles.{vehicle['id']}.model.fmu={model['fmu']}")
+    # A gridded current's file, the other file a mission names relative to itself (absolute when logged).
+    current = (config.get("environment") or {}).get("current") or {}
+    if current.get("file"):
+        overrides.append(f"environment.current.file={current['file']}")
     return overrides
 
 
 def mission_fmu_overrides(mission_path: Path) -> list[str]:
     """`--set` overrides that keep a copy of the mission (written elsewhere, as sweeps do) flying the
-    FMUs its `fmu:` paths name relative to the original file."""
+    FMUs its `fmu:` paths name relative to the original file, in the gridded current its
+    `environment.current.file` names."""
     import yaml
 
     try:
@@ -320,4 +326,11 @@ def mission_fmu_overrides(mission_path: Path) -> list[str]:
             if not path.is_absolute():
                 path = (Path(mission_path).parent / path).resolve()
             overrides.append(f"vehicles.{vehicle['id']}.model.fmu={path}")
+    environment = raw.get("environment") if isinstance(raw, dict) else None
+    current = environment.get("current") if isinstance(environment, dict) else None
+    if isinstance(current, dict) and isinstance(current.get("file"), str):  # a gridded current's file too
+        path = Path(current["file"]).expanduser()
+        if not path.is_absolute():
+            path = (Path(mission_path).parent / path).resolve()
+        overrides.append(f"environment.current.file={path}")
     return overrides
