@@ -123,3 +123,12 @@ def test_followers_estimating_the_current_keep_the_formation_where_ignoring_it_l
         rms = estimating["followers"][fid]["rms_position_error_m"]
         assert rms == pytest.approx(still["followers"][fid]["rms_position_error_m"], abs=0.05), fid
     assert ignoring["followers"]["f1"]["rms_position_error_m"] > 20.0
+
+
+def test_a_calm_current_runs_the_still_water_code_bit_for_bit(fly) -> None:
+    still = fly(_mission(None, duration=30.0))
+    calm = fly(_mission({"kind": "tidal", "speed": 0.0, "amplitude": 0.0}, duration=30.0))
+    for vid, kinds in still.items():
+        assert kinds.keys() == calm[vid].keys()
+        for kind, rows in kinds.items():
+            assert np.array_equal(rows, calm[vid][kind]), (vid, kind)
