@@ -131,4 +131,4 @@ def test_a_calm_current_runs_the_still_water_code_bit_for_bit(fly) -> None:
     for vid, kinds in still.items():
         assert kinds.keys() == calm[vid].keys()
         for kind, rows in kinds.items():
-            assert np.array_equal(rows, calm[vid][kind]), (vid, kind)
+            assert rows.tobytes() == calm[vid][kind].tobytes(), (vid, kind)  # bit for bit, NaNs too
