@@ -26,6 +26,7 @@ from auvform.errors import AuvsimError
 from auvform.formation import FormationSchedule
 from auvform.messages import (
     CONTROLLER_DTYPE,
+    CURRENT_DTYPE,
     LINK_DTYPE,
     MODEM_EVENT_DTYPE,
     NAVIGATION_DTYPE,
@@ -46,7 +47,8 @@ from auvform.recording.run_log import RunInfo, VehicleInfo
 
 _ROW_DTYPES = {topics.TRUTH_SCHEMA: TRUTH_DTYPE, topics.CONTROLLER_SCHEMA: CONTROLLER_DTYPE,
                topics.MODEM_SCHEMA: MODEM_EVENT_DTYPE, topics.LINK_SCHEMA: LINK_DTYPE,
-               topics.NAVIGATION_SCHEMA: NAVIGATION_DTYPE, topics.RANGE_SCHEMA: RANGE_DTYPE}
+               topics.NAVIGATION_SCHEMA: NAVIGATION_DTYPE, topics.RANGE_SCHEMA: RANGE_DTYPE,
+               topics.CURRENT_SCHEMA: CURRENT_DTYPE}
 # String fields of our row messages and the integer codes they stand for.
 _CODES: dict[str, dict[str, dict[str, int]]] = {
     topics.TRUTH_SCHEMA: {},
@@ -56,6 +58,7 @@ _CODES: dict[str, dict[str, dict[str, int]]] = {
     topics.LINK_SCHEMA: {"reason": {v: k for k, v in DropReason.NAMES.items()}},
     topics.NAVIGATION_SCHEMA: {"fix": {v: k for k, v in FixKind.NAMES.items()}},
     topics.RANGE_SCHEMA: {},
+    topics.CURRENT_SCHEMA: {},
 }
 _TIME_TOL = 1e-9
 _OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
@@ -147,6 +150,8 @@ class Run:
     max_gap_s: float | None = None
     """Truth rows further apart than this are a gap that metrics do not interpolate across (tracks
     from a ROS 2 bag, `auvform.analysis.bag`); None for our own logs, whose ticks are uniform."""
+    current: Mapping[str, np.ndarray] = field(default_factory=dict)
+    """CURRENT_DTYPE rows per vehicle (runs with an ocean current only)."""
 
     @property
     def ids(self) -> list[str]:
@@ -331,6 +336,7 @@ def load_run(path: Path | str) -> Run:
         metadata=contents.metadata, info=info, summary=summary, truncated=truncated,
         warnings=warnings, link=rows[topics.LINK_SCHEMA],
         navigation=rows[topics.NAVIGATION_SCHEMA], ranges=rows[topics.RANGE_SCHEMA],
+        current=rows[topics.CURRENT_SCHEMA],
     )
 
 

@@ -501,6 +501,7 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
     `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
     """
     from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
+    from auvform.analysis.path import leader_path_metrics
 
     state = completeness(run)
     if state.shared_end_s is not None:
@@ -547,6 +548,7 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
             "in_flight": total.in_flight,  # on the formation links, as the packet delivery ratio
         },
         "drops_by_reason": _drops_by_reason(events),
+        "leader": leader_path_metrics(run),
         "followers": followers,
         "navigation": navigation_metrics(run),
         "warnings": warnings,

@@ -19,6 +19,7 @@ from typing import Literal
 
 from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
+from auvform.environment.spec import EnvironmentSpec
 from auvform.errors import ConfigError
 from auvform.navigation.params import NavigationSpec
 from auvform.ros.conventions import is_namespace
@@ -29,7 +30,7 @@ Role = Literal["leader", "follower"]
 
 ROLE_FIELDS: dict[str, Role] = {
     "leader": "follower", "fallback_leader": "follower", "formation": "follower", "controller": "follower",
-    "estimator": "follower", "guidance": "leader", "los_lookahead_m": "leader",
+    "estimator": "follower", "guidance": "leader", "los_lookahead_m": "leader", "ilos_kappa": "leader",
 }
 """The vehicle fields that only one role uses: a follower plans from its leader's pose (formation,
 controller, estimator), the leader follows the trajectory (guidance). Given to the other role, they
@@ -145,15 +146,28 @@ class ReplaySpec:
 
 @dataclass(frozen=True)
 class VehicleSpec:
-    """One AUV of the mission."""
+    """One AUV of the mission.
+
+    `guidance` (leader only): `ideal` (the paper's), `los` (line of sight with lookahead
+    `los_lookahead_m`) or `ilos` (integral line of sight, integral gain `ilos_kappa`; holds its path in a
+    steady cross-current: auvform.control.guidance).
+
+    `current_compensation` (in a mission with an `environment.current`): `none` (default: guidance and
+    controller plan over ground as in still water), `known` (the mission's current, which must be
+    uniform, is known exactly: the vehicle plans in the frame moving with the water, so a fleet that
+    all know it flies its still-water formation carried by the current) or `estimated` (followers: the
+    current measured by the vehicle's own DVL, low-pass filtered over `current_tau_s`; needs bottom
+    track). See auvform.onboard.water_frame and docs/currents.md.
+    """
 
     id: str
     role: Role
     model: VehicleModel | ModelMapping | Ros2Model = "Unicycle"
     initial: InitialState = field(default_factory=InitialState)
     parameters: dict[str, float] = field(default_factory=dict)
-    guidance: Literal["ideal", "los"] = "ideal"
+    guidance: Literal["ideal", "los", "ilos"] = "ideal"
     los_lookahead_m: float = 10.0
+    ilos_kappa: float = 0.5
     leader: str | None = None
     fallback_leader: str | None = None
     formation: FormationSpec | None = None
@@ -164,6 +178,8 @@ class VehicleSpec:
     """The ROS 2 topic of this vehicle's pose in a field bag (`auvsim analyze BAG`); not used by runs."""
     replay: ReplaySpec | None = None
     """Fly this vehicle from a log instead of its model (`auvform.vehicle.replay`)."""
+    current_compensation: Literal["none", "known", "estimated"] = "none"
+    current_tau_s: float = 10.0
 
     def __post_init__(self) -> None:
         require(self.track is None or (self.track.startswith("/") and len(self.track) > 1
@@ -180,8 +196,16 @@ class VehicleSpec:
             require(self.role == role or getattr(self, name) == defaults[name], name,
                     f"only a {role} uses it (this vehicle is the {self.role})"
                     if self.role == "leader" else f"only the {role} uses it (this vehicle is a {self.role})")
-        require(self.guidance == "los" or self.los_lookahead_m == defaults["los_lookahead_m"],
-                "los_lookahead_m", f"only used with guidance: los (guidance is {self.guidance})")
+        require(self.guidance in ("los", "ilos") or self.los_lookahead_m == defaults["los_lookahead_m"],
+                "los_lookahead_m", f"only used with guidance: los or ilos (guidance is {self.guidance})")
+        require(self.guidance == "ilos" or self.ilos_kappa == defaults["ilos_kappa"],
+                "ilos_kappa", f"only used with guidance: ilos (guidance is {self.guidance})")
+        positive("ilos_kappa", self.ilos_kappa)
+        positive("current_tau_s", self.current_tau_s)
+        require(self.current_compensation != "estimated" or self.role == "follower", "current_compensation",
+                "estimated is a follower controller's option (a leader flies its path: guidance ilos)")
+        require(self.current_compensation != "estimated" or self.navigation.dvl == "bottom_track",
+                "current_compensation", "estimated needs a DVL with bottom track (navigation.dvl)")
         if self.role == "follower":
             require(self.leader is not None, "leader", "a follower must name its leader")
             require(self.formation is not None, "formation", "a follower needs a formation (l_d, alpha_d)")
@@ -378,6 +402,7 @@ class Mission:
     channel: ChannelParams = field(default_factory=ChannelParams.perfect)
     inflection_points: tuple[InflectionPoint, ...] = ()
     recording: RecordingSpec = field(default_factory=RecordingSpec)
+    environment: EnvironmentSpec = field(default_factory=EnvironmentSpec)
 
     def vehicle(self, vehicle_id: str) -> VehicleSpec:
         """The vehicle with this id (ConfigError if there is none)."""

@@ -16,6 +16,8 @@ Order of one control tick at time t_k (documented because results depend on it):
    believed one: `auvform.onboard.navigation`);
 4. if the modem's TDMA slot (or, without TDMA, every tick) is due, it broadcasts the pose of t_k;
 5. the command is applied and the vehicle is stepped to t_k+1; the truth row for t_k is recorded.
+   In a current (`environment.current`), the vehicle's FMU is first given the current at its true
+   position and depth at t_k, held over the step (a row of the current telemetry records it).
 """
 
 from __future__ import annotations
@@ -37,8 +39,11 @@ from auvform.comms.receiver import (
     ScheduledHearing,
 )
 from auvform.config.schema import Mission
+from auvform.environment.current import make_current
+from auvform.errors import ConfigError
 from auvform.messages import (
     CONTROLLER_DTYPE,
+    CURRENT_DTYPE,
     TRUTH_DTYPE,
     AcousticFrame,
     BatchKind,
@@ -46,6 +51,7 @@ from auvform.messages import (
     WindowReport,
 )
 from auvform.onboard import factory
+from auvform.onboard.water_frame import WaterFrame
 from auvform.state import Pose
 
 REALTIME_LATE_BOUND_S = 2.0
@@ -117,6 +123,23 @@ class Agent:
             self.receiver.observe(self.nav, self.nav.fix_source)
         est = self.spec.estimator
         self._range_noise = est.range_noise if est.fuse_range else None
+        # The ocean current (None in still water: the loop then runs the still-water code). A vehicle
+        # that is not an FMU of ours or a mapped one (replayed, ROS 2) moves as it moves.
+        self.current = make_current(mission.environment)
+        self._current_rows: list[tuple[float, ...]] = []
+        self._felt: tuple[float, float] | None = None  # the current over the step now ending
+        # A vehicle that compensates the current plans in the frame moving with the water.
+        self.water: WaterFrame | None = None
+        compensation = self.spec.current_compensation
+        if self.current is not None and compensation == "known":
+            self.water = WaterFrame(self.dt, known=self.current.velocity(0.0, 0.0, 0.0, 0.0))
+        elif self.current is not None and compensation == "estimated":
+            self.water = WaterFrame(self.dt, tau_s=self.spec.current_tau_s)
+        if self.current is not None and not getattr(vehicle, "feels_current", True):
+            raise ConfigError(f"vehicles[{vehicle_id}].model.current",
+                              "the mission has an environment.current but no variable of this vehicle's "
+                              "FMU takes it: map current_north/current_east or current_speed/"
+                              "current_direction")
         self._last_pose = vehicle.pose()
         self.receiver.record_position(0, vehicle.state_tuple())
 
@@ -167,6 +190,10 @@ class Agent:
         rows = self._controller_rows
         nav = self.nav
         fuse_range = self._range_noise is not None
+        current = self.current
+        set_current = getattr(vehicle, "set_current", None) if current is not None else None
+        current_rows = self._current_rows
+        water = self.water
         for k in range(self.tick, tick_end):
             t = k * dt
             st = vehicle.state_tuple()  # x y z phi theta psi u v w p q r rudder stern rpm
@@ -175,17 +202,25 @@ class Agent:
             if deliveries is None:
                 self._last_pose = vehicle.pose()
                 return False
-            pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4]) if nav is None else nav.pose(t, st)
+            if nav is None:
+                pose = Pose(t, st[0], st[1], st[2], st[5], st[3], st[4])
+            else:
+                pose = nav.pose(t, st, self._felt)
+            plan_pose = pose
+            if water is not None:
+                water.advance(t, self._felt)
+                plan_pose = water.own(pose)
             if controller is not None:
                 for delivery in deliveries:
-                    controller.observe_leader(delivery.frame.pose())
+                    sample = delivery.frame.pose()
+                    controller.observe_leader(sample if water is None else water.sample(sample, t))
                     if fuse_range:
                         self._fuse_range(delivery.frame)
-                out = controller.step(pose, t)
+                out = controller.step(plan_pose, t)
                 cmd = out.command
                 rows.append(out.internals.as_tuple(receiver.leader))
             else:
-                cmd = self.guidance.command(pose, t)
+                cmd = self.guidance.command(plan_pose, t)
             if modem.tx_due(t - dt, t):
                 origin = None if nav is None else (st[0], st[1], st[2])  # where the sound leaves from
                 send(modem.transmit(pose, t, origin))
@@ -193,6 +228,12 @@ class Agent:
             if nav is not None:
                 nav.recent_ranges.clear()
             truth.append((t, *st, *cmd))  # cmd is (u_ref, r_ref, z_ref)
+            if current is not None:
+                cn, ce = current.velocity(t, st[0], st[1], st[2])
+                if set_current is not None:
+                    set_current(cn, ce)
+                current_rows.append((t, st[0], st[1], st[2], cn, ce))
+                self._felt = (cn, ce)
             vehicle.set_inputs(*cmd)
             vehicle.step(dt)
         self.tick = max(self.tick, tick_end)
@@ -236,6 +277,9 @@ class Agent:
         if self._controller_rows:
             out.append((BatchKind.CONTROLLER, np.array(self._controller_rows, dtype=CONTROLLER_DTYPE)))
             self._controller_rows.clear()
+        if self._current_rows:
+            out.append((BatchKind.CURRENT, np.array(self._current_rows, dtype=CURRENT_DTYPE)))
+            self._current_rows.clear()
         events = self.modem.drain_events()
         if len(events):
             out.append((BatchKind.MODEM, events))
