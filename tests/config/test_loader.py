@@ -286,7 +286,7 @@ def test_an_override_the_loss_model_in_force_does_not_read_is_an_error() -> None
     (["vehicles.f1.navigation.heading_noise=1deg"],
      "vehicles[f1].navigation.heading_noise: only used with kind: dead_reckoning (kind is perfect)"),
     (["vehicles.leader.guidance=ideal", "vehicles.leader.los_lookahead_m=20"],
-     "vehicles[leader].los_lookahead_m: only used with guidance: los (guidance is ideal)"),
+     "vehicles[leader].los_lookahead_m: only used with guidance: los or ilos (guidance is ideal)"),
     (["leader_trajectory.waypoints=[[0, 0], [10, 0]]"],
      "leader_trajectory.waypoints: only used with type: waypoints (type is line)"),
     (["leader_trajectory.type=blended", "leader_trajectory.segments=[{type: line, length: 10, radius: 5}]"],
