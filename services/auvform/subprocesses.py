@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 import signal
 import sys
 from collections.abc import Callable
@@ -21,3 +22,12 @@ def die_with_parent() -> None:
 
 CHILD_PREEXEC: Callable[[], None] | None = die_with_parent if sys.platform.startswith("linux") else None
 """The `preexec_fn` of every child process we start (None where the kernel has no such switch)."""
+
+FORWARDED_ENV = ("AUVFORM_CACHE_DIR",)
+"""Variables a run takes from the process that planned it, wherever it runs (a Ray worker's
+environment is its node's, not the caller's)."""
+
+
+def forwarded_env() -> tuple[tuple[str, str], ...]:
+    """This process's values of FORWARDED_ENV."""
+    return tuple((k, os.environ[k]) for k in FORWARDED_ENV if k in os.environ)

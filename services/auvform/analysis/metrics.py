@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
+from auvform.analysis.series import rms
 from auvform.formation import Formation, FormationSchedule
 from auvform.geometry import slot_position, wrap_angles
 from auvform.messages import DropReason, ModemEventKind
@@ -108,11 +110,6 @@ def formation_errors(follower: np.ndarray, segments: Sequence[Formation],
         out["bearing"][idx] = wrap_angles(np.arctan2(yf - yl, xf - xl) - psil - formation.alpha_d)
         valid[idx] = True
     return FormationErrors(t=t, valid=valid, segment=seg, **out)
-
-
-def rms(values: np.ndarray) -> float | None:
-    """Root mean square, None for no values."""
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else None
 
 
 def settling_time(t: np.ndarray, error: np.ndarray, band: np.ndarray | float, t_start: float) -> float | None:
@@ -385,8 +382,6 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
 
     `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
     """
-    from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
-
     truth = {vid: run.truth[vid] for vid in run.truth}
     events = run.modem_events()
     warnings = list(run.warnings)  # after decoding: decoding may have added some

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from auvform.analysis.metrics import rms
+from auvform.analysis.series import rms
 from auvform.geometry import slot_position
 from auvform.messages import ControllerMode
 

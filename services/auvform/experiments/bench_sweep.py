@@ -22,8 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from auvform.cluster import available_cores
+from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import parse_grid_option
-from auvform.experiments.runner import available_cores, execute_runs
 from auvform.experiments.sweep import Sweep, finish, plan, prepare_fmus, validate
 
 MISSION = Path(__file__).resolve().parents[3] / "mission" / "experiments" / "lawnmower_remus.yaml"
@@ -58,7 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{available_cores()} cores; {len(CYCLES) * sweep.n_seeds} runs per sweep of {args.mission.name}, "
           f"{args.duration:g} s each, inproc; local --jobs {jobs}; load average before "
           f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}", flush=True)
-    from auvform.experiments.ray_backend import ray_connection, warm_up
+    from auvform.cluster import ray_connection
+    from auvform.experiments.ray_backend import warm_up
 
     started = time.monotonic()
     rates: dict[str, list[float]] = {"local": [], "ray": []}

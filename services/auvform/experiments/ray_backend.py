@@ -18,37 +18,33 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import os
 import resource
 import signal
-import sys
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
 
+from auvform.cluster import ray_connection
 from auvform.experiments.runner import (
     STOP_GRACE_S,
     RunJob,
     RunOutcome,
+    Supervisor,
     Tally,
-    _Supervisor,
-    available_cores,
     perform_run,
 )
 
 # Services of a zenoh run besides its agents: router, recorder, mission service.
 ZENOH_SERVICES = 3
-# Object store of a Ray instance started here: tasks pass only small records.
-LOCAL_OBJECT_STORE_BYTES = 100 * 1024 * 1024
 
 
 def remote_run(job: RunJob) -> RunOutcome:
     """The body of a run's Ray task (on a worker): the run, its analysis, its record."""
     import ray
 
-    sup = _Supervisor()
+    sup = Supervisor()
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     try:
         outcome = perform_run(job, sup, node=ray.get_runtime_context().get_node_id())
@@ -73,43 +69,6 @@ def cpus_per_run(job: RunJob, largest_node: float) -> float:
         return 1.0
     need = _vehicle_count(job.mission_text, job.spec.overrides) + ZENOH_SERVICES
     return float(min(need, max(1.0, largest_node)))
-
-
-@contextlib.contextmanager
-def ray_connection(address: str | None) -> Iterator[None]:
-    """Connect to the Ray cluster at `address`, or start a Ray instance on this machine (None).
-
-    A connection made here is closed on exit (a Ray instance started here is stopped); one that
-    the process already had is left open.
-    """
-    if not address and "ray" not in sys.modules:
-        # A Ray instance for this machine alone listens on loopback, not on the host's address
-        # (Ray's own switch for single-machine use; read when ray is imported).
-        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-    import ray
-
-    if ray.is_initialized():
-        yield
-        return
-    common: dict[str, Any] = {"logging_level": "ERROR", "log_to_driver": False}
-    if address:
-        try:
-            ray.init(address=address, **common)
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            from auvform.errors import ConfigError
-
-            detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ConfigError("--ray-address", f"cannot connect to a Ray cluster at {address!r}: "
-                              f"{detail}") from None
-    else:
-        # Only this machine's CPUs, a small object store and no dashboard: a local instance is a
-        # scheduler for runs, nothing more.
-        ray.init(num_cpus=available_cores(), object_store_memory=LOCAL_OBJECT_STORE_BYTES,
-                 include_dashboard=False, **common)
-    try:
-        yield
-    finally:
-        ray.shutdown()
 
 
 def _noop() -> None:

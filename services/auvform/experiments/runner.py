@@ -6,9 +6,9 @@ analysed, `metrics.json`: the completion marker, written atomically (temporary f
 A run whose `metrics.json` is present and was made from the same mission text, overrides, seed and
 settling band is skipped; any other run is (re)started.
 
-Two backends make the runs: `local`, a pool of threads on this machine, each supervising one
-subprocess, and `ray` (`ray_backend`), a Ray task per run on a cluster. Both go through
-`perform_run`, so a run's directory and record are the same whichever made it.
+Two backends make the runs (`execution`): `local`, a pool of threads on this machine, each
+supervising one subprocess, and `ray` (`ray_backend`), a Ray task per run on a cluster. Both go
+through `perform_run`, so a run's directory and record are the same whichever made it.
 
 Each subprocess starts its own session (process group), so a Ctrl-C at the terminal reaches only
 this process, which then stops the runs itself: SIGTERM to each group, SIGKILL after a grace period
@@ -27,15 +27,16 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import psutil
 
+from auvform.cluster import available_cores
 from auvform.progress import ProgressBar
+from auvform.records import write_json_atomic
 from auvform.subprocesses import CHILD_PREEXEC
 
 METRICS_FILE = "metrics.json"
@@ -62,16 +63,6 @@ def config_key(mission_text: str, overrides: Sequence[str], seed: int, band_m: f
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def write_json_atomic(path: Path, data: Any) -> None:
-    """Write JSON to `path` so that readers see the old file or the whole new one, never a part."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=1)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def read_record(run_dir: Path, key: str | None = None) -> dict[str, Any] | None:
     """The finished run's record (metrics.json), or None if absent, unreadable or for another config."""
     try:
@@ -81,14 +72,6 @@ def read_record(run_dir: Path, key: str | None = None) -> dict[str, Any] | None:
     if not isinstance(record, dict) or (key is not None and record.get("config_key") != key):
         return None
     return record
-
-
-def available_cores() -> int:
-    """CPUs this process may run on."""
-    try:
-        return len(psutil.Process().cpu_affinity())
-    except (AttributeError, psutil.Error):  # no affinity on this platform
-        return psutil.cpu_count() or 1
 
 
 def _machine_times() -> tuple[float, float]:
@@ -175,7 +158,7 @@ class Execution:
         return text
 
 
-class _Supervisor:
+class Supervisor:
     """The running subprocesses, so that a stop can reach every one (and none starts after it)."""
 
 
@@ -242,23 +225,6 @@ def analyse_run(mcap: Path, band_m: float | None) -> dict[str, Any]:
     return json_compatible(run_metrics(load_run(mcap), band_m))
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    # SIGTERM takes the same path as Ctrl-C; only the main thread may install handlers.
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 @dataclass(frozen=True)
 class RunJob:
     """Everything a worker needs to make one run; picklable, since Ray ships it to another node."""
@@ -271,15 +237,6 @@ class RunJob:
     env: tuple[tuple[str, str], ...] = ()
     """Environment variables the run needs from the caller (a Ray worker's environment is its
     node's, not the caller's)."""
-
-
-FORWARDED_ENV = ("AUVFORM_CACHE_DIR",)
-"""Variables a run takes from the process that planned it, wherever it runs."""
-
-
-def forwarded_env() -> tuple[tuple[str, str], ...]:
-    """This process's values of FORWARDED_ENV."""
-    return tuple((k, os.environ[k]) for k in FORWARDED_ENV if k in os.environ)
 
 
 @dataclass(frozen=True)
@@ -307,7 +264,7 @@ def run_argv(job: RunJob, mission_copy: Path) -> list[str]:
     return argv
 
 
-def perform_run(job: RunJob, sup: _Supervisor, on_start: Any = None,
+def perform_run(job: RunJob, sup: Supervisor, on_start: Any = None,
                 node: str | None = None) -> RunOutcome:
     """Make one run in its directory: `auvsim run` as a subprocess of `sup`, analysis, metrics.json.
 
@@ -393,84 +350,3 @@ class Tally:
             r = self.result
             done, failed, running = len(r.finished) + len(r.failed), len(r.failed), self.running
         self.progress.update(done, running=running, failed=failed)
-
-
-BACKENDS = ("local", "ray")
-
-
-def execute_runs(specs: Sequence[RunSpec], *, jobs: int | None, transport: str = "inproc",
-                 band_m: float | None = None, label: str = "sweep", backend: str = "local",
-                 ray_address: str | None = None) -> Execution:
-    """Make every run of `specs` that has not finished yet.
-
-    `backend` "local": a pool of `jobs` threads, each supervising one `auvsim run` subprocess;
-    "ray": one Ray task per run on the cluster at `ray_address` (None: a Ray instance started here),
-    at most `jobs` in flight when given. Returns what happened; on Ctrl-C or SIGTERM the running runs
-    are stopped and the Execution comes back with `interrupted` set (the caller decides how to exit).
-    """
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}")
-    texts = {p: p.read_text() for p in {s.mission for s in specs}}
-    keys = {s.run_dir: config_key(texts[s.mission], s.overrides, s.seed, band_m) for s in specs}
-    if len(keys) != len(specs):
-        raise ValueError("run directories must be unique")
-    result = Execution()
-    todo = []
-    for s in specs:
-        record = read_record(s.run_dir, keys[s.run_dir])
-        if record is not None:
-            result.finished[s.run_dir] = record
-            result.skipped += 1
-        else:
-            todo.append(RunJob(s, texts[s.mission], keys[s.run_dir], transport, band_m, forwarded_env()))
-    meter = CpuMeter()
-    tally = Tally(result, ProgressBar(label, len(specs), initial=result.skipped))
-    extra_cpu = 0.0
-    try:
-        with _sigterm_as_interrupt():
-            if not todo:
-                pass
-            elif backend == "ray":
-                from auvform.experiments.ray_backend import run_on_ray
-
-                extra_cpu = run_on_ray(todo, tally, max_in_flight=jobs, address=ray_address)
-            else:
-                _run_locally(todo, tally, jobs or available_cores())
-    finally:
-        tally.progress.close()
-    result.remote_cpu_s = extra_cpu
-    result.cpu = meter.stop(extra_cpu)
-    return result
-
-
-def _run_locally(todo: Sequence[RunJob], tally: Tally, jobs: int) -> None:
-    """The local backend: a thread per run slot, each supervising one subprocess."""
-    sup = _Supervisor()
-
-    def one(job: RunJob) -> None:
-        # Folded in here, not by the loop below, so that runs finishing during a stop still count.
-        tally.add(perform_run(job, sup, tally.started))
-
-    pool = ThreadPoolExecutor(max_workers=max(1, min(jobs, len(todo))), thread_name_prefix="run")
-    try:
-        try:
-            pending: set[Future] = {pool.submit(one, job) for job in todo}
-            while pending:
-                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-                for f in done:
-                    f.result()  # a bug in perform_run surfaces here
-                tally.redraw()
-        except Exception:
-            sup.stop_all(grace_s=5.0)
-            raise
-        except KeyboardInterrupt:
-            tally.result.interrupted = True
-            # A second Ctrl-C must not cut the clean-up short and orphan runs.
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-            try:
-                sup.stop_all()
-                pool.shutdown(wait=True, cancel_futures=True)
-            finally:
-                signal.signal(signal.SIGINT, previous)
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)

@@ -40,9 +40,9 @@ from typing import Any
 import yaml
 
 from auvform.errors import ConfigError
+from auvform.experiments.execution import execute_runs
 from auvform.experiments.figures import column_label, metric_label, metric_scale
 from auvform.experiments.grid import axis_from_data, format_value
-from auvform.experiments.runner import execute_runs
 from auvform.experiments.sweep import (
     PlannedRun,
     Sweep,

@@ -24,8 +24,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from auvform.cluster import available_cores
 from auvform.config.loader import load_mission, load_mission_data, mission_from_data
 from auvform.errors import AuvsimError, ConfigError
+from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import Axis, GridPoint, grid_points, parse_grid_option, run_id
 from auvform.experiments.results import (
     RUN_ITEMS,
@@ -35,7 +37,7 @@ from auvform.experiments.results import (
     summary_columns,
     write_csv_atomic,
 )
-from auvform.experiments.runner import Execution, RunSpec, available_cores, execute_runs
+from auvform.experiments.runner import Execution, RunSpec
 
 
 @dataclass(frozen=True)

@@ -40,9 +40,10 @@ from typing import Any
 from auvform.config.loader import load_mission, resolved_config
 from auvform.errors import AuvsimError, ConfigError
 from auvform.experiments.cli_options import SAMPLERS
+from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import format_value, parse_value, safe_run_id, short_names
 from auvform.experiments.results import flatten_metrics, write_csv_atomic
-from auvform.experiments.runner import CpuMeter, CpuUsage, RunSpec, execute_runs
+from auvform.experiments.runner import CpuMeter, CpuUsage, RunSpec
 from auvform.experiments.sweep import check_backend, check_metric, prepare_fmus
 from auvform.progress import ProgressBar
 
@@ -279,7 +280,7 @@ def _backend_session(backend: str, address: str | None) -> Any:
     if backend != "ray":
         yield
         return
-    from auvform.experiments.ray_backend import ray_connection
+    from auvform.cluster import ray_connection
 
     with ray_connection(address):
         yield

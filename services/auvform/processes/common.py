@@ -1,4 +1,5 @@
-"""What every service process shares: loading the mission, signals, logging to stderr."""
+"""What every service process shares: loading the mission, signals, logging to stderr, its run id
+and command line."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import argparse
 import signal
 import sys
 import threading
+import uuid
+from pathlib import Path
 from types import FrameType
 
 from auvform.config.loader import load_mission
@@ -43,3 +46,24 @@ class StopFlag:
 def log(role: str, message: str) -> None:
     """A line on stderr tagged with the process's role."""
     print(f"[{role}] {message}", file=sys.stderr, flush=True)
+
+
+def new_run_id(mission: Mission) -> str:
+    """A run id unique on this Zenoh network: the mission name plus random hex."""
+    safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in mission.name)[:40] or "run"
+    return f"{safe}-{uuid.uuid4().hex[:10]}"
+
+
+def service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_id: str,
+                 connect: str) -> list[str]:
+    """The command line of one service of a run (`auvsim VERB --mission ... --run-id ...`), with the
+    run's overrides, seed and timing, as the launcher and the Ray placement start it."""
+    argv = [sys.executable, "-m", "auvform.cli", verb, "--mission", str(mission_path), "--run-id", run_id,
+            "--connect", connect]
+    for o in args.overrides:
+        argv += ["--set", o]
+    if args.seed is not None:
+        argv += ["--seed", str(args.seed)]
+    if args.realtime:
+        argv += ["--realtime", "--rtf", str(args.rtf)]
+    return argv

@@ -16,25 +16,18 @@ import signal
 import subprocess
 import sys
 import time
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError
-from auvform.processes.common import StopFlag
+from auvform.processes.common import StopFlag, new_run_id, service_argv
 from auvform.subprocesses import CHILD_PREEXEC
 
 # Wall-clock bounds on shutdown: after the mission ends, and after a signal to the children.
 SHUTDOWN_TIMEOUT_S = 30.0
 KILL_TIMEOUT_S = 10.0
-
-
-def new_run_id(mission: Mission) -> str:
-    """A run id unique on this Zenoh network: the mission name plus random hex."""
-    safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in mission.name)[:40] or "run"
-    return f"{safe}-{uuid.uuid4().hex[:10]}"
 
 
 @dataclass
@@ -76,19 +69,6 @@ class ProcessGroup:
             self.wait(list(self.procs), KILL_TIMEOUT_S)
 
 
-def _service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_id: str,
-                  connect: str) -> list[str]:
-    argv = [sys.executable, "-m", "auvform.cli", verb, "--mission", str(mission_path), "--run-id", run_id,
-            "--connect", connect]
-    for o in args.overrides:
-        argv += ["--set", o]
-    if args.seed is not None:
-        argv += ["--seed", str(args.seed)]
-    if args.realtime:
-        argv += ["--realtime", "--rtf", str(args.rtf)]
-    return argv
-
-
 def _sigterm_as_interrupt() -> dict[int, object]:
     """Make SIGTERM stop a run like Ctrl-C does (so the log is finished); returns the old handlers."""
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -128,16 +108,16 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             # The router binds a port the system picks and says which: concurrent runs never race.
             router, connect = spawn_router()
             group.procs["router"] = router
-        rec = [*_service_argv("recorder", mission_path, args, run_id, connect),
+        rec = [*service_argv("recorder", mission_path, args, run_id, connect),
                "--out", str(out / "run.mcap")]
         if args.live is not None:
             rec += ["--live", str(args.live)]
         group.start("recorder", rec)
         agents = [f"agent:{v.id}" for v in mission.vehicles]
         for v in mission.vehicles:
-            argv = [*_service_argv("agent", mission_path, args, run_id, connect), "--id", v.id]
+            argv = [*service_argv("agent", mission_path, args, run_id, connect), "--id", v.id]
             group.start(f"agent:{v.id}", argv)
-        mission_argv = _service_argv("mission", mission_path, args, run_id, connect)
+        mission_argv = service_argv("mission", mission_path, args, run_id, connect)
         mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
         while mission_proc.poll() is None:
             if router is not None and router.poll() is not None:

@@ -39,7 +39,9 @@ from typing import Any
 
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
-from auvform.experiments.runner import forwarded_env, write_json_atomic
+from auvform.processes.common import new_run_id, service_argv
+from auvform.records import write_json_atomic
+from auvform.subprocesses import forwarded_env
 
 # Bounds on start-up and shutdown (wall clock), as the local launcher's.
 ROUTER_START_TIMEOUT_S = 30.0
@@ -169,8 +171,7 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
     import ray
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
-    from auvform.experiments.ray_backend import ray_connection
-    from auvform.processes.launcher import new_run_id
+    from auvform.cluster import ray_connection
     from auvform.vehicle import fmu_path
 
     for model in sorted({v.model for v in mission.vehicles}):
@@ -223,8 +224,6 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     """Start every process where `plan` says, wait for the mission to end; returns the exit codes."""
     import ray
 
-    from auvform.processes.launcher import _service_argv
-
     text = mission_path.read_text()
     remote = [n for n in hosts if plan[n] != here]
     paths = {n: str(mission_path.resolve()) for n in hosts}
@@ -242,7 +241,7 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     ray.get(router.wait_listening.remote(ip, port, ROUTER_START_TIMEOUT_S))
 
     def argv(verb: str, name: str) -> list[str]:
-        return _service_argv(verb, Path(paths[name]), args, run_id, connect)
+        return service_argv(verb, Path(paths[name]), args, run_id, connect)
 
     rec = [*argv("recorder", "recorder"), "--out", str(out.resolve() / "run.mcap")]
     if args.live is not None:

@@ -37,7 +37,7 @@ _c_double_p = ctypes.POINTER(ctypes.c_double)
 _c_int_p = ctypes.POINTER(ctypes.c_int)
 
 
-def _c_function(dll: ctypes.CDLL, name: str, restype: Any, *argtypes: Any) -> Any:
+def c_function(dll: ctypes.CDLL, name: str, restype: Any, *argtypes: Any) -> Any:
     """A fresh ctypes function object, so fmpy's own argtypes on the shared one do not matter.
 
     Without ``argtypes`` the caller must pass ctypes objects; the per-tick functions are bound that way
@@ -200,23 +200,23 @@ class FmuVehicle:
         c_int, c_void_p, c_size_t = ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t
         # Per-tick functions, raw: called with (c_void_p, c_uint array, c_size_t, c_double array) and
         # (c_void_p, c_double, c_double, c_int) objects made once in _prepare.
-        self._set_real = _c_function(dll, "fmi2SetReal", c_int)
-        self._get_real = _c_function(dll, "fmi2GetReal", c_int)
-        self._do_step = _c_function(dll, "fmi2DoStep", c_int)
-        self._set_integer = _c_function(dll, "fmi2SetInteger", c_int, c_void_p, _c_uint_p, c_size_t, _c_int_p)
-        self._reset = _c_function(dll, "fmi2Reset", c_int, c_void_p)
-        self._get_real_status = _c_function(dll, "fmi2GetRealStatus", c_int, c_void_p, c_int, _c_double_p)
+        self._set_real = c_function(dll, "fmi2SetReal", c_int)
+        self._get_real = c_function(dll, "fmi2GetReal", c_int)
+        self._do_step = c_function(dll, "fmi2DoStep", c_int)
+        self._set_integer = c_function(dll, "fmi2SetInteger", c_int, c_void_p, _c_uint_p, c_size_t, _c_int_p)
+        self._reset = c_function(dll, "fmi2Reset", c_int, c_void_p)
+        self._get_real_status = c_function(dll, "fmi2GetRealStatus", c_int, c_void_p, c_int, _c_double_p)
         state_p = ctypes.POINTER(c_void_p)
-        self._get_fmu_state = _c_function(dll, "fmi2GetFMUstate", c_int, c_void_p, state_p)
-        self._set_fmu_state = _c_function(dll, "fmi2SetFMUstate", c_int, c_void_p, c_void_p)
-        self._free_fmu_state = _c_function(dll, "fmi2FreeFMUstate", c_int, c_void_p, state_p)
-        self._state_size = _c_function(
+        self._get_fmu_state = c_function(dll, "fmi2GetFMUstate", c_int, c_void_p, state_p)
+        self._set_fmu_state = c_function(dll, "fmi2SetFMUstate", c_int, c_void_p, c_void_p)
+        self._free_fmu_state = c_function(dll, "fmi2FreeFMUstate", c_int, c_void_p, state_p)
+        self._state_size = c_function(
             dll, "fmi2SerializedFMUstateSize", c_int, c_void_p, c_void_p, ctypes.POINTER(c_size_t)
         )
-        self._serialize = _c_function(
+        self._serialize = c_function(
             dll, "fmi2SerializeFMUstate", c_int, c_void_p, c_void_p, ctypes.c_char_p, c_size_t
         )
-        self._deserialize = _c_function(
+        self._deserialize = c_function(
             dll, "fmi2DeSerializeFMUstate", c_int, c_void_p, ctypes.c_char_p, c_size_t, state_p
         )
 

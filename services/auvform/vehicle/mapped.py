@@ -102,13 +102,13 @@ class MappedVehicle:
 
     def _bind(self) -> None:
         """The per-tick C functions, raw, and their argument arrays (see FmuVehicle._bind_functions)."""
-        from auvform.vehicle.fmu_vehicle import _c_function
+        from auvform.vehicle.fmu_vehicle import c_function
 
         dll, c_int = self._fmu.dll, ctypes.c_int
         prefix, real = ("fmi3", "Float64") if self._fmi3 else ("fmi2", "Real")
-        self._c_set = _c_function(dll, f"{prefix}Set{real}", c_int)
-        self._c_get = _c_function(dll, f"{prefix}Get{real}", c_int)
-        self._c_step = None if self._me else _c_function(dll, f"{prefix}DoStep", c_int)
+        self._c_set = c_function(dll, f"{prefix}Set{real}", c_int)
+        self._c_get = c_function(dll, f"{prefix}Get{real}", c_int)
+        self._c_step = None if self._me else c_function(dll, f"{prefix}DoStep", c_int)
         self._c_component = ctypes.c_void_p(self._fmu.component)
         n_in, n_out = len(self._input_vrs), len(self._output_vrs)
         self._c_in_vrs = (ctypes.c_uint * n_in)(*self._input_vrs)
