@@ -103,6 +103,26 @@ class Inbox:
             assert time.monotonic() < deadline, f"{key} never arrived; got {self.items}"
             time.sleep(0.02)
 
+    def wait_for_token(self, key: str, timeout: float = 10.0) -> None:
+        deadline = time.monotonic() + timeout
+        while key not in self.tokens:
+            assert time.monotonic() < deadline, f"token {key} never arrived; got {self.tokens}"
+            time.sleep(0.02)
+
+    def wait_until_routed(self, session: zenoh.Session, key: str, timeout: float = 10.0) -> None:
+        """Put PROBE from `session` until one arrives: the router then knows the subscriptions."""
+        deadline = time.monotonic() + timeout
+        while (key, PROBE) not in self.items:
+            assert time.monotonic() < deadline, f"no probe on {key} arrived"
+            session.put(key, PROBE)
+            time.sleep(0.1)
+
+    def payloads(self) -> list[bytes]:
+        return [p for _, p in self.items if p != PROBE]
+
+
+PROBE = b"probe"
+
 
 def test_an_intruder_with_another_agents_certificate_cannot_command_or_spoof(
         certs: dict[str, Path], router: str, tmp_path: Path) -> None:
@@ -115,9 +135,10 @@ def test_an_intruder_with_another_agents_certificate_cannot_command_or_spoof(
         intruder = _session("f2", certs, tmp_path, router)  # a real agent's certificate, misused
         sessions += [recorder, mission, f1, intruder]
         inbox = Inbox()
-        sub = recorder.declare_subscriber(keys.all(), inbox.on_sample)
+        # Declared in this order on one link: once the router routes puts to `sub`, it knows both.
         tokens = recorder.liveliness().declare_subscriber(keys.alive_all("agent"), inbox.on_token)
-        time.sleep(0.5)  # the subscription reaches the router
+        sub = recorder.declare_subscriber(keys.all(), inbox.on_sample)
+        inbox.wait_until_routed(mission, keys.events())
 
         intruder.put(keys.formation("f1"), b"evil: formation")
         intruder.put(keys.grant(), b"evil: grant")
@@ -127,22 +148,29 @@ def test_an_intruder_with_another_agents_certificate_cannot_command_or_spoof(
         intruder.put(keys.telemetry("f1"), b"evil: truth of f1")
         intruder.put(keys.report("f1"), b"evil: report of f1")
         spoofed = intruder.liveliness().declare_token(keys.alive("agent", "f1"))
-        intruder.put(keys.medium("f2"), b"f2: own pose")  # what its certificate does allow
+        # Markers, after everything refused, from the same session over the same link, of what its
+        # certificate does allow: once they are here, anything let through before them would be too.
+        intruder.put(keys.medium("f2"), b"f2: own pose")
+        marker = reliable_publisher(intruder, keys.medium("f2"))
+        marker.put(b"f2: own pose, published")
+        intruder_token = intruder.liveliness().declare_token(keys.alive("agent", "f2"))
 
         mission.put(keys.formation("f1"), b"mission: formation")
         mission.put(keys.grant(), b"mission: grant")
         f1.put(keys.medium("f1"), b"f1: own pose")
         own = f1.liveliness().declare_token(keys.alive("agent", "f1"))
         for key, payload in [(keys.formation("f1"), b"mission: formation"), (keys.grant(), b"mission: grant"),
-                             (keys.medium("f1"), b"f1: own pose"), (keys.medium("f2"), b"f2: own pose")]:
+                             (keys.medium("f1"), b"f1: own pose"), (keys.medium("f2"), b"f2: own pose"),
+                             (keys.medium("f2"), b"f2: own pose, published")]:
             inbox.wait_for(key, payload)
-        time.sleep(0.5)  # anything let through would have arrived by now
-        assert [p for _, p in inbox.items if p.startswith(b"evil")] == []
-        assert sorted(p for _, p in inbox.items) == [b"f1: own pose", b"f2: own pose", b"mission: formation",
-                                                     b"mission: grant"]
-        # One token for f1 arrived: its own (the intruder's was refused).
-        assert inbox.tokens == [keys.alive("agent", "f1")]
-        for declared in (spoofer, spoofed, own, tokens, sub):
+        inbox.wait_for_token(keys.alive("agent", "f1"))
+        inbox.wait_for_token(keys.alive("agent", "f2"))
+        assert [p for p in inbox.payloads() if p.startswith(b"evil")] == []
+        assert sorted(inbox.payloads()) == [b"f1: own pose", b"f2: own pose", b"f2: own pose, published",
+                                            b"mission: formation", b"mission: grant"]
+        # One token for f1 arrived: its own (the intruder's was refused); and the intruder's own.
+        assert sorted(inbox.tokens) == [keys.alive("agent", "f1"), keys.alive("agent", "f2")]
+        for declared in (spoofer, spoofed, marker, intruder_token, own, tokens, sub):
             declared.undeclare()
     finally:
         for s in sessions:

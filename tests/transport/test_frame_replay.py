@@ -79,11 +79,15 @@ def test_a_sender_replays_the_frames_it_sent_from_the_number_asked() -> None:
         request_replay(receiver, "test/replay/medium/a", 2, part.append, stop=5)
         unsent: list[bytes] = []
         request_replay(receiver, "test/replay/medium/a", 10, unsent.append, stop=12)
+        # A marker: a request for a frame that was sent, made after the one for unsent frames, to the
+        # same queryable over the same link; once its answer is here, the earlier one's would be too.
+        marker: list[bytes] = []
+        request_replay(receiver, "test/replay/medium/a", 9, marker.append, stop=10)
         deadline = time.monotonic() + 10
-        while len(part) < 3 and time.monotonic() < deadline:
+        while (len(part) < 3 or not marker) and time.monotonic() < deadline:
             time.sleep(0.05)
-        time.sleep(0.3)
         assert [AcousticFrame.decode(d).seq for d in part] == [2, 3, 4]
+        assert [AcousticFrame.decode(d).seq for d in marker] == [9]
         assert unsent == []  # not sent yet: nothing to answer
         sent.close()
     finally:
