@@ -18,6 +18,21 @@ from auvform.cli import main
 from auvform.messages import EventKind
 
 
+def _wait_until_stepping(log: Path, vehicle: str, deadline: float) -> None:
+    """Until the log being written holds ground truth of `vehicle`: the run is under way, however
+    slowly its processes started (a partial log reads as a truncated one, complete chunks only)."""
+    while time.monotonic() < deadline:
+        if log.exists():
+            try:
+                run = load_run(log)
+            except Exception:  # the file's first bytes are not written yet
+                run = None
+            if run is not None and vehicle in run.truth and len(run.truth[vehicle]["t"]):
+                return
+        time.sleep(0.2)
+    raise AssertionError(f"{log} never held ground truth of {vehicle}")
+
+
 def _copy_mission(missions_dir: Path, tmp_path: Path, name: str = "formation_change.yaml") -> Path:
     dst = tmp_path / f"mission-{tmp_path.name}.yaml"
     shutil.copy(missions_dir / name, dst)
@@ -113,19 +128,8 @@ def test_kill_9_of_a_follower_the_run_finishes_and_records_the_loss(
         victim = pids[0] if pids else None
         time.sleep(0.2)
     assert victim is not None
-    # Kill it once the run is stepping (the log has grown past its metadata: telemetry is coming), so
-    # not before it has joined however slowly the processes start on a loaded machine.
-    log, baseline = out / "run.mcap", None
-    while time.monotonic() < deadline + 60:
-        if baseline is None and log.exists():
-            time.sleep(0.5)  # the metadata is written right after the file is made
-            baseline = log.stat().st_size
-        elif baseline is not None and log.stat().st_size > baseline:
-            break
-        time.sleep(0.2)
-    time.sleep(1.0)
-    import os
-
+    # Kill it once it is stepping (its ground truth is in the log), so not before it has joined.
+    _wait_until_stepping(out / "run.mcap", "f2", deadline + 60)
     os.kill(victim, signal.SIGKILL)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
@@ -180,12 +184,9 @@ def test_sigterm_of_an_inproc_run_still_leaves_a_finished_log(missions_dir: Path
     mission = _copy_mission(missions_dir, tmp_path)
     out = tmp_path / "term"
     proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
-                             "--transport", "inproc", "--set", "timing.duration_s=3000"],
+                             "--transport", "inproc", "--set", "timing.duration_s=30000"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while not (out / "run.mcap").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    time.sleep(1.5)
+    _wait_until_stepping(out / "run.mcap", "leader", time.monotonic() + 60)
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
@@ -193,4 +194,4 @@ def test_sigterm_of_an_inproc_run_still_leaves_a_finished_log(missions_dir: Path
     assert not run.truncated
     assert run.summary["interrupted"] is True
     assert run.mission_events[-1].kind is EventKind.MISSION_END and run.mission_events[-1].interrupted
-    assert 0 < run.t_end < 2999
+    assert 0 < run.t_end < 29999
