@@ -3,20 +3,20 @@
 For 1 leader + 2 followers and 1 leader + 15 followers (REMUS 100, 10 Hz control, line abreast), with
 a perfect channel and with a realistic one (TDMA cycle 4 s, 5 kbit/s PSK modems), it runs the mission
 both ways and prints wall time, the real-time factor of the stepping phase (start-up reported
-apart), and the peak RSS of each agent process.
+apart), and the peak RSS of each agent process, sampled from outside it (psutil).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import psutil
 import yaml
 
 from auvform.config.loader import mission_from_data
@@ -82,15 +82,42 @@ def _run_case(raw: dict, transport: str, workdir: Path) -> dict:
         wall = time.monotonic() - started
         step_s = time.monotonic() - stepping[0] if stepping else wall
         return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s, "rss_mb": []}
-    env = {**os.environ, "AUVSIM_REPORT_RSS": "1"}
-    res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission_path), "--out", str(out),
-                          "--quiet"], capture_output=True, text=True, env=env, timeout=1800)
-    wall = time.monotonic() - started
-    if res.returncode != 0:
-        raise RuntimeError(f"benchmark run failed: {res.stderr[-2000:]}")
-    rss = [float(m) for m in re.findall(r"peak RSS ([0-9.]+) MB", res.stderr)]
+    with (out / "run.log").open("w+") as log:
+        proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission_path), "--out",
+                                 str(out), "--quiet"], stdout=subprocess.DEVNULL, stderr=log)
+        peaks = _agent_peak_rss(proc)
+        wall = time.monotonic() - started
+        if proc.returncode != 0:
+            log.seek(0)
+            raise RuntimeError(f"benchmark run failed: {log.read()[-2000:]}")
     step_s = _stepping_seconds(out / "run.mcap") or wall
-    return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s, "rss_mb": rss}
+    return {"wall_s": wall, "stepping_s": step_s, "rtf": duration / step_s,
+            "rss_mb": [b / 2**20 for b in peaks.values()]}
+
+
+RSS_SAMPLE_S = 0.1
+
+
+def _agent_peak_rss(proc: subprocess.Popen, timeout_s: float = 1800.0) -> dict[int, int]:
+    """Wait for `auvsim run` to end, sampling the RSS of its agent processes; the largest seen per
+    agent (bytes), by PID. An agent's memory grows while it starts and then holds, so samples every
+    RSS_SAMPLE_S find its peak."""
+    launcher = psutil.Process(proc.pid)
+    peaks: dict[int, int] = {}
+    deadline = time.monotonic() + timeout_s
+    while proc.poll() is None:
+        if time.monotonic() > deadline:
+            proc.kill()
+            proc.wait()
+            raise RuntimeError("benchmark run did not finish")
+        for child in launcher.children():
+            try:
+                if child.cmdline()[3:4] == ["agent"]:  # python -m auvform.cli agent ...
+                    peaks[child.pid] = max(peaks.get(child.pid, 0), child.memory_info().rss)
+            except psutil.Error:  # it has just ended
+                continue
+        time.sleep(RSS_SAMPLE_S)
+    return peaks
 
 
 def bench_command(args: argparse.Namespace) -> int:

@@ -7,9 +7,7 @@ from frames its modem decodes. Ground truth goes to its telemetry key, which no 
 from __future__ import annotations
 
 import argparse
-import os
 import queue
-import resource
 import threading
 import time
 
@@ -381,21 +379,13 @@ def main(args: argparse.Namespace) -> int:
     try:
         agent = Agent(mission, spec.id, vehicle)
         link = AgentLink(session, keys, mission, agent, stop.event)
-        cpu_started = time.process_time()
-        thread_started = time.thread_time()
         if mission.timing.mode == "realtime":
             run_realtime(link, stop, mission.timing.rtf)
         else:
             run_lockstep(link, stop)
-        stepping_cpu = time.process_time() - cpu_started
-        main_cpu = time.thread_time() - thread_started
         link.flush_telemetry()
         link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
         time.sleep(CLOSE_LINGER_S)
-        if os.environ.get("AUVSIM_REPORT_RSS"):
-            peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-            log(spec.id, f"peak RSS {peak_mb:.1f} MB; stepping CPU {stepping_cpu:.2f} s "
-                         f"(main thread {main_cpu:.2f} s)")
         if link.rejected or agent.rejected_frames:
             log(spec.id, f"dropped {link.rejected + agent.rejected_frames} malformed message(s)")
     finally:
