@@ -15,11 +15,20 @@ from auvform.navigation import (
     Navigator,
     PositionFilter,
     UsblFixSpec,
-    expected_drift_m2,
     measured_range,
 )
 
 DT = 0.1
+
+
+def expected_drift_m2(spec: NavigationSpec, speed: float, duration_s: float, dt: float) -> float:
+    """E|e|^2 (m^2) of the dead-reckoning error after a straight run without fixes (the budget in the
+    docstring of `auvform.navigation.navigator`)."""
+    distance = speed * duration_s
+    return ((spec.dvl_scale_sigma ** 2 + spec.heading_bias_sigma ** 2) * distance ** 2
+            + 2.0 * spec.dvl_noise_mps ** 2 * dt * duration_s
+            + spec.heading_noise ** 2 * speed ** 2 * dt * duration_s
+            + (0.5 * spec.heading_noise ** 2 * distance) ** 2)
 
 
 def _state(x: float, y: float, z: float, psi: float) -> tuple[float, ...]:

@@ -6,9 +6,9 @@ reckoning and fixes, one object per vehicle), `filter` (the Kalman filter on pos
 """
 
 from auvform.navigation.filter import PositionFilter
-from auvform.navigation.navigator import Navigator, expected_drift_m2, usbl_sigma_m
+from auvform.navigation.navigator import Navigator, usbl_sigma_m
 from auvform.navigation.params import FixesSpec, GpsFixSpec, NavigationSpec, UsblFixSpec
 from auvform.navigation.ranging import measured_range
 
 __all__ = ["FixesSpec", "GpsFixSpec", "NavigationSpec", "Navigator", "PositionFilter",
-           "UsblFixSpec", "expected_drift_m2", "measured_range", "usbl_sigma_m"]
+           "UsblFixSpec", "measured_range", "usbl_sigma_m"]

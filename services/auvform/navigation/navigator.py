@@ -20,7 +20,7 @@ Over a straight run of length D in time T at speed u, the expected squared horiz
 (scale error along track, bias across it, both growing with distance; velocity and heading noise
 random walks growing with the square root of time; and heading noise shortens every measured step
 along track by about delta^2 / 2 of its length, a bias that grows with distance), to leading order
-in the errors: the figure `expected_drift_m2` gives and the tests check over seeds.
+in the errors: the figure the tests check over seeds.
 
 Fixes correct the estimate through `PositionFilter`, whose process noise follows the same budget: per
 step and axis, sigma_v^2 dt^2 + sigma_h^2 |d|^2 / 2, plus the growth of (sigma_s^2 + sigma_b^2) s^2 / 2
@@ -51,15 +51,6 @@ from auvform.state import Pose
 # How many control ticks of its own estimate error a vehicle keeps for fixes that arrive late.
 HISTORY_TICKS = 600
 _EPS = 1e-9
-
-
-def expected_drift_m2(spec: NavigationSpec, speed: float, duration_s: float, dt: float) -> float:
-    """E|e|^2 (m^2) of the dead-reckoning error after a straight run without fixes (module docstring)."""
-    distance = speed * duration_s
-    return ((spec.dvl_scale_sigma ** 2 + spec.heading_bias_sigma ** 2) * distance ** 2
-            + 2.0 * spec.dvl_noise_mps ** 2 * dt * duration_s
-            + spec.heading_noise ** 2 * speed ** 2 * dt * duration_s
-            + (0.5 * spec.heading_noise ** 2 * distance) ** 2)
 
 
 def usbl_sigma_m(range_fraction: float, floor_m: float, slant_range_m: float) -> float:

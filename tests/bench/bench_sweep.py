@@ -1,9 +1,10 @@
 """Sweep throughput, `--backend local` against `--backend ray`, in one invocation.
 
-    python -m auvform.experiments.bench_sweep [--runs 24] [--repeat 2] [--duration 300]
+    python tests/bench/bench_sweep.py [--runs 24] [--repeat 2] [--duration 300]
 
-The sweep is the README's throughput case: `mission/experiments/lawnmower_remus.yaml` (a leader and
-two REMUS 100 followers, 300 s, 10 Hz control) over TDMA cycles and seeds, `--transport inproc`.
+The sweep is the throughput case of docs/experiments.md: `mission/experiments/lawnmower_remus.yaml`
+(a leader and two REMUS 100 followers, 300 s, 10 Hz control) over TDMA cycles and seeds,
+`--transport inproc`.
 One Ray instance is started on this machine first, with a worker per CPU (its start-up is
 reported apart: a cluster is long-lived) and kept for every Ray sweep; then the two backends
 alternate, each into a fresh directory, `--repeat` times. It prints runs per minute for each,
@@ -27,7 +28,7 @@ from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import parse_grid_option
 from auvform.experiments.sweep import Sweep, finish, plan, prepare_fmus, validate
 
-MISSION = Path(__file__).resolve().parents[3] / "mission" / "experiments" / "lawnmower_remus.yaml"
+MISSION = Path(__file__).resolve().parents[2] / "mission" / "experiments" / "lawnmower_remus.yaml"
 CYCLES = (1, 2, 4, 8)
 
 
