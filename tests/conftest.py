@@ -4,16 +4,19 @@ comparer, an in-process run that returns the agents' telemetry."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+import auvform.onboard.agent
 from auvform.comms.modem import Delivery
 from auvform.comms.receiver import Medium, Receiver, ScheduledHearing
 from auvform.config.schema import Mission
@@ -126,14 +129,18 @@ def fly(mission: Mission, policy: type[ScheduledHearing] | None = None) -> dict[
     vehicles = [FmuVehicle(fmu_path(s.model), factory.fmu_parameters(s), instance_name=s.id)
                 for s in mission.vehicles]
     try:
-        agents = []
-        for spec, vehicle in zip(mission.vehicles, vehicles, strict=True):
-            receiver = None
-            if policy is not None:
-                rx = make_receiver(mission, spec.id)
-                hearing = policy(rx.senders, rx.dt, mission.tdma_schedule())
-                receiver = Receiver(rx.modem, rx.senders, rx.dt, hearing)
-            agents.append(Agent(mission, spec.id, vehicle, receiver=receiver))
+        def with_policy(mission: Mission, vehicle_id: str) -> Receiver:
+            rx = make_receiver(mission, vehicle_id)
+            assert policy is not None
+            return Receiver(rx.modem, rx.senders, rx.dt, policy(rx.senders, rx.dt, mission.tdma_schedule()))
+
+        # The agents' receivers are the mission's own, or built alike with the policy given.
+        swap = (mock.patch.object(auvform.onboard.agent, "make_receiver", with_policy) if policy is not None
+                else contextlib.nullcontext())
+        with swap:
+            agents = [Agent(mission, spec.id, vehicle) for spec, vehicle in zip(mission.vehicles, vehicles,
+                                                                                  strict=True)]
+        assert policy is None or all(type(a.receiver.hearing) is policy for a in agents)
         parts: dict[str, dict[int, list[np.ndarray]]] = {a.id: {} for a in agents}
 
         def collect() -> None:

@@ -85,20 +85,17 @@ def make_receiver(mission: Mission, vehicle_id: str) -> Receiver:
 
 
 class Agent:
-    """One vehicle's onboard software, advanced tick by tick in simulation time.
+    """One vehicle's onboard software, advanced tick by tick in simulation time, with the receiver
+    the mission's timing needs (`make_receiver`)."""
 
-    `receiver` defaults to the one the mission's timing needs (`make_receiver`).
-    """
-
-    def __init__(self, mission: Mission, vehicle_id: str, vehicle: Vehicle,
-                 receiver: Receiver | None = None) -> None:
+    def __init__(self, mission: Mission, vehicle_id: str, vehicle: Vehicle) -> None:
         self.mission = mission
         self.spec = mission.vehicle(vehicle_id)
         self.id = vehicle_id
         self.address = mission.address(vehicle_id)
         self.vehicle = vehicle
         self.dt = mission.timing.control_dt_s
-        self.receiver = receiver if receiver is not None else make_receiver(mission, vehicle_id)
+        self.receiver = make_receiver(mission, vehicle_id)
         self.modem = self.receiver.modem
         self.tick = 0
         self.frames_sent = 0
