@@ -247,8 +247,8 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     if args.live is not None:
         rec += ["--live", str(args.live)]
     starts = [hosts["recorder"].start.remote(rec)]
-    agents = [f"agent:{v.id}" for v in mission.vehicles]
-    starts += [hosts[a].start.remote([*argv("agent", a), "--id", a.split(":", 1)[1]]) for a in agents]
+    agents = {f"agent:{v.id}": v.id for v in mission.vehicles}  # process name -> vehicle id
+    starts += [hosts[a].start.remote([*argv("agent", a), "--id", vid]) for a, vid in agents.items()]
     ray.get(starts)
     ray.get(hosts["mission"].start.remote(argv("mission", "mission")))
     where = dict(zip(hosts, ray.get([h.node_id.remote() for h in hosts.values()]), strict=True))
