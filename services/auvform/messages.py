@@ -22,7 +22,7 @@ import typing
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from enum import StrEnum
+from enum import IntEnum, StrEnum, nonmember
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -183,21 +183,36 @@ LINK_DTYPE = np.dtype(
 """Link quality of one reception on a physical channel (only physical channels write these rows)."""
 
 
-class ModemEventKind:
+class LabelledEnum(IntEnum):
+    """Codes of a telemetry column, written to logs, schemas and tables by their labels: the member's
+    name in lower case."""
+
+    @property
+    def label(self) -> str:
+        """The name the logs give this code."""
+        return self.name.lower()
+
+    @classmethod
+    def labels(cls) -> dict[int, str]:
+        """Code -> label of every member, in code order."""
+        return {int(m): m.label for m in cls}
+
+
+class ModemEventKind(LabelledEnum):
     """Values of MODEM_EVENT_DTYPE['kind']."""
 
     TX = 0
     DELIVERY = 1
     DROP = 2
-    NAMES: ClassVar[dict[int, str]] = {0: "tx", 1: "delivery", 2: "drop"}
 
 
-class DropReason:
+class DropReason(LabelledEnum):
     """Why a frame did not reach a receiver (MODEM_EVENT_DTYPE['reason'])."""
 
     NONE = 0
     LOSS = 1          # Bernoulli loss
-    BURST = 2         # Gilbert-Elliott loss
+    BURST_LOSS = 2    # Gilbert-Elliott loss
+    BURST = 2         # the same (an alias)
     COLLISION = 3     # overlapping arrivals at the receiver
     HALF_DUPLEX = 4   # the receiver was transmitting
     OUT_OF_RANGE = 5  # beyond the channel's maximum range
@@ -206,21 +221,16 @@ class DropReason:
     BELOW_THRESHOLD = 7  # its SNR was below the modem's detection threshold: not detected
     BIT_ERRORS = 8       # detected, lost to bit errors at its SNR (the frame error rate)
     INTERFERENCE = 9     # lost because overlapping receptions lowered its SINR (no overlap: decoded)
-    NAMES: ClassVar[dict[int, str]] = {
-        0: "none", 1: "loss", 2: "burst_loss", 3: "collision", 4: "half_duplex",
-        5: "out_of_range", 6: "late", 7: "below_threshold", 8: "bit_errors", 9: "interference",
-    }
-    STATISTICAL: ClassVar[tuple[int, ...]] = (0, 1, 2, 3, 4, 5, 6)
+    STATISTICAL: ClassVar[tuple[int, ...]] = nonmember((0, 1, 2, 3, 4, 5, 6))
     """The reasons a statistical channel can give (the modem-event schema of its logs lists these)."""
 
 
-class ControllerMode:
+class ControllerMode(LabelledEnum):
     """Values of CONTROLLER_DTYPE['mode']: what the follower controller could do at that tick."""
 
     NO_LEADER_DATA = 0   # nothing received yet: hold course and speed
     ONE_SAMPLE = 1       # one leader sample: no velocity estimate yet
     TRACKING = 2         # normal operation
-    NAMES: ClassVar[dict[int, str]] = {0: "no_leader_data", 1: "one_sample", 2: "tracking"}
 
 
 NAVIGATION_DTYPE = np.dtype(
@@ -239,17 +249,18 @@ seq and time of transmission, the range the receiver measured (m) and the true d
 sender at transmission to the receiver at arrival (m)."""
 
 
-class FixKind:
+class FixKind(LabelledEnum):
     """Values of NAVIGATION_DTYPE['fix']: the position fix applied at that tick, if any."""
 
     NONE = 0
     GPS = 1
     USBL_STATION = 2
     USBL_VEHICLE = 3
-    NAMES: ClassVar[dict[int, str]] = {0: "none", 1: "gps", 2: "usbl_station", 3: "usbl_vehicle"}
 
 
-class BatchKind:
+class BatchKind(IntEnum):
+    """The kind of rows a telemetry batch carries (its header's kind byte)."""
+
     TRUTH = 1
     CONTROLLER = 2
     MODEM = 3

@@ -75,6 +75,16 @@ def test_rows_round_trip_exactly(tmp_path: Path) -> None:
     assert "f1" not in run.truth  # no truth written for f1
 
 
+def test_a_code_without_a_label_is_written_as_its_number_and_read_back(tmp_path: Path) -> None:
+    modem = np.zeros(2, dtype=MODEM_EVENT_DTYPE)
+    modem[0] = (1.0, ModemEventKind.DROP, 42, 0, 1, 3, 0.9, np.nan, 0.37)  # no DropReason has code 42
+    modem[1] = (2.0, ModemEventKind.DROP, DropReason.BURST_LOSS, 0, 1, 4, 1.9, np.nan, 0.37)
+    path = tmp_path / "run.mcap"
+    with RunLogWriter(path, VEHICLES, metadata={}) as w:
+        w.write_modem("f1", modem)
+    assert list(load_run(path).modem["f1"]["reason"]) == [42, DropReason.BURST_LOSS]
+
+
 def test_rows_of_a_vehicle_come_sorted_by_time(tmp_path: Path) -> None:
     rows = _random_rows(TRUTH_DTYPE, 30, np.random.default_rng(2))
     path = tmp_path / "run.mcap"

@@ -88,7 +88,7 @@ def summarize(mcap: Path, stderr: str, n_ticks: int, wall_s: float, cpu_s: float
     delivered = events[events["kind"] == ModemEventKind.DELIVERY]
     drops = events[events["kind"] == ModemEventKind.DROP]
     reasons, counts = np.unique(drops["reason"], return_counts=True)
-    by_reason = {DropReason.NAMES[int(r)]: int(c) for r, c in zip(reasons, counts, strict=True)}
+    by_reason = {DropReason.labels()[int(r)]: int(c) for r, c in zip(reasons, counts, strict=True)}
     rows = {vid: len(run.truth[vid]) for vid in run.ids if vid in run.truth}
     n = len(run.ids)
     return {

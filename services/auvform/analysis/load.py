@@ -49,11 +49,11 @@ _ROW_DTYPES = {topics.TRUTH_SCHEMA: TRUTH_DTYPE, topics.CONTROLLER_SCHEMA: CONTR
 # String fields of our row messages and the integer codes they stand for.
 _CODES: dict[str, dict[str, dict[str, int]]] = {
     topics.TRUTH_SCHEMA: {},
-    topics.CONTROLLER_SCHEMA: {"mode": {v: k for k, v in ControllerMode.NAMES.items()}},
-    topics.MODEM_SCHEMA: {"kind": {v: k for k, v in ModemEventKind.NAMES.items()},
-                          "reason": {v: k for k, v in DropReason.NAMES.items()}},
-    topics.LINK_SCHEMA: {"reason": {v: k for k, v in DropReason.NAMES.items()}},
-    topics.NAVIGATION_SCHEMA: {"fix": {v: k for k, v in FixKind.NAMES.items()}},
+    topics.CONTROLLER_SCHEMA: {"mode": {v: k for k, v in ControllerMode.labels().items()}},
+    topics.MODEM_SCHEMA: {"kind": {v: k for k, v in ModemEventKind.labels().items()},
+                          "reason": {v: k for k, v in DropReason.labels().items()}},
+    topics.LINK_SCHEMA: {"reason": {v: k for k, v in DropReason.labels().items()}},
+    topics.NAVIGATION_SCHEMA: {"fix": {v: k for k, v in FixKind.labels().items()}},
     topics.RANGE_SCHEMA: {},
 }
 _OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
@@ -183,11 +183,12 @@ def _decode_objects(payloads: list[bytes], warnings: list[str], topic: str) -> l
 
 
 def _code(name: str, table: Mapping[str, int], dtype: np.dtype) -> int:
-    # The writer spells codes it has no name for as "unknown_<code>"; anything else maps to the maximum.
+    # The writer writes a code it has no label for as the number itself (read here as its digits);
+    # anything else maps to the maximum.
     if name in table:
         return table[name]
-    if name.startswith("unknown_") and name[8:].isdigit():
-        return int(name[8:])
+    if name.isdigit() and int(name) <= np.iinfo(dtype).max:
+        return int(name)
     return int(np.iinfo(dtype).max)
 
 

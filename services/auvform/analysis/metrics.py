@@ -286,7 +286,7 @@ def _reception_keys(events: np.ndarray) -> set[tuple[int, ...]]:
 def _drops_by_reason(events: np.ndarray) -> dict[str, int]:
     counts: dict[str, int] = {}
     for *_, reason in _reception_keys(events[events["kind"] == ModemEventKind.DROP]):
-        name = DropReason.NAMES.get(reason, f"unknown_{reason}")
+        name = DropReason.labels().get(reason, f"unknown_{reason}")
         counts[name] = counts.get(name, 0) + 1
     return dict(sorted(counts.items()))
 
@@ -364,7 +364,7 @@ def link_quality(run: Run) -> dict[str, Any] | None:
             snr, sinr = mine["snr_db"], mine["sinr_db"]
             drops: dict[str, int] = {}
             for reason in mine["reason"][mine["reason"] != DropReason.NONE].tolist():
-                name = DropReason.NAMES.get(reason, f"unknown_{reason}")
+                name = DropReason.labels().get(reason, f"unknown_{reason}")
                 drops[name] = drops.get(name, 0) + 1
             out[f"{leader}->{fid}"] = {
                 "receptions": len(mine),

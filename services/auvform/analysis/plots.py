@@ -192,7 +192,7 @@ def modem_timeline(run: Run, path: Path) -> Path:
     ax.plot([], [], ".", color="grey", label="delivery (receiver's colour)")
     for reason in sorted(used_reasons):
         ax.plot([], [], _DROP_MARKERS.get(reason, "x"), color="black",
-                label=f"drop: {DropReason.NAMES.get(reason, reason)}")
+                label=f"drop: {DropReason.labels().get(reason, reason)}")
     ax.set_yticks(range(len(rows)), [label for label, _ in rows], fontsize=8)
     ax.set_ylim(-0.7, len(rows) - 0.3)
     ax.invert_yaxis()

@@ -27,8 +27,8 @@ from auvform.messages import (
     ModemEventKind,
 )
 
-_NAMES = {"mode": ControllerMode.NAMES, "kind": ModemEventKind.NAMES, "reason": DropReason.NAMES,
-          "fix": FixKind.NAMES}
+_NAMES = {"mode": ControllerMode.labels(), "kind": ModemEventKind.labels(),
+          "reason": DropReason.labels(), "fix": FixKind.labels()}
 
 
 def _write(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> Path:

@@ -90,7 +90,7 @@ class ModemStats:
     sent: int = 0
     delivered: int = 0
     dropped: dict[int, int] = field(
-        default_factory=lambda: {r: 0 for r in DropReason.NAMES if r != DropReason.NONE})
+        default_factory=lambda: {r: 0 for r in DropReason.labels() if r != DropReason.NONE})
     rejected_malformed: int = 0
     late: int = 0      # delivered although ingested after the call that should have resolved them
     deferred: int = 0  # resolved after their due call, waiting for frames that might collide

@@ -31,10 +31,10 @@ from auvform.messages import (
 # Fields written as strings (their integer codes mapped to names), per dtype.
 _STRING_FIELDS: dict[np.dtype, dict[str, Mapping[int, str]]] = {
     TRUTH_DTYPE: {},
-    CONTROLLER_DTYPE: {"mode": ControllerMode.NAMES},
-    MODEM_EVENT_DTYPE: {"kind": ModemEventKind.NAMES, "reason": DropReason.NAMES},
-    LINK_DTYPE: {"reason": DropReason.NAMES},
-    NAVIGATION_DTYPE: {"fix": FixKind.NAMES},
+    CONTROLLER_DTYPE: {"mode": ControllerMode.labels()},
+    MODEM_EVENT_DTYPE: {"kind": ModemEventKind.labels(), "reason": DropReason.labels()},
+    LINK_DTYPE: {"reason": DropReason.labels()},
+    NAVIGATION_DTYPE: {"fix": FixKind.labels()},
     RANGE_DTYPE: {},
 }
 
@@ -95,8 +95,8 @@ class RowEncoder:
         for values in rows.tolist():
             if convert:
                 values = list(values)
-                for index, table in convert:
-                    values[index] = table.get(values[index], f"unknown_{values[index]}")
+                for index, table in convert:  # a code without a label is written as the number
+                    values[index] = table.get(values[index], values[index])
             # orjson writes floats in their shortest round-trip form and NaN/inf as null.
             out.append(orjson.dumps(dict(zip(names, values, strict=True))))
         return out

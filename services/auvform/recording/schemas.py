@@ -73,7 +73,7 @@ def _controller() -> Schema:
         if name == "leader":
             props[name] = {"type": "integer", "description": "modem address of the leader (-1: none)"}
         elif name == "mode":
-            props[name] = {"enum": list(ControllerMode.NAMES.values()),
+            props[name] = {"enum": list(ControllerMode.labels().values()),
                            "description": "what the controller could do at this tick"}
         else:
             props[name] = _float(name)
@@ -82,10 +82,11 @@ def _controller() -> Schema:
 
 def _modem(physical: bool = False) -> Schema:
     # A statistical channel's logs list the reasons it can give, as they did before physical ones.
-    reasons = DropReason.NAMES if physical else {r: DropReason.NAMES[r] for r in DropReason.STATISTICAL}
+    labels = DropReason.labels()
+    reasons = labels if physical else {r: labels[r] for r in DropReason.STATISTICAL}
     return _object(topics.MODEM_SCHEMA, "One modem event: a transmission, a delivery or a drop.", {
         "t": {"type": "number", "description": "event time: start of transmission, delivery or drop (s)"},
-        "kind": {"enum": list(ModemEventKind.NAMES.values())},
+        "kind": {"enum": list(ModemEventKind.labels().values())},
         "reason": {"enum": list(reasons.values()), "description": "why a frame was dropped"},
         "sender": {"type": "integer", "description": "modem address of the sender"},
         "receiver": {"type": "integer", "description": "modem address of the receiver (-1: broadcast)"},
@@ -103,7 +104,7 @@ def _link() -> Schema:
         "sender": {"type": "integer", "description": "modem address of the sender"},
         "receiver": {"type": "integer", "description": "modem address of the receiver"},
         "seq": {"type": "integer", "minimum": 0, "description": "sender's frame counter"},
-        "reason": {"enum": list(DropReason.NAMES.values()),
+        "reason": {"enum": list(DropReason.labels().values()),
                    "description": "why it was dropped (none: delivered)"},
         "range_m": {"type": "number", "description": "sender-receiver distance (m)"},
         "snr_db": {"type": ["number", "null"], "description": "signal to ambient noise, with fading (dB)"},
@@ -122,7 +123,7 @@ def _navigation() -> Schema:
         "psi": {"type": ["number", "null"], "description": "measured yaw (rad)"},
         "sigma": {"type": ["number", "null"],
                   "description": "the navigation filter's 1-sigma position error per axis (m)"},
-        "fix": {"enum": list(FixKind.NAMES.values()), "description": "position fix applied at this tick"},
+        "fix": {"enum": list(FixKind.labels().values()), "description": "position fix applied at this tick"},
     })
 
 
