@@ -10,6 +10,7 @@ the two do the same floating-point operations.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,7 @@ def slot_xy(x_l: float, y_l: float, psi_l: float, l_d: float, alpha_d: float) ->
 
 def slot_position(x_l: np.ndarray | float, y_l: np.ndarray | float, z_l: np.ndarray | float,
                   psi_l: np.ndarray | float, l_d: np.ndarray | float, alpha_d: np.ndarray | float,
-                  depth_offset: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  depth_offset: np.ndarray | float) -> tuple[Any, Any, Any]:
     """The NED slot (x, y, z) of a follower for leader poses and formations (array form, broadcast)."""
     a = psi_l + alpha_d
     return x_l + l_d * np.cos(a), y_l + l_d * np.sin(a), z_l + depth_offset

@@ -23,7 +23,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum, StrEnum, nonmember
-from typing import Any, ClassVar, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import orjson
@@ -221,7 +221,7 @@ class DropReason(LabelledEnum):
     BELOW_THRESHOLD = 7  # its SNR was below the modem's detection threshold: not detected
     BIT_ERRORS = 8       # detected, lost to bit errors at its SNR (the frame error rate)
     INTERFERENCE = 9     # lost because overlapping receptions lowered its SINR (no overlap: decoded)
-    STATISTICAL: ClassVar[tuple[int, ...]] = nonmember((0, 1, 2, 3, 4, 5, 6))
+    STATISTICAL = nonmember((0, 1, 2, 3, 4, 5, 6))
     """The reasons a statistical channel can give (the modem-event schema of its logs lists these)."""
 
 
@@ -269,7 +269,7 @@ class BatchKind(IntEnum):
     RANGE = 6
 
 
-_BATCH_DTYPES = {BatchKind.TRUTH: TRUTH_DTYPE, BatchKind.CONTROLLER: CONTROLLER_DTYPE,
+_BATCH_DTYPES: dict[int, np.dtype] = {BatchKind.TRUTH: TRUTH_DTYPE, BatchKind.CONTROLLER: CONTROLLER_DTYPE,
                  BatchKind.MODEM: MODEM_EVENT_DTYPE, BatchKind.LINK: LINK_DTYPE,
                  BatchKind.NAVIGATION: NAVIGATION_DTYPE, BatchKind.RANGE: RANGE_DTYPE}
 _BATCH_HEADER = struct.Struct("<4sBBHI")  # magic, kind, version, vehicle address, row count

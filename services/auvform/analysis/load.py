@@ -299,7 +299,7 @@ def load_run(path: Path | str) -> Run:
 
 
 def _dataclasses(cls: type, payloads: list[bytes], warnings: list[str], topic: str) -> list[Any]:
-    out = []
+    out: list[Any] = []
     for obj in _decode_objects(payloads, warnings, topic):
         try:
             out.append(message_from(cls, obj))

@@ -17,7 +17,7 @@ from auvform.analysis.metrics import DEFAULT_BAND_FRACTION, FormationErrors, for
 from auvform.messages import DropReason, ModemEventKind
 from auvform.recording.style import vehicle_colors
 
-_DROP_MARKERS = {
+_DROP_MARKERS: dict[int, str] = {
     DropReason.LOSS: "x", DropReason.BURST: "+", DropReason.COLLISION: "*", DropReason.HALF_DUPLEX: "v",
     DropReason.OUT_OF_RANGE: "s", DropReason.LATE: "D", DropReason.BELOW_THRESHOLD: "1",
     DropReason.BIT_ERRORS: "2", DropReason.INTERFERENCE: "P",
@@ -68,12 +68,12 @@ def plan_view(run: Run, errors: dict[str, FormationErrors], path: Path) -> Path:
             nav = run.navigation[v.id]
             ax.plot(nav["y"], nav["x"], ":", color=c, linewidth=1.2, label=f"{v.id} believed")
     leader = run.leader_id
-    cuts = run.schedule().change_times(after=run.t_start)
-    if leader in run.truth and cuts:
+    changes = run.schedule().change_times(after=run.t_start)
+    if leader is not None and leader in run.truth and changes:
         rows = run.truth[leader]
-        xs, ys = np.interp(cuts, rows["t"], rows["x"]), np.interp(cuts, rows["t"], rows["y"])
+        xs, ys = np.interp(changes, rows["t"], rows["x"]), np.interp(changes, rows["t"], rows["y"])
         ax.plot(ys, xs, "^", color="black", markersize=9, label="inflection point")
-        for i, (x, y, t) in enumerate(zip(xs, ys, cuts, strict=True), 1):
+        for i, (x, y, t) in enumerate(zip(xs, ys, changes, strict=True), 1):
             ax.annotate(f"IP{i} (t={t:g} s)", (y, x), textcoords="offset points", xytext=(6, 6), fontsize=8)
     ax.plot([], [], "o", color="grey", label="start")
     ax.plot([], [], "s", color="grey", label="end")

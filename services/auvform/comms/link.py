@@ -66,7 +66,7 @@ class PhysicalLink:
         else:
             n = prop.noise
             self.noise_db = acoustics.band_noise_db(
-                lambda f: acoustics.four_component_noise_psd_db(f, n.shipping, n.wind_mps), low, high)
+                lambda f: float(acoustics.four_component_noise_psd_db(f, n.shipping, n.wind_mps)), low, high)
         self.noise_power = 10.0 ** (0.1 * self.noise_db)
         self.ebn0_offset_db = phy.ebn0_offset_db(m.ebn0, m.bandwidth_hz, channel.bit_rate,
                                                  m.processing_gain_db)

@@ -288,6 +288,7 @@ class Modem:
         if phys is None:
             self._pending.append(_Reception(frame, arrival, delivery, heard, loss, late_drop))
         else:
+            assert link.fading_rng is not None and link.bit_rng is not None  # a physical link's
             level = phys.received_level_db(distance, phys.fading_db(link.fading_rng))
             self._pending.append(_PhysReception(frame, arrival, delivery, heard, loss, late_drop, distance,
                                                 10.0 ** (0.1 * level), level - phys.noise_db,
@@ -386,7 +387,7 @@ class Modem:
                 if _overlap(a, d, start, end):
                     return DropReason.HALF_DUPLEX, math.nan
             sender = rec.frame.sender
-            overlaps = [(max(a, o.arrival), min(d, o.delivery), o.power)
+            overlaps = [(max(a, o.arrival), min(d, o.delivery), cast(_PhysReception, o).power)
                         for o in chain(self._recent, ready, self._pending)
                         if o.heard and o.frame.sender != sender and _overlap(a, d, o.arrival, o.delivery)]
             if overlaps:

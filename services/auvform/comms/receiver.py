@@ -36,7 +36,7 @@ due however lazily the others are taken): a vehicle that sends this one USBL fix
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Protocol
+from typing import Protocol, cast
 
 from auvform.comms.lookahead import WINDOW_LAG, SentCounter, frames_sent_before
 from auvform.comms.modem import Delivery, Modem
@@ -267,8 +267,9 @@ class ScheduledHearing:
         rx.heard_all_tick = k
         return True
 
-    def deliveries(self, rx: Receiver, k: int, medium: Medium) -> list[Delivery] | None:
+    def deliveries(self, rx: Receiver, k: int, medium: Medium | LiveMedium) -> list[Delivery] | None:
         """The leader's frames resolved at `k`, after taking what `k` needs."""
+        medium = cast(Medium, medium)  # a lockstep receiver's
         leader = rx.leader
         if leader >= 0 and not rx.take(leader, self.counters[leader].before(k), medium):
             return None
@@ -319,7 +320,7 @@ class GrantedHearing:
         """Take every frame counted in the grant's `frames_sent`."""
         return rx.catch_up(frames_sent, tick_start, medium)
 
-    def deliveries(self, rx: Receiver, k: int, medium: Medium) -> list[Delivery]:
+    def deliveries(self, rx: Receiver, k: int, medium: Medium | LiveMedium) -> list[Delivery]:
         """The leader's frames due at `k` (everything they could collide with is already in)."""
         leader = rx.leader
         return [d for d in rx.resolve_due(k * self.dt) if d.frame.sender == leader]
@@ -343,9 +344,9 @@ class ArrivalHearing:
         """Realtime has no windows."""
         raise TypeError("a realtime receiver has no lockstep windows")
 
-    def deliveries(self, rx: Receiver, k: int, medium: LiveMedium) -> list[Delivery]:
+    def deliveries(self, rx: Receiver, k: int, medium: Medium | LiveMedium) -> list[Delivery]:
         """Ingest what arrived, then the leader's frames due at `k`."""
-        for frame in medium.take_arrived():
+        for frame in cast(LiveMedium, medium).take_arrived():  # a realtime receiver's
             rx.ingest(frame)
         rx.track.forget_before(k - REALTIME_TRACK_TICKS)
         leader = rx.leader

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import re
 import types
@@ -137,14 +138,14 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
         else:
             item_types = list(args)
         return _all_or_invalid(problems, [
-            (lambda a=a, i=i, item=item: _build(a, item, f"{path}[{i}]", field_name, problems))
+            functools.partial(_build, a, item, f"{path}[{i}]", field_name, problems)
             for i, (a, item) in enumerate(zip(item_types, raw, strict=True))], tuple)
     if origin is dict:
         if not isinstance(raw, Mapping):
             raise ConfigError(path, f"expected a mapping, got {raw!r}")
         keys = [str(k) for k in raw]
         values = _all_or_invalid(problems, [
-            (lambda k=k, v=v: _build(args[1], v, f"{path}.{k}", field_name, problems))
+            functools.partial(_build, args[1], v, f"{path}.{k}", field_name, problems)
             for k, v in raw.items()], list)
         return dict(zip(keys, values, strict=True))
     if tp is float:
@@ -190,7 +191,7 @@ def _build_dataclass(cls: Any, raw: Any, path: str, problems: _Problems) -> Any:
         sub = f"{path}.{name}" if path else name
         if name in raw:
             built, value = problems.collect(
-                lambda name=name, sub=sub: _build(hints[name], raw[name], sub, name, problems))
+                functools.partial(_build, hints[name], raw[name], sub, name, problems))
             ok = ok and built
             kwargs[name] = value
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
@@ -275,8 +276,8 @@ def _build_mission(raw: Mapping[str, Any], problems: _Problems) -> schema.Missio
     else:
         for i, v in enumerate(vehicles_raw):
             path = _vehicle_path(vehicles_raw, i)
-            vehicles.append(problems.collect(lambda v=v, path=path: _build(schema.VehicleSpec, v, path, "",
-                                                                            problems)))
+            vehicles.append(problems.collect(functools.partial(_build, schema.VehicleSpec, v, path, "",
+                                                               problems)))
     # The vehicles are built above, with id-based paths.
     ok_mission, mission = problems.collect(
         lambda: _build_dataclass(schema.Mission, {**raw, "vehicles": []}, "", problems))

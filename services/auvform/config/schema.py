@@ -206,7 +206,7 @@ class Trigger:
         by_time = self.t is not None
         by_place = self.x is not None or self.y is not None
         require(by_time != by_place, "at", "give either t, or x and y (when the leader reaches a point)")
-        if by_time:
+        if self.t is not None:
             require(self.t >= 0.0 and math.isfinite(self.t), "t", f"must be >= 0 (got {self.t})")
         else:
             require(self.x is not None and self.y is not None, "at", "a place trigger needs both x and y")

@@ -278,4 +278,5 @@ def make_estimator(name: str, **params: float) -> LeaderEstimator:
     unknown = sorted(set(params) - set(valid))
     if unknown:
         raise ConfigError(unknown[0], f"not a parameter of the {name!r} estimator (valid: {valid or 'none'})")
-    return cls(**params)
+    estimator: LeaderEstimator = cls(**params)
+    return estimator

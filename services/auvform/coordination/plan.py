@@ -66,6 +66,7 @@ class MissionPlan:
             if at.t is not None:
                 hit = self.tick_of(at.t) <= tick
             else:
+                assert at.x is not None and at.y is not None  # a place trigger has both (the schema)
                 hit = (leader_xy is not None
                        and math.hypot(leader_xy[0] - at.x, leader_xy[1] - at.y) <= at.radius)
             if hit:

@@ -16,7 +16,7 @@ def run_demo(model: str = "Remus100", duration: float = 60.0, dt: float = 0.1) -
     params = {"u0": 1.5, "control_mode": 1.0} if model == "Remus100" else {"u0": 1.5}
     print(f"{model}: {path}")
     print(f"{'t (s)':>7} {'north (m)':>10} {'east (m)':>9} {'depth (m)':>9} {'yaw (deg)':>9} {'u (m/s)':>8}")
-    track = []
+    track: list[tuple[float, ...]] = []
     with FmuVehicle(path, params, instance_name=f"demo-{model}") as vehicle:
         n = round(duration / dt)
         for k in range(n + 1):

@@ -101,7 +101,7 @@ def _is_number(value: Any) -> bool:
 
 def _value(row: Mapping[str, Any], key: str, scale: float) -> float:
     v = row.get(key)
-    return float(v) * scale if _is_number(v) else math.nan
+    return float(v) * scale if v is not None and _is_number(v) else math.nan
 
 
 def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metric: str,

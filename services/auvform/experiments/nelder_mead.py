@@ -50,7 +50,7 @@ class _Box:
     log: tuple[bool, ...]
     digits: int
 
-    def to_box(self, u: Sequence[float]) -> Point:
+    def to_box(self, u: Sequence[float] | np.ndarray) -> Point:
         xs = []
         for ui, lo, hi, log in zip(u, self.lower, self.upper, self.log, strict=True):
             ui = min(1.0, max(0.0, float(ui)))

@@ -47,7 +47,8 @@ def flatten_metrics(record: Mapping[str, Any]) -> dict[str, float | None]:
 
 
 def _mean(values: Sequence[float | None]) -> float | None:
-    return math.fsum(values) / len(values) if values and all(v is not None for v in values) else None
+    known = [v for v in values if v is not None]
+    return math.fsum(known) / len(known) if values and len(known) == len(values) else None
 
 
 def _navigation_items(m: Mapping[str, Any]) -> dict[str, float | None]:

@@ -247,7 +247,7 @@ def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric
         members = [r for r in summary if tuple(r.get(c) for c in spec.rows) == key]
         cells = [format_value(k) for k in key]
         for a in spec.also:
-            values = [r.get(f"{a}.mean") for r in members if r.get(f"{a}.mean") is not None]
+            values = [v for r in members if (v := r.get(f"{a}.mean")) is not None]
             cells.append(_fmt(math.fsum(values) / len(values), metric_scale(a)) if values else "-")
         for c in columns:
             entry = next((r for r in members if spec.columns is None or r.get(spec.columns) == c), None)

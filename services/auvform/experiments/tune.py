@@ -180,8 +180,8 @@ class TuneObjective:
                 for s, label in enumerate(self._labels):
                     values = [self._metric(execution.finished.get(specs[(p, s, seed)].run_dir))
                               for seed in self.seeds]
-                    complete = all(v is not None for v in values)
-                    per[label] = math.fsum(values) / len(values) if complete else None
+                    known = [v for v in values if v is not None]
+                    per[label] = math.fsum(known) / len(known) if len(known) == len(values) else None
                 ok = [v for v in per.values() if v is not None]
                 value = math.fsum(ok) / len(ok) if len(ok) == len(per) else math.inf
                 self.evaluations[p] = Evaluation(p, value, per, len(self.seeds) * len(self.scenarios))
@@ -248,9 +248,10 @@ def tune(scenarios: Sequence[Path], params: Sequence[TuneParam], *, out: Path, n
     data = resolved_config(first)
     ref_values = [resolved_value(data, p.path) for p in params]
     reference = None
-    if all(v is not None for v in ref_values):
+    known = [v for v in ref_values if v is not None]
+    if len(known) == len(ref_values):
         reference = tuple(round(min(p.upper, max(p.lower, v)), DIGITS)
-                          for p, v in zip(params, ref_values, strict=True))
+                          for p, v in zip(params, known, strict=True))
     seeds = tuple(first.seed + k for k in range(n_seeds))
     objective = TuneObjective(tuple(scenarios), tuple(params), seeds, tuple(base_overrides), metric, out,
                               jobs, transport, band_m, backend, ray_address)

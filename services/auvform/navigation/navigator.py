@@ -88,7 +88,7 @@ class Navigator:
         self._next_gps = fixes.gps.interval_s if fixes.gps else math.inf
         usbl = fixes.usbl
         self._station = usbl if usbl is not None and usbl.from_station else None
-        self._next_station = usbl.interval_s if self._station else math.inf
+        self._next_station = self._station.interval_s if self._station else math.inf
         # (error north, error east, believed x, y, z) of the last HISTORY_TICKS ticks
         self._history: deque[tuple[float, float, float, float, float]] = deque(maxlen=HISTORY_TICKS)
         self._steps = 0
@@ -121,6 +121,7 @@ class Navigator:
         self._pending_fix = FixKind.NONE
         if t + _EPS >= self._next_gps:
             gps = self._gps
+            assert gps is not None  # _next_gps is finite only with GPS fixes
             if st[2] <= gps.max_depth_m:
                 n = self._gps_rng
                 self._apply(gps.sigma_m * n.next() - f.ex, gps.sigma_m * n.next() - f.ey, gps.sigma_m)
@@ -128,6 +129,7 @@ class Navigator:
             self._next_gps = (math.floor(t / gps.interval_s + _EPS) + 1) * gps.interval_s
         if t + _EPS >= self._next_station:
             usbl = self._station
+            assert usbl is not None  # _next_station is finite only with a station
             sx, sy, sz = usbl.station
             sigma = usbl_sigma_m(usbl.range_fraction, usbl.floor_m, math.dist((x, y, st[2]), (sx, sy, sz)))
             n = self._usbl_rng

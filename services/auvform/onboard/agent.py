@@ -108,6 +108,7 @@ class Agent:
                                                   factory.make_trajectory(mission.leader_trajectory))
         else:
             self.controller = factory.make_follower(mission, self.spec)
+            assert self.spec.leader is not None  # every follower has one (the schema)
             self.receiver.follow(mission.address(self.spec.leader))
         # What the vehicle believes of its own pose (None: it knows it exactly): the controller,
         # guidance and transmitted frames use that; the truth goes to telemetry only. It hears every
@@ -184,6 +185,7 @@ class Agent:
                 cmd = out.command
                 rows.append(out.internals.as_tuple(receiver.leader))
             else:
+                assert self.guidance is not None  # the leader's
                 cmd = self.guidance.command(pose, t)
             if modem.tx_due(t - dt, t):
                 origin = None if nav is None else (st[0], st[1], st[2])  # where the sound leaves from
@@ -203,6 +205,7 @@ class Agent:
         """Give the leader estimator the range measured from this leader frame, with where the
         vehicle believed it was when the frame arrived."""
         nav = self.nav
+        assert nav is not None and self.controller is not None  # only a follower with navigation fuses
         rng = nav.recent_ranges.get(nav.key(frame))
         if rng is not None:
             x, y, z = nav.believed_at_arrival(frame)

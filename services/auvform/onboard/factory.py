@@ -10,6 +10,7 @@ from auvform.control.guidance import IdealTrajectoryFollower, LineOfSightGuidanc
 from auvform.control.trajectory import (
     BlendedPath,
     QuinticTrajectory,
+    Segment,
     Trajectory,
     WaypointPath,
     curve,
@@ -35,7 +36,7 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
     if spec.type == "quintic":
         return QuinticTrajectory([(p.t, p.x, p.y, p.vx, p.vy) for p in spec.points], depth=spec.depth)
     if spec.type == "blended":
-        segments = []
+        segments: list[Segment] = []
         for s in spec.segments:
             if s.type == "line":
                 segments.append(line(s.length))
@@ -117,7 +118,8 @@ def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
             raise ConfigError(f"{where}.{name}", f"the FMU has no parameter plan_{name} or {name}: "
                               "give the limit in the mission")
     u_min = values["u_min"] if values["u_min"] is not None else 0.0
-    u_max, r_max = float(values["u_max"]), float(values["r_max"])
+    u_max, r_max = values["u_max"], values["r_max"]
+    assert u_max is not None and r_max is not None  # checked above
     u_cruise = values["u_cruise"]
     if u_cruise is None:
         u_cruise = min(max(DEFAULT_U_CRUISE, u_min), u_max)

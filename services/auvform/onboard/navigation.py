@@ -58,7 +58,7 @@ class OnboardNavigation:
         self._sound_speed = mission.channel.sound_speed
         usbl = spec.fixes.usbl
         self._usbl = usbl if usbl is not None and not usbl.from_station else None
-        self.fix_source = mission.address(usbl.source) if self._usbl is not None else -1
+        self.fix_source = mission.address(self._usbl.source) if self._usbl is not None else -1
         self._source_last_tx = 0.0
         self._heard: dict[tuple[int, int, int], _Heard] = {}
         self._prune_at = 4096
@@ -82,7 +82,7 @@ class OnboardNavigation:
         origin = frame.origin or (frame.x, frame.y, frame.z)
         true_range = math.dist(origin, (own_x, own_y, own_z))
         fix = None
-        if frame.sender == self.fix_source:
+        if frame.sender == self.fix_source and self._usbl is not None:
             interval = self._usbl.interval_s
             epoch = math.floor(frame.t_tx / interval + 1e-9)
             if epoch > math.floor(self._source_last_tx / interval + 1e-9):
@@ -110,6 +110,7 @@ class OnboardNavigation:
         if heard.fix is not None:
             ex, ey, slant = heard.fix
             usbl = self._usbl
+            assert usbl is not None  # only a fix source's frames carry fixes
             self.navigator.apply_remote_fix(round(frame.t_tx / self.dt), ex, ey, slant,
                                             usbl.range_fraction, usbl.floor_m)
 

@@ -18,6 +18,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
@@ -69,7 +70,7 @@ class ProcessGroup:
             self.wait(list(self.procs), KILL_TIMEOUT_S)
 
 
-def _sigterm_as_interrupt() -> dict[int, object]:
+def _sigterm_as_interrupt() -> dict[signal.Signals, Any]:
     """Make SIGTERM stop a run like Ctrl-C does (so the log is finished); returns the old handlers."""
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 

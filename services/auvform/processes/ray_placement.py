@@ -174,7 +174,10 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
     from auvform.cluster import ray_connection
     from auvform.vehicle import fmu_path
 
-    for model in sorted({v.model for v in mission.vehicles}):
+    # The built-in models by name (a mapped FMU is the mission's own file; FMI 3 builds are made on
+    # first use), once here so that agents do not build them at once.
+    builtin = sorted({v.model for v in mission.vehicles if isinstance(v.model, str)})
+    for model in builtin:
         fmu_path(model)
     run_id = new_run_id(mission)
     with ray_connection(args.ray_address):
@@ -228,7 +231,7 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     remote = [n for n in hosts if plan[n] != here]
     paths = {n: str(mission_path.resolve()) for n in hosts}
     paths.update(zip(remote, ray.get([hosts[n].write_mission.remote(text) for n in remote]), strict=True))
-    models = sorted({v.model for v in mission.vehicles})
+    models = sorted({v.model for v in mission.vehicles if isinstance(v.model, str)})
     agent_nodes = {plan[f"agent:{v.id}"] for v in mission.vehicles} - {here}
     builders = {plan[n]: h for n, h in hosts.items() if n.startswith("agent:") and plan[n] in agent_nodes}
     ray.get([h.build_fmus.remote(models) for h in builders.values()])

@@ -92,7 +92,7 @@ class _Inbox:
         (`zenoh_session.recovering_subscriber`)."""
         self._subs = []
         for topic, key in keys_by_topic.items():
-            channel = zenoh.handlers.FifoChannel(INBOX_LIMIT)
+            channel: zenoh.handlers.FifoChannel[zenoh.Sample] = zenoh.handlers.FifoChannel(INBOX_LIMIT)
             sub = (recovering_subscriber(session, key, channel) if topic in recovering
                    else session.declare_subscriber(key, channel))
             self._subs.append((topic, sub))

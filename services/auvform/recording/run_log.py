@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any, cast
 
 import numpy as np
 from mcap.writer import CompressionType, Writer
@@ -245,7 +245,9 @@ class RunLogWriter:
             self._file = _DirectFile(self.path)
         except OSError as exc:
             raise AuvsimError(f"cannot create the run log {self.path}: {exc.strerror}") from None
-        self._mcap = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        # The writer only writes and asks for the position (what _DirectFile implements of a file).
+        self._mcap = Writer(cast(IO[bytes], self._file), chunk_size=chunk_size,
+                            compression=CompressionType.ZSTD)
         self._mcap.start(profile="", library=f"auvsim {__version__}")
         # Metadata and attachments go first, outside the chunks: a truncated file still has them.
         self._mcap.add_metadata(topics.RUN_METADATA_NAME, {str(k): str(v) for k, v in metadata.items()})

@@ -64,12 +64,12 @@ def _object(title: str, description: str, properties: dict[str, Schema],
 
 def _truth() -> Schema:
     return _object(topics.TRUTH_SCHEMA, "Ground truth of one vehicle at one control tick (NED, SI units).",
-                   {name: _float(name) for name in TRUTH_DTYPE.names})
+                   {name: _float(name) for name in TRUTH_DTYPE.names or ()})
 
 
 def _controller() -> Schema:
     props: dict[str, Schema] = {}
-    for name in CONTROLLER_DTYPE.names:
+    for name in CONTROLLER_DTYPE.names or ():
         if name == "leader":
             props[name] = {"type": "integer", "description": "modem address of the leader (-1: none)"}
         elif name == "mode":

@@ -64,7 +64,8 @@ def findings_json(path: Path, findings: Sequence[Finding]) -> dict[str, object]:
 
 
 def _fly(model: ResolvedModel, parameters: Mapping[str, float], dt: float, duration: float,
-         command: tuple[float, float, float], *, save_at: float | None = None):
+         command: tuple[float, float, float], *, save_at: float | None = None
+         ) -> tuple[list[tuple[float, ...]], list[dict[str, float]], bool | None]:
     """Fly the probe; returns the NED states per tick, raw role values and (if asked) a state check."""
     from auvform.vehicle.mapped import MappedVehicle
 

@@ -148,7 +148,7 @@ def _check_consistency(model: str, sources: dict[str, Path], description: Path) 
     if match is None or match.group(1) != root.get("guid"):
         raise FmuError(f"{description}: guid {root.get('guid')!r} differs from MODEL_GUID in config.h")
     # The FMI 2 description lists the FMI 2 build's files; an FMI 3 build swaps the glue.
-    listed = {_GLUES[3] if sources.keys() >= {_GLUES[3]} and f.get("name") == _GLUES[2] else f.get("name")
+    listed = {_GLUES[3] if sources.keys() >= {_GLUES[3]} and f.get("name") == _GLUES[2] else f.get("name", "")
               for f in cosim.iterfind("SourceFiles/File")}
     shipped = {name for name in sources if name.endswith(".c")}
     if listed != shipped:
@@ -266,7 +266,8 @@ def fmi3_model_description(fmi2_description: bytes) -> bytes:
     for unknown in root.iterfind("ModelStructure/InitialUnknowns/Unknown"):
         ET.SubElement(structure, "InitialUnknown", {"valueReference": vr_of_index[unknown.get("index", "")]})
     ET.indent(out, "  ")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(out, encoding="utf-8") + b"\n"
+    text: bytes = ET.tostring(out, encoding="utf-8")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + text + b"\n"
 
 
 def _build_description(model: str, sources: dict[str, Path]) -> bytes:
@@ -277,7 +278,8 @@ def _build_description(model: str, sources: dict[str, Path]) -> bytes:
     for name in sorted(n for n in sources if n.endswith(".c")):
         ET.SubElement(files, "SourceFile", {"name": name})
     ET.indent(root, "  ")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+    text: bytes = ET.tostring(root, encoding="utf-8")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + text + b"\n"
 
 
 def _build(model: str, dest: Path, fmi: int = 2) -> Path:
@@ -308,7 +310,7 @@ def _binaries_folder(fmi: int, platform: str) -> str:
         return platform
     import fmpy
 
-    return fmpy.platform_tuple
+    return str(fmpy.platform_tuple)
 
 
 def fmu_file_name(model: str, fmi: int = 2) -> str:

@@ -294,7 +294,8 @@ class FmuVehicle:
         status = self._get_real(self._component, vrs, count, values)
         if status > _FMI2_WARNING:
             raise self._error("fmi2GetReal", status)
-        return values[:]
+        out: list[float] = values[:]
+        return out
 
     def pose(self) -> Pose:
         """The current NED pose."""

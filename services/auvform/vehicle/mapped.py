@@ -23,14 +23,13 @@ from typing import Any
 from auvform.errors import FmuError
 from auvform.state import BodyVelocity, Pose
 from auvform.vehicle.mapping import (
-    INPUT_ROLES,
-    OUTPUT_ROLES,
     ResolvedModel,
     commands_from_ned,
     initial_from_ned,
     read_description,
     state_to_ned,
 )
+from auvform.vehicle.model_spec import INPUT_ROLES, OUTPUT_ROLES
 
 _LOAD_LOCK = threading.Lock()  # fmpy changes the working directory while it loads a library
 _NO_ACTUATORS = (0.0, 0.0, 0.0)
@@ -248,6 +247,7 @@ class MappedVehicle:
                                f"t = {self._time} over {dt} s failed: {exc}") from exc
         else:
             self._c_time.value, self._c_dt.value = self._time, dt
+            assert self._c_step is not None  # co-simulation
             if self._fmi3:
                 event, terminate, early = self._c_flags
                 status = self._c_step(self._c_component, self._c_time, self._c_dt, self._c_no_rollback,

@@ -177,7 +177,7 @@ def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters:
     for name, role in role_of.items():
         kind = _KIND_OF_ROLE[role]
         fmu_unit = declared_unit(variables[name])
-        unit = model.units.get(name)
+        unit: str | None = model.units.get(name)
         if unit is None:
             unit = fmu_unit if fmu_unit in _UNITS[kind] else _SI_UNIT[kind]
         elif fmu_unit in {u for units in _UNITS.values() for u in units} and fmu_unit != unit:
