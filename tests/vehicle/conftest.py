@@ -6,10 +6,14 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import fmpy
 import pytest
+from fmpy.fmi2 import FMU2Slave
 
 from auvform.state import Actuators, BodyVelocity, Pose
 from auvform.vehicle import FmuVehicle, build_fmus
+
+OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
 
 @dataclass(frozen=True)
@@ -83,8 +87,81 @@ def fly(
         values = inputs(vehicle.time) if callable(inputs) else inputs
         vehicle.set_inputs(*values)
         vehicle.step(dt)
-        samples.append(Sample(vehicle.time, vehicle.pose(), vehicle.velocity(), vehicle.actuators()))
+        samples.append(Sample(vehicle.time, vehicle.pose(), vehicle.velocity(), actuators_of(vehicle)))
     return samples
+
+
+def actuators_of(vehicle: FmuVehicle) -> Actuators:
+    """The actuator outputs, the end of the per-tick state (all zero for an FMU without actuators)."""
+    return Actuators(*vehicle.state_tuple()[12:15])
+
+
+@pytest.fixture(scope="session")
+def actuators() -> Callable[[FmuVehicle], Actuators]:
+    """`actuators_of`, as a fixture."""
+    return actuators_of
+
+
+class RawFmu:
+    """A vehicle FMU driven through fmpy's own FMI 2 calls, for what the FMU itself does (saving,
+    restoring and serializing its state, reset) that the simulator's wrapper does not use."""
+
+    def __init__(self, path: Path, tmp: Path, **parameters: float) -> None:
+        md = fmpy.read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(path), str(tmp)),
+                               modelIdentifier=md.coSimulation.modelIdentifier, instanceName="raw")
+        self.slave.instantiate()
+        self.parameters = parameters
+        self.initialize()
+
+    def initialize(self) -> None:
+        for name, value in self.parameters.items():
+            self.slave.setReal([self.vr[name]], [value])
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+        self.t = 0.0
+
+    def outputs(self) -> tuple[float, ...]:
+        return tuple(self.slave.getReal([self.vr[n] for n in OUTPUTS]))
+
+    def fly(self, inputs: Sequence[float], duration: float, dt: float = 0.1) -> list[tuple[float, ...]]:
+        """(u_ref, r_ref, z_ref) held for `duration`; the outputs after each step."""
+        out = []
+        for _ in range(round(duration / dt)):
+            self.slave.setReal([self.vr[n] for n in ("u_ref", "r_ref", "z_ref")], list(inputs))
+            self.slave.doStep(self.t, dt)
+            self.t += dt
+            out.append(self.outputs())
+        return out
+
+    def save(self) -> bytes:
+        state = self.slave.getFMUState()
+        data = bytes(self.slave.serializeFMUState(state))
+        self.slave.freeFMUState(state)
+        return data
+
+    def restore(self, data: bytes) -> None:
+        state = self.slave.deserializeFMUState(data)
+        self.slave.setFMUState(state)
+        self.slave.freeFMUState(state)
+        self.t = self.slave.getRealStatus(2)  # fmi2LastSuccessfulTime
+
+
+@pytest.fixture
+def raw_fmu(tmp_path: Path) -> Iterator[Callable[..., RawFmu]]:
+    """Open RawFmu instances of an FMU file with the given Real parameters; freed after the test."""
+    opened: list[RawFmu] = []
+
+    def make(path: Path, **parameters: float) -> RawFmu:
+        fmu = RawFmu(path, tmp_path / f"raw{len(opened)}", **parameters)
+        opened.append(fmu)
+        return fmu
+
+    yield make
+    for fmu in opened:
+        fmu.slave.freeInstance()
 
 
 @pytest.fixture(scope="session")

@@ -44,9 +44,9 @@ def test_full_rudder_turn_at_1200_rpm(remus, simulate):
     assert all(abs(s.actuators.rudder) <= FIN_MAX for s in samples)
 
 
-def test_starting_at_u0_is_trimmed(remus, simulate):
+def test_starting_at_u0_is_trimmed(remus, simulate, actuators):
     vehicle = remus(u0=1.5)
-    rpm0 = vehicle.actuators().rpm
+    rpm0 = actuators(vehicle).rpm
     samples = simulate(vehicle, (1.5, 0.0, 0.0), 30.0)
     assert max(abs(s.velocity.u - 1.5) for s in samples) < 0.005
     assert max(abs(s.actuators.rpm - rpm0) for s in samples) < 0.005 * rpm0
@@ -127,14 +127,15 @@ def test_communication_step_does_not_change_the_trajectory(remus, simulate):
             assert abs(pose.psi - ref.psi) < 1e-4
 
 
-def test_one_hour_at_maximum_inputs_stays_finite(remus, simulate):
+def test_one_hour_at_maximum_inputs_stays_finite(remus, simulate, actuators):
+    read_actuators = actuators
     autopilot = remus(u0=0.0)
     actuators = remus(ACTUATORS, control_mode=0)
     for vehicle, inputs in ((autopilot, (5.0, 2.0, 100.0)), (actuators, (1.0, 1.0, 1e4))):
         for _ in range(36000):
             vehicle.set_inputs(*inputs)
             vehicle.step(0.1)
-        pose, velocity, act = vehicle.pose(), vehicle.velocity(), vehicle.actuators()
+        pose, velocity, act = vehicle.pose(), vehicle.velocity(), read_actuators(vehicle)
         assert vehicle.time == pytest.approx(3600.0)
         assert all(math.isfinite(v) for v in (pose.x, pose.y, pose.z, pose.phi, pose.theta, pose.psi))
         assert all(math.isfinite(v) for v in (velocity.u, velocity.v, velocity.w, velocity.p, velocity.q))
@@ -170,28 +171,27 @@ def test_speed_over_ground_is_held_against_a_head_current(remus, simulate):
 # --- state, reset ------------------------------------------------------------------------------------
 
 
-def test_restored_state_reproduces_outputs_exactly(remus, simulate):
-    vehicle = remus(u0=1.2)
-    simulate(vehicle, (1.6, 0.03, 2.0), 20.0)
-    saved = vehicle.get_state()
-    first = simulate(vehicle, (1.6, -0.02, 3.0), 10.0)
-    vehicle.set_state(saved)
-    assert vehicle.time == pytest.approx(20.0)
-    again = simulate(vehicle, (1.6, -0.02, 3.0), 10.0)
-    assert again == first
+def test_restored_state_reproduces_outputs_exactly(remus_fmu, raw_fmu):
+    fmu = raw_fmu(remus_fmu, u0=1.2)
+    fmu.fly((1.6, 0.03, 2.0), 20.0)
+    saved = fmu.save()
+    first = fmu.fly((1.6, -0.02, 3.0), 10.0)
+    fmu.restore(saved)
+    assert fmu.t == pytest.approx(20.0)
+    assert fmu.fly((1.6, -0.02, 3.0), 10.0) == first
 
-    other = remus(u0=0.3)  # a fresh instance with other parameters takes the whole state
-    other.set_state(saved)
-    assert simulate(other, (1.6, -0.02, 3.0), 10.0) == first
-    assert len(other.get_state()) == len(saved)
+    other = raw_fmu(remus_fmu, u0=0.3)  # a fresh instance with other parameters takes the whole state
+    other.restore(saved)
+    assert other.fly((1.6, -0.02, 3.0), 10.0) == first
+    assert len(other.save()) == len(saved)
 
 
-def test_reset_returns_to_the_initial_state(remus, simulate):
-    vehicle = remus(u0=1.0, x0=5.0, psi0=0.5)
-    start = (vehicle.pose(), vehicle.velocity(), vehicle.actuators())
-    first = simulate(vehicle, (1.5, 0.04, 3.0), 15.0)
-    vehicle.reset()
-    assert vehicle.time == 0.0
-    assert (vehicle.pose(), vehicle.velocity(), vehicle.actuators()) == start
-    assert start[0].x == 5.0 and start[0].psi == pytest.approx(0.5)
-    assert simulate(vehicle, (1.5, 0.04, 3.0), 15.0) == first
+def test_reset_returns_to_the_initial_state(remus_fmu, raw_fmu):
+    fmu = raw_fmu(remus_fmu, u0=1.0, x0=5.0, psi0=0.5)
+    start = fmu.outputs()
+    first = fmu.fly((1.5, 0.04, 3.0), 15.0)
+    fmu.slave.reset()
+    fmu.initialize()
+    assert fmu.outputs() == start
+    assert start[0] == 5.0 and start[5] == pytest.approx(0.5)
+    assert fmu.fly((1.5, 0.04, 3.0), 15.0) == first

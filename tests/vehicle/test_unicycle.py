@@ -83,16 +83,18 @@ def test_communication_step_does_not_change_the_trajectory(unicycle, simulate):
         assert math.dist((pose.x, pose.y, pose.z), (ends[2].x, ends[2].y, ends[2].z)) < 1e-6
 
 
-def test_state_restore_and_reset(unicycle, simulate):
-    vehicle = unicycle(u0=1.0)
-    simulate(vehicle, (1.2, 0.2, 1.0), 5.0)
-    saved = vehicle.get_state()
-    first = simulate(vehicle, (0.7, -0.3, 2.0), 5.0)
-    vehicle.set_state(saved)
-    assert simulate(vehicle, (0.7, -0.3, 2.0), 5.0) == first
-    vehicle.reset()
-    assert vehicle.time == 0.0 and vehicle.velocity().u == 1.0 and vehicle.pose().x == 0.0
-    assert vehicle.actuators() == Actuators()  # it has none
+def test_state_restore_and_reset(unicycle_fmu, raw_fmu, unicycle, actuators):
+    fmu = raw_fmu(unicycle_fmu, u0=1.0)
+    fmu.fly((1.2, 0.2, 1.0), 5.0)
+    saved = fmu.save()
+    first = fmu.fly((0.7, -0.3, 2.0), 5.0)
+    fmu.restore(saved)
+    assert fmu.fly((0.7, -0.3, 2.0), 5.0) == first
+    fmu.slave.reset()
+    fmu.initialize()
+    out = fmu.outputs()
+    assert out[6] == 1.0 and out[0] == 0.0  # u, x
+    assert actuators(unicycle()) == Actuators()  # it has none
 
 
 @pytest.mark.parametrize(

@@ -18,14 +18,13 @@ from types import MappingProxyType
 from typing import Any
 
 from auvform.errors import FmuError
-from auvform.state import Actuators, BodyVelocity, Pose
+from auvform.state import BodyVelocity, Pose
 
 POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
 ACTUATOR_NAMES: tuple[str, ...] = ("rudder", "stern", "rpm")
 
 _FMI2_OK, _FMI2_WARNING, _FMI2_ERROR = 0, 1, 3
-_FMI2_LAST_SUCCESSFUL_TIME = 2
 _STATUS_NAMES = ("ok", "warning", "discard", "error", "fatal", "pending")
 
 # fmpy changes the process-wide working directory while it loads a shared library.
@@ -33,7 +32,6 @@ _LOAD_LOCK = threading.Lock()
 _NO_PARAMETERS: Mapping[str, float] = MappingProxyType({})
 
 _c_uint_p = ctypes.POINTER(ctypes.c_uint)
-_c_double_p = ctypes.POINTER(ctypes.c_double)
 _c_int_p = ctypes.POINTER(ctypes.c_int)
 
 
@@ -63,7 +61,7 @@ def _check_archive(path: Path) -> None:
 class FmuVehicle:
     """One FMI 2.0 co-simulation vehicle FMU (Remus100, Unicycle, ...) stepped from Python.
 
-    ``parameters`` maps variable names to values and is applied at every (re)initialization;
+    ``parameters`` maps variable names to values and is applied at initialization;
     ``input_names`` fixes the order of the values passed to ``set_inputs``.
     """
 
@@ -85,7 +83,6 @@ class FmuVehicle:
         self._parameters = dict(parameters)
         self._messages: list[str] = []
         self._slave: Any = None
-        self._state = ctypes.c_void_p()
         _check_archive(self.path)
 
         with _LOAD_LOCK:
@@ -131,8 +128,6 @@ class FmuVehicle:
         self._pose_vrs, self._pose_values = self._output_arrays(POSE_NAMES)
         self._velocity_vrs, self._velocity_values = self._output_arrays(VELOCITY_NAMES)
         self._has_actuators = all(name in self._variables for name in ACTUATOR_NAMES)
-        if self._has_actuators:
-            self._actuator_vrs, self._actuator_values = self._output_arrays(ACTUATOR_NAMES)
         all_names = POSE_NAMES + VELOCITY_NAMES + (ACTUATOR_NAMES if self._has_actuators else ())
         self._all_vrs, self._all_values = self._output_arrays(all_names)
         self._missing_actuators = () if self._has_actuators else (0.0, 0.0, 0.0)
@@ -141,10 +136,9 @@ class FmuVehicle:
         self._c_n_inputs = ctypes.c_size_t(self._n_inputs)
         self._c_n_all = ctypes.c_size_t(len(all_names))
         self._c_six = ctypes.c_size_t(6)
-        self._c_three = ctypes.c_size_t(3)
         self._c_time = ctypes.c_double()
         self._c_dt = ctypes.c_double()
-        self._c_false = ctypes.c_int(0)  # noSetFMUStatePriorToCurrentPoint: set_state may roll back
+        self._c_false = ctypes.c_int(0)  # noSetFMUStatePriorToCurrentPoint
 
         # The callbacks must outlive the instance: keep references on self.
         from fmpy import calloc, free
@@ -204,21 +198,6 @@ class FmuVehicle:
         self._get_real = c_function(dll, "fmi2GetReal", c_int)
         self._do_step = c_function(dll, "fmi2DoStep", c_int)
         self._set_integer = c_function(dll, "fmi2SetInteger", c_int, c_void_p, _c_uint_p, c_size_t, _c_int_p)
-        self._reset = c_function(dll, "fmi2Reset", c_int, c_void_p)
-        self._get_real_status = c_function(dll, "fmi2GetRealStatus", c_int, c_void_p, c_int, _c_double_p)
-        state_p = ctypes.POINTER(c_void_p)
-        self._get_fmu_state = c_function(dll, "fmi2GetFMUstate", c_int, c_void_p, state_p)
-        self._set_fmu_state = c_function(dll, "fmi2SetFMUstate", c_int, c_void_p, c_void_p)
-        self._free_fmu_state = c_function(dll, "fmi2FreeFMUstate", c_int, c_void_p, state_p)
-        self._state_size = c_function(
-            dll, "fmi2SerializedFMUstateSize", c_int, c_void_p, c_void_p, ctypes.POINTER(c_size_t)
-        )
-        self._serialize = c_function(
-            dll, "fmi2SerializeFMUstate", c_int, c_void_p, c_void_p, ctypes.c_char_p, c_size_t
-        )
-        self._deserialize = c_function(
-            dll, "fmi2DeSerializeFMUstate", c_int, c_void_p, ctypes.c_char_p, c_size_t, state_p
-        )
 
     def _input_arrays(self, names: Sequence[str]) -> tuple[Any, Any]:
         inputs = sorted(n for n, v in self._variables.items() if v.causality == "input")
@@ -239,7 +218,7 @@ class FmuVehicle:
         return vrs, (ctypes.c_double * len(names))()
 
     def _initialize(self) -> None:
-        """Apply the parameters and run the FMU through initialization (after instantiate or reset)."""
+        """Apply the parameters and run the FMU through initialization."""
         slave = self._slave
         for name, value in self._parameters.items():
             variable = self._variables[name]
@@ -306,12 +285,6 @@ class FmuVehicle:
         """The current body-frame velocity."""
         return BodyVelocity(*self._read(self._velocity_vrs, self._c_six, self._velocity_values))
 
-    def actuators(self) -> Actuators:
-        """The actual actuator states (all zero for FMUs without actuators)."""
-        if not self._has_actuators:
-            return Actuators()
-        return Actuators(*self._read(self._actuator_vrs, self._c_three, self._actuator_values))
-
     def state_tuple(self) -> tuple[float, ...]:
         """All outputs at once: x y z phi theta psi, u v w p q r, rudder stern rpm (zeros if none).
 
@@ -324,61 +297,12 @@ class FmuVehicle:
         return tuple(self._all_values[:]) + self._missing_actuators
 
     # ------------------------------------------------------------------------------------------
-    # State, reset, life cycle
-
-    def get_state(self) -> bytes:
-        """The complete FMU state, serialized (restore it with ``set_state``)."""
-        component = self._component
-        status = self._get_fmu_state(component, ctypes.byref(self._state))
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2GetFMUstate", status)
-        size = ctypes.c_size_t()
-        status = self._state_size(component, self._state, ctypes.byref(size))
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2SerializedFMUstateSize", status)
-        buffer = ctypes.create_string_buffer(size.value)
-        status = self._serialize(component, self._state, buffer, size.value)
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2SerializeFMUstate", status)
-        return buffer.raw
-
-    def set_state(self, data: bytes) -> None:
-        """Restore a state returned by ``get_state``: time, state, inputs and parameters alike."""
-        component = self._component
-        size = ctypes.c_size_t()
-        status = self._state_size(component, self._state, ctypes.byref(size))
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2SerializedFMUstateSize", status)
-        if len(data) != size.value:
-            raise FmuError(
-                f"{self.model_identifier}: a serialized state has {size.value} bytes, got {len(data)}"
-            )
-        status = self._deserialize(component, bytes(data), len(data), ctypes.byref(self._state))
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2DeSerializeFMUstate", status)
-        status = self._set_fmu_state(component, self._state)
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2SetFMUstate", status)
-        time = ctypes.c_double()
-        status = self._get_real_status(component, _FMI2_LAST_SUCCESSFUL_TIME, ctypes.byref(time))
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2GetRealStatus", status)
-        self._time = time.value
-
-    def reset(self) -> None:
-        """Return to the initial state: fmi2Reset, then the parameters and initialization again."""
-        status = self._reset(self._component)
-        if status > _FMI2_WARNING:
-            raise self._error("fmi2Reset", status)
-        self._messages.clear()
-        self._initialize()
+    # Life cycle
 
     def close(self) -> None:
         """Free the FMU instance and delete its extracted files; safe to call twice."""
         slave, self._slave = self._slave, None
         if slave is not None and slave.component is not None:
-            if self._state.value is not None:
-                self._free_fmu_state(slave.component, ctypes.byref(self._state))
             slave.fmi2FreeInstance(slave.component)
             slave.component = None
         if slave is not None:
