@@ -45,3 +45,11 @@ def describe_exit(code: int) -> str:
         return f"killed by {signal.Signals(-code).name}"
     except ValueError:
         return f"killed by signal {-code}"
+FORWARDED_ENV = ("AUVFORM_CACHE_DIR",)
+"""Variables a run takes from the process that planned it, wherever it runs (a Ray worker's
+environment is its node's, not the caller's)."""
+
+
+def forwarded_env() -> tuple[tuple[str, str], ...]:
+    """This process's values of FORWARDED_ENV."""
+    return tuple((k, os.environ[k]) for k in FORWARDED_ENV if k in os.environ)

@@ -36,6 +36,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
+from auvform.analysis.path import leader_path_metrics
+from auvform.analysis.series import rms
 from auvform.formation import Formation, FormationSchedule
 from auvform.geometry import slot_position, wrap_angles
 from auvform.messages import DropReason, EventKind, ModemEventKind
@@ -128,11 +131,6 @@ def formation_errors(follower: np.ndarray, segments: Sequence[Formation],
         out["bearing"][idx] = wrap_angles(np.arctan2(yf - yl, xf - xl) - psil - formation.alpha_d)
         valid[idx] = True
     return FormationErrors(t=t, valid=valid, segment=seg, **out)
-
-
-def rms(values: np.ndarray) -> float | None:
-    """Root mean square, None for no values."""
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else None
 
 
 def settling_time(t: np.ndarray, error: np.ndarray, band: np.ndarray | float, t_start: float) -> float | None:
@@ -337,7 +335,7 @@ def _reception_keys(events: np.ndarray) -> set[tuple[int, ...]]:
 def _drops_by_reason(events: np.ndarray) -> dict[str, int]:
     counts: dict[str, int] = {}
     for *_, reason in _reception_keys(events[events["kind"] == ModemEventKind.DROP]):
-        name = DropReason.NAMES.get(reason, f"unknown_{reason}")
+        name = DropReason.labels().get(reason, f"unknown_{reason}")
         counts[name] = counts.get(name, 0) + 1
     return dict(sorted(counts.items()))
 
@@ -482,7 +480,7 @@ def link_quality(run: Run) -> dict[str, Any] | None:
             snr, sinr = mine["snr_db"], mine["sinr_db"]
             drops: dict[str, int] = {}
             for reason in mine["reason"][mine["reason"] != DropReason.NONE].tolist():
-                name = DropReason.NAMES.get(reason, f"unknown_{reason}")
+                name = DropReason.labels().get(reason, f"unknown_{reason}")
                 drops[name] = drops.get(name, 0) + 1
             out[f"{leader}->{fid}"] = {
                 "receptions": len(mine),
@@ -500,9 +498,6 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
 
     `band_m` fixes the settling band in metres; by default it is 5 % of the l_d in force.
     """
-    from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
-    from auvform.analysis.path import leader_path_metrics
-
     state = completeness(run)
     if state.shared_end_s is not None:
         run = run.until(state.shared_end_s)

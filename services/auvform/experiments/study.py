@@ -40,9 +40,9 @@ from typing import Any
 import yaml
 
 from auvform.errors import ConfigError
+from auvform.experiments.execution import execute_runs
 from auvform.experiments.figures import column_label, metric_label, metric_scale
 from auvform.experiments.grid import axis_from_data, format_value
-from auvform.experiments.runner import execute_runs
 from auvform.experiments.sweep import (
     PlannedRun,
     Sweep,
@@ -236,7 +236,7 @@ def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric
         members = [r for r in summary if tuple(r.get(c) for c in spec.rows) == key]
         cells = [format_value(k) for k in key]
         for a in spec.also:
-            values = [r.get(f"{a}.mean") for r in members if r.get(f"{a}.mean") is not None]
+            values = [v for r in members if (v := r.get(f"{a}.mean")) is not None]
             cells.append(format_metric(math.fsum(values) / len(values), metric_scale(a)) if values else "-")
         for c in columns:
             entry = next((r for r in members if spec.columns is None or r.get(spec.columns) == c), None)

@@ -23,7 +23,7 @@ Over a straight run of length D in time T at speed u, the expected squared horiz
 (scale error along track, bias across it, both growing with distance; velocity and heading noise
 random walks growing with the square root of time; and heading noise shortens every measured step
 along track by about delta^2 / 2 of its length, a bias that grows with distance), to leading order
-in the errors: the figure `expected_drift_m2` gives and the tests check over seeds.
+in the errors: the figure the tests check over seeds.
 
 Fixes correct the estimate through `PositionFilter`, whose process noise follows the same budget: per
 step and axis, sigma_v^2 dt^2 + sigma_h^2 |d|^2 / 2, plus the growth of (sigma_s^2 + sigma_b^2) s^2 / 2
@@ -54,15 +54,6 @@ from auvform.state import Pose
 # How many control ticks of its own estimate error a vehicle keeps for fixes that arrive late.
 HISTORY_TICKS = 600
 _EPS = 1e-9
-
-
-def expected_drift_m2(spec: NavigationSpec, speed: float, duration_s: float, dt: float) -> float:
-    """E|e|^2 (m^2) of the dead-reckoning error after a straight run without fixes (module docstring)."""
-    distance = speed * duration_s
-    return ((spec.dvl_scale_sigma ** 2 + spec.heading_bias_sigma ** 2) * distance ** 2
-            + 2.0 * spec.dvl_noise_mps ** 2 * dt * duration_s
-            + spec.heading_noise ** 2 * speed ** 2 * dt * duration_s
-            + (0.5 * spec.heading_noise ** 2 * distance) ** 2)
 
 
 def usbl_sigma_m(range_fraction: float, floor_m: float, slant_range_m: float) -> float:
@@ -101,7 +92,7 @@ class Navigator:
         self._next_gps = fixes.gps.interval_s if fixes.gps else math.inf
         usbl = fixes.usbl
         self._station = usbl if usbl is not None and usbl.from_station else None
-        self._next_station = usbl.interval_s if self._station else math.inf
+        self._next_station = self._station.interval_s if self._station else math.inf
         # (error north, error east, believed x, y, z) of the last HISTORY_TICKS ticks
         self._history: deque[tuple[float, float, float, float, float]] = deque(maxlen=HISTORY_TICKS)
         self._steps = 0
@@ -142,6 +133,7 @@ class Navigator:
         self._pending_fix = FixKind.NONE
         if t + _EPS >= self._next_gps:
             gps = self._gps
+            assert gps is not None  # _next_gps is finite only with GPS fixes
             if st[2] <= gps.max_depth_m:
                 n = self._gps_rng
                 self._apply(gps.sigma_m * n.next() - f.ex, gps.sigma_m * n.next() - f.ey, gps.sigma_m)
@@ -149,6 +141,7 @@ class Navigator:
             self._next_gps = (math.floor(t / gps.interval_s + _EPS) + 1) * gps.interval_s
         if t + _EPS >= self._next_station:
             usbl = self._station
+            assert usbl is not None  # _next_station is finite only with a station
             sx, sy, sz = usbl.station
             sigma = usbl_sigma_m(usbl.range_fraction, usbl.floor_m, math.dist((x, y, st[2]), (sx, sy, sz)))
             n = self._usbl_rng

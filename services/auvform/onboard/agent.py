@@ -90,13 +90,11 @@ def make_receiver(mission: Mission, vehicle_id: str) -> Receiver:
 
 
 class Agent:
-    """One vehicle's onboard software, advanced tick by tick in simulation time.
-
-    `receiver` defaults to the one the mission's timing needs (`make_receiver`).
-    """
+    """One vehicle's onboard software, advanced tick by tick in simulation time, with the receiver
+    the mission's timing needs (`make_receiver`)."""
 
     def __init__(self, mission: Mission, vehicle_id: str, vehicle: Vehicle,
-                 receiver: Receiver | None = None, start: factory.VehicleStart | None = None) -> None:
+                 start: factory.VehicleStart | None = None) -> None:
         """`start`: the vehicle's checked pieces (`factory.vehicle_start`, built here if not given)."""
         start = start if start is not None else factory.vehicle_start(mission, vehicle_id)
         self.mission = mission
@@ -105,7 +103,7 @@ class Agent:
         self.address = mission.address(vehicle_id)
         self.vehicle = vehicle
         self.dt = mission.timing.control_dt_s
-        self.receiver = receiver if receiver is not None else make_receiver(mission, vehicle_id)
+        self.receiver = make_receiver(mission, vehicle_id)
         self.modem = self.receiver.modem
         self.tick = 0
         self.frames_sent = 0
@@ -114,6 +112,7 @@ class Agent:
         self.guidance = start.guidance
         self.controller = start.controller
         if self.controller is not None:
+            assert self.spec.leader is not None  # every follower has one (the schema)
             self.receiver.follow(mission.address(self.spec.leader))
         # What the vehicle believes of its own pose (None: it knows it exactly): the controller,
         # guidance and transmitted frames use that; the truth goes to telemetry only. It hears every
@@ -220,6 +219,7 @@ class Agent:
                 cmd = out.command
                 rows.append(out.internals.as_tuple(receiver.leader))
             else:
+                assert self.guidance is not None  # the leader's
                 cmd = self.guidance.command(plan_pose, t)
             if modem.tx_due(t - dt, t):
                 origin = None if nav is None else (st[0], st[1], st[2])  # where the sound leaves from
@@ -245,6 +245,7 @@ class Agent:
         """Give the leader estimator the range measured from this leader frame, with where the
         vehicle believed it was when the frame arrived."""
         nav = self.nav
+        assert nav is not None and self.controller is not None  # only a follower with navigation fuses
         rng = nav.recent_ranges.get(nav.key(frame))
         if rng is not None:
             x, y, z = nav.believed_at_arrival(frame)

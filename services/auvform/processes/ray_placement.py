@@ -39,7 +39,9 @@ from typing import Any
 
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
-from auvform.experiments.runner import forwarded_env, write_json_atomic
+from auvform.processes.common import new_run_id, service_argv
+from auvform.records import write_json_atomic
+from auvform.subprocesses import forwarded_env
 
 # Bounds on start-up and shutdown (wall clock), as the local launcher's.
 ROUTER_START_TIMEOUT_S = 30.0
@@ -169,11 +171,13 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
     import ray
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
-    from auvform.experiments.ray_backend import ray_connection
-    from auvform.processes.launcher import new_run_id
+    from auvform.cluster import ray_connection
     from auvform.vehicle import fmu_path
 
-    for model in sorted({v.model for v in mission.vehicles}):
+    # The built-in models by name (a mapped FMU is the mission's own file; FMI 3 builds are made on
+    # first use), once here so that agents do not build them at once.
+    builtin = sorted({v.model for v in mission.vehicles if isinstance(v.model, str)})
+    for model in builtin:
         fmu_path(model)
     run_id = new_run_id(mission)
     with ray_connection(args.ray_address):
@@ -223,13 +227,11 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     """Start every process where `plan` says, wait for the mission to end; returns the exit codes."""
     import ray
 
-    from auvform.processes.launcher import _service_argv
-
     text = mission_path.read_text()
     remote = [n for n in hosts if plan[n] != here]
     paths = {n: str(mission_path.resolve()) for n in hosts}
     paths.update(zip(remote, ray.get([hosts[n].write_mission.remote(text) for n in remote]), strict=True))
-    models = sorted({v.model for v in mission.vehicles})
+    models = sorted({v.model for v in mission.vehicles if isinstance(v.model, str)})
     agent_nodes = {plan[f"agent:{v.id}"] for v in mission.vehicles} - {here}
     builders = {plan[n]: h for n, h in hosts.items() if n.startswith("agent:") and plan[n] in agent_nodes}
     ray.get([h.build_fmus.remote(models) for h in builders.values()])
@@ -242,14 +244,14 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     ray.get(router.wait_listening.remote(ip, port, ROUTER_START_TIMEOUT_S))
 
     def argv(verb: str, name: str) -> list[str]:
-        return _service_argv(verb, Path(paths[name]), args, run_id, connect)
+        return service_argv(verb, Path(paths[name]), args, run_id, connect)
 
     rec = [*argv("recorder", "recorder"), "--out", str(out.resolve() / "run.mcap")]
     if args.live is not None:
         rec += ["--live", str(args.live)]
     starts = [hosts["recorder"].start.remote(rec)]
-    agents = [f"agent:{v.id}" for v in mission.vehicles]
-    starts += [hosts[a].start.remote([*argv("agent", a), "--id", a.split(":", 1)[1]]) for a in agents]
+    agents = {f"agent:{v.id}": v.id for v in mission.vehicles}  # process name -> vehicle id
+    starts += [hosts[a].start.remote([*argv("agent", a), "--id", vid]) for a, vid in agents.items()]
     ray.get(starts)
     ray.get(hosts["mission"].start.remote(argv("mission", "mission")))
     where = dict(zip(hosts, ray.get([h.node_id.remote() for h in hosts.values()]), strict=True))

@@ -23,8 +23,6 @@ from typing import Any
 from auvform.errors import FmuError
 from auvform.state import BodyVelocity, Pose
 from auvform.vehicle.mapping import (
-    INPUT_ROLES,
-    OUTPUT_ROLES,
     ResolvedModel,
     commands_from_ned,
     current_in_frame,
@@ -32,6 +30,7 @@ from auvform.vehicle.mapping import (
     read_description,
     state_to_ned,
 )
+from auvform.vehicle.model_spec import INPUT_ROLES, OUTPUT_ROLES
 
 _LOAD_LOCK = threading.Lock()  # fmpy changes the working directory while it loads a library
 _NO_ACTUATORS = (0.0, 0.0, 0.0)
@@ -106,13 +105,13 @@ class MappedVehicle:
 
     def _bind(self) -> None:
         """The per-tick C functions, raw, and their argument arrays (see FmuVehicle._bind_functions)."""
-        from auvform.vehicle.fmu_vehicle import _c_function
+        from auvform.vehicle.fmu_vehicle import c_function
 
         dll, c_int = self._fmu.dll, ctypes.c_int
         prefix, real = ("fmi3", "Float64") if self._fmi3 else ("fmi2", "Real")
-        self._c_set = _c_function(dll, f"{prefix}Set{real}", c_int)
-        self._c_get = _c_function(dll, f"{prefix}Get{real}", c_int)
-        self._c_step = None if self._me else _c_function(dll, f"{prefix}DoStep", c_int)
+        self._c_set = c_function(dll, f"{prefix}Set{real}", c_int)
+        self._c_get = c_function(dll, f"{prefix}Get{real}", c_int)
+        self._c_step = None if self._me else c_function(dll, f"{prefix}DoStep", c_int)
         self._c_component = ctypes.c_void_p(self._fmu.component)
         n_in, n_out = len(self._input_vrs), len(self._output_vrs)
         self._c_in_vrs = (ctypes.c_uint * n_in)(*self._input_vrs)
@@ -278,6 +277,7 @@ class MappedVehicle:
                                f"t = {self._time} over {dt} s failed: {exc}") from exc
         else:
             self._c_time.value, self._c_dt.value = self._time, dt
+            assert self._c_step is not None  # co-simulation
             if self._fmi3:
                 event, terminate, early = self._c_flags
                 status = self._c_step(self._c_component, self._c_time, self._c_dt, self._c_no_rollback,

@@ -1,9 +1,10 @@
 """Sweep throughput, `--backend local` against `--backend ray`, in one invocation.
 
-    python -m auvform.experiments.bench_sweep [--runs 24] [--repeat 2] [--duration 300]
+    python tests/bench/bench_sweep.py [--runs 24] [--repeat 2] [--duration 300]
 
-The sweep is the README's throughput case: `mission/experiments/lawnmower_remus.yaml` (a leader and
-two REMUS 100 followers, 300 s, 10 Hz control) over TDMA cycles and seeds, `--transport inproc`.
+The sweep is the throughput case of docs/experiments.md: `mission/experiments/lawnmower_remus.yaml`
+(a leader and two REMUS 100 followers, 300 s, 10 Hz control) over TDMA cycles and seeds,
+`--transport inproc`.
 One Ray instance is started on this machine first, with a worker per CPU (its start-up is
 reported apart: a cluster is long-lived) and kept for every Ray sweep; then the two backends
 alternate, each into a fresh directory, `--repeat` times. It prints runs per minute for each,
@@ -22,11 +23,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from auvform.cluster import available_cores
+from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import parse_grid_option
-from auvform.experiments.runner import available_cores, execute_runs
 from auvform.experiments.sweep import Sweep, finish, plan, prepare_fmus, validate
 
-MISSION = Path(__file__).resolve().parents[3] / "mission" / "experiments" / "lawnmower_remus.yaml"
+MISSION = Path(__file__).resolve().parents[2] / "mission" / "experiments" / "lawnmower_remus.yaml"
 CYCLES = (1, 2, 4, 8)
 
 
@@ -58,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{available_cores()} cores; {len(CYCLES) * sweep.n_seeds} runs per sweep of {args.mission.name}, "
           f"{args.duration:g} s each, inproc; local --jobs {jobs}; load average before "
           f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}", flush=True)
-    from auvform.experiments.ray_backend import ray_connection, warm_up
+    from auvform.cluster import ray_connection
+    from auvform.experiments.ray_backend import warm_up
 
     started = time.monotonic()
     rates: dict[str, list[float]] = {"local": [], "ray": []}
