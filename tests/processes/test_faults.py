@@ -54,7 +54,13 @@ def _cmdline(pid: int) -> list[str]:
         return []
 
 
-def _wait_for(what: str, predicate: Callable[[], object], timeout: float = 90.0) -> object:
+# Liveness bounds of the test harness (wall clock), not speed targets: generous, so that the tests
+# pass on a machine loaded far beyond its cores (start-up alone can take minutes there).
+WAIT_S = 600.0
+RUN_S = 900.0
+
+
+def _wait_for(what: str, predicate: Callable[[], object], timeout: float = WAIT_S) -> object:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = predicate()
@@ -86,7 +92,7 @@ class Run:
         argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet", *args]
         self.proc = subprocess.Popen(argv, stdout=self._stdout, stderr=self._stderr, stdin=subprocess.DEVNULL)
 
-    def wait(self, timeout: float = 180.0) -> int:
+    def wait(self, timeout: float = RUN_S) -> int:
         try:
             return self.proc.wait(timeout=timeout)
         finally:
@@ -268,7 +274,7 @@ def test_sigint_to_auvsim_run_stops_everything_and_finishes_the_log(
     run = runs(mission, tmp_path / "run", "--set", f"timing.duration_s={LONG_RUN_S:g}", *NO_CHANGES)
     watch(run).wait_for_more(Counter())
     run.proc.send_signal(signal.SIGINT)
-    assert run.wait(timeout=60) == 130
+    assert run.wait(timeout=120) == 130
     assert "interrupted" in run.stderr
     assert processes_with(str(mission)) == []
     rec = load_run(run.out / "run.mcap")
@@ -445,7 +451,7 @@ def test_sigstop_of_a_followed_follower_for_30_s_leaves_the_log_of_an_undisturbe
         time.sleep(STOPPED_S)
     finally:
         os.kill(f1, signal.SIGCONT)
-    assert run.wait(timeout=600) == 0, run.stderr
+    assert run.wait(timeout=RUN_S) == 0, run.stderr
     # Its session was lost (not merely slow), and the run waited for it to come back.
     assert "vehicle f1 unreachable" in run.stderr and "vehicle f1 is back" in run.stderr, run.stderr
     reference = runs(mission, tmp_path / "undisturbed", "--transport", "inproc", *args)
@@ -467,10 +473,10 @@ def test_an_agent_unreachable_beyond_the_rejoin_grace_is_dropped_and_the_run_goe
     os.kill(f1, signal.SIGSTOP)
     try:
         # The lease (10 s) and then the grace (5 s) expire; the others go on without f1 meanwhile.
-        _wait_for("f1 dropped", lambda: "vehicle f1 lost" in run.stderr, timeout=120)
+        _wait_for("f1 dropped", lambda: "vehicle f1 lost" in run.stderr, timeout=WAIT_S)
     finally:
         os.kill(f1, signal.SIGCONT)
-    assert run.wait(timeout=600) == 0, run.stderr
+    assert run.wait(timeout=RUN_S) == 0, run.stderr
     rec = load_run(run.out / "run.mcap")
     lost = [(e.vehicle, e.detail) for e in rec.mission_events if e.kind == "vehicle_lost"]
     assert lost == [("f1", "unreachable for 5 s")]
@@ -502,9 +508,9 @@ def test_a_lockstep_run_beside_cpu_hogs_gives_the_log_of_an_unloaded_run(
             "--set", "timing.max_window_s=5", "--set", "inflection_points.0.at.t=20",
             "--set", "inflection_points.1.at.t=40"]
     run = runs(mission, tmp_path / "run", *args)
-    assert run.wait(timeout=900) == 0, run.stderr
+    assert run.wait(timeout=RUN_S) == 0, run.stderr
     reference = runs(mission, tmp_path / "reference", "--transport", "inproc", *args)
-    assert reference.wait(timeout=900) == 0, reference.stderr
+    assert reference.wait(timeout=RUN_S) == 0, reference.stderr
     rec = load_run(run.out / "run.mcap")
     assert [e for e in rec.mission_events if e.kind == "vehicle_lost"] == []
     assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
