@@ -128,7 +128,7 @@ def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
     assert "agent faulty killed by SIGKILL" in stderr
     rec = load_run(out / "run.mcap")
     lost = [e for e in rec.mission_events if e.kind == "vehicle_lost"]
-    assert [(e.vehicle, e.detail) for e in lost] == [("faulty", "process exited (killed by SIGKILL)")]
+    assert [(e.vehicle, e.detail) for e in lost] == [("faulty", "process exited: killed by SIGKILL")]
     for vid in ("leader", "f2"):
         assert rec.truth[vid]["t"][-1] == pytest.approx(2999.9, abs=0.01)
     assert processes_with(str(mission)) == []

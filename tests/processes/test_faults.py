@@ -166,7 +166,9 @@ def watch(processes_with) -> Iterator[Callable[[Run], Watch]]:
 def test_kill_9_of_the_leader_followers_switch_to_the_fallback_leader(
         mode: str, missions_dir: Path, tmp_path: Path, runs, watch, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
-    end = 200.0 if mode == "realtime" else 450.0
+    # Lockstep runs many times faster than real time: long enough to be under way when the leader is
+    # killed even where the test itself gets little CPU (a loaded machine).
+    end = 200.0 if mode == "realtime" else 1500.0
     timing = ["--realtime", "--rtf", "20"] if mode == "realtime" else []
     run = runs(mission, tmp_path / "run", *timing, "--set", f"timing.duration_s={end:g}", *NO_CHANGES,
                "--set", "timing.liveliness_timeout_s=1")

@@ -239,7 +239,7 @@ class _Barrier:
         link, coord = self.link, self.coord
         for vid, code in sorted(link.exited().items()):
             if vid in coord.active:
-                _drop(coord, self.book, vid, f"process exited ({describe_exit(code)})")
+                _drop(coord, self.book, vid, f"process exited: {describe_exit(code)}")
         for vid in link.unreachable_for(self.grace):
             if vid in coord.active:
                 _drop(coord, self.book, vid, f"unreachable for {self.grace:g} s")
@@ -353,7 +353,7 @@ def run_realtime(link: MissionLink, stop: StopFlag, progress: Progress, book: Mi
                 finished.add(rep.vehicle)
         # The wall clock decides here (the others fly on meanwhile): a token away for the liveliness
         # timeout is a loss, and an exit known (not after the vehicle finished) one at once.
-        exited = {vid: f"process exited ({describe_exit(code)})" for vid, code in link.exited().items()
+        exited = {vid: f"process exited: {describe_exit(code)}" for vid, code in link.exited().items()
                   if vid not in finished}
         gone = {vid: "liveliness lost" for vid in link.gone_for(timing.liveliness_timeout_s)
                 if vid not in finished}
