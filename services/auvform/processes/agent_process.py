@@ -302,9 +302,10 @@ def _next_grant(link: AgentLink, stop: StopFlag) -> Grant | None:
         try:
             data = link.grants.get(timeout=0.1)
         except queue.Empty:
-            seen = link.mission_presence.present or link.mission_presence.anyone_absent
+            presence = link.mission_presence
+            seen = presence.present or presence.anyone_absent
             never_came = not seen and time.monotonic() - started > grace
-            if link.mission_gone(grace) or never_came:
+            if never_came or (presence.anyone_absent and link.mission_gone(grace)):
                 raise AuvsimError(f"no time grant, and no mission service for {grace:g} s "
                                   "(timing.rejoin_grace_s): is it running?") from None
             continue

@@ -240,6 +240,8 @@ class _Barrier:
         for vid, code in sorted(link.exited().items()):
             if vid in coord.active:
                 _drop(coord, self.book, vid, f"process exited: {describe_exit(code)}")
+        if not (link.presence.anyone_absent or self._away):
+            return  # everyone's token is there (cheap: no look at the router)
         for vid in link.unreachable_for(self.grace):
             if vid in coord.active:
                 _drop(coord, self.book, vid, f"unreachable for {self.grace:g} s")
