@@ -465,6 +465,30 @@ def test_sigstop_of_a_followed_follower_for_30_s_leaves_the_log_of_an_undisturbe
     assert processes_with(str(mission)) == []
 
 
+def test_a_follower_starved_for_3_s_is_waited_for_whatever_the_liveliness_timeout(
+        missions_dir: Path, tmp_path: Path, runs, watch, processes_with, payloads) -> None:
+    # Stopped for less than its session's lease, f1 keeps its token: it is only slow. Before slow
+    # was told from dead, three seconds without a report dropped every follower (f3 waits for f1,
+    # f2 for the barrier: "no report within 1 s").
+    mission = _copy_mission(missions_dir, tmp_path)
+    args = [*CHAIN, "--set", "timing.duration_s=3000", "--set", "timing.liveliness_timeout_s=1"]
+    run = runs(mission, tmp_path / "run", *args)
+    watch(run).wait_for_more(Counter())
+    f1 = _service_pid(processes_with, mission, "--id", "f1")
+    os.kill(f1, signal.SIGSTOP)
+    try:
+        time.sleep(3.0)
+    finally:
+        os.kill(f1, signal.SIGCONT)
+    assert run.wait() == 0, run.stderr
+    reference = runs(mission, tmp_path / "undisturbed", "--transport", "inproc", *args)
+    assert reference.wait() == 0, reference.stderr
+    rec = load_run(run.out / "run.mcap")
+    assert [e for e in rec.mission_events if e.kind == "vehicle_lost"] == [], run.stderr
+    assert payloads(run.out / "run.mcap") == payloads(reference.out / "run.mcap")
+    assert processes_with(str(mission)) == []
+
+
 def test_an_agent_unreachable_beyond_the_rejoin_grace_is_dropped_and_the_run_goes_on(
         missions_dir: Path, tmp_path: Path, runs, watch, processes_with) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
