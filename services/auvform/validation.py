@@ -96,6 +96,8 @@ class _BoundedLoader(yaml.SafeLoader):
                     None, None, "an alias refers to the collection it is in (its expansion never ends)", mark)
             return node
         node = super().compose_node(parent, index)
+        if node is None:  # never: PyYAML composes a node or raises (its stubs allow None)
+            return node
         if isinstance(node, yaml.SequenceNode):
             size = 1 + sum(self._sizes[id(item)] for item in node.value)
         elif isinstance(node, yaml.MappingNode):

@@ -16,6 +16,7 @@ import math
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -111,22 +112,26 @@ def topics_for(vehicle_id: str) -> VehicleTopics:
 # NED/FRD <-> ENU/FLU
 # ------------------------------------------------------------------------------------------------
 
-def ned_to_enu(x: float, y: float, z: float) -> tuple[float, float, float]:
+# The elementwise conversions take scalars (live topics) or arrays (bags) alike.
+Scalars = TypeVar("Scalars", float, np.ndarray)
+
+
+def ned_to_enu(x: Scalars, y: Scalars, z: Scalars) -> tuple[Scalars, Scalars, Scalars]:
     """A NED position (north, east, down) as ENU (east, north, up)."""
     return y, x, -z
 
 
-def enu_to_ned(e: float, n: float, u: float) -> tuple[float, float, float]:
+def enu_to_ned(e: Scalars, n: Scalars, u: Scalars) -> tuple[Scalars, Scalars, Scalars]:
     """An ENU position as NED."""
     return n, e, -u
 
 
-def yaw_ned_to_enu(psi: float) -> float:
+def yaw_ned_to_enu(psi: Scalars) -> Scalars:
     """A NED heading (clockwise from north) as an ENU yaw (counter-clockwise from east)."""
     return math.pi / 2.0 - psi
 
 
-def yaw_enu_to_ned(yaw: float) -> float:
+def yaw_enu_to_ned(yaw: Scalars) -> Scalars:
     """An ENU yaw as a NED heading (not wrapped)."""
     return math.pi / 2.0 - yaw
 
@@ -163,7 +168,7 @@ def attitude_enu_to_ned(x: float, y: float, z: float, w: float) -> tuple[float, 
     return roll, -pitch, yaw_enu_to_ned(yaw)
 
 
-def body_frd_to_flu(a: float, b: float, c: float) -> tuple[float, float, float]:
+def body_frd_to_flu(a: Scalars, b: Scalars, c: Scalars) -> tuple[Scalars, Scalars, Scalars]:
     """A body-frame vector (velocity or rate) from FRD to FLU; the map is its own inverse."""
     return a, -b, -c
 

@@ -28,6 +28,7 @@ import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -275,21 +276,22 @@ class FleetStream:
             out.append(Clock(t))
 
     def _apply(self, kind: int, item: object, out: list[Publication]) -> None:
+        # Each kind's item is what its `add_*` pushed.
         if kind == _TRUTH:
-            odom, ned = item  # type: ignore[misc]
+            odom, ned = cast(tuple[Odometry, tuple[float, float, float, float, float, float]], item)
             out.append(odom)
             self._v[odom.vehicle].last_pose = ned
         elif kind == _BELIEVED:
-            out.append(item)  # type: ignore[arg-type]
+            out.append(cast(Odometry, item))
         elif kind == _HELD:
-            vid, leader, l_d, alpha_d, des_z = item  # type: ignore[misc]
+            vid, leader, l_d, alpha_d, des_z = cast(tuple[str, str | None, float, float, float], item)
             v = self._v[vid]
             v.leader = leader
             v.held = (l_d, alpha_d, des_z) if math.isfinite(l_d) and math.isfinite(alpha_d) else None
         elif kind == _LOST:
-            self._v[item].dropped = True  # type: ignore[index]
+            self._v[cast(str, item)].dropped = True
         else:
-            follower, sender, t_tx = item  # type: ignore[misc]
+            follower, sender, t_tx = cast(tuple[str, str, float], item)
             if sender != self._v[follower].leader:
                 return  # heard, but not from its leader: not what its controller takes
             pose = self._v[sender].frame_poses.get(self._tick(t_tx))
