@@ -53,6 +53,8 @@ def _raw(missions_dir: Path) -> dict:
     (["vehicles.f1.estimator={kind: paper, fuse_range: true}"], "vehicles[f1].estimator.fuse_range"),
     (["vehicles.f1.estimator={kind: kalman, fuse_range: true}", "channel.sound_speed=null"],
      "vehicles[f1].estimator.fuse_range"),
+    (["vehicles.f1.estimator={kind: kalman, fuse_range: true}", "vehicles.f1.controller={kind: ros2, "
+      "namespace: team/f1}", "timing.mode=realtime"], "vehicles[f1].estimator.fuse_range"),
     (["vehicles.f1.estimator={kind: kalman, range_noise: 0}"], "vehicles[f1].estimator.range_noise"),
 ])
 def test_bad_range_fusion_settings_name_the_field(missions_dir: Path, overrides: list[str],

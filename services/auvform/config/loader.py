@@ -300,7 +300,7 @@ def _build_mission(raw: Mapping[str, Any], problems: _Problems) -> schema.Missio
     raw = dict(raw)
     vehicles_raw = raw.get("vehicles")
     n_vehicles = len(vehicles_raw) if isinstance(vehicles_raw, list) else 0
-    if n_vehicles:
+    if isinstance(vehicles_raw, list) and vehicles_raw:
         # A mission-level fact, checked first: a vehicle turned follower by mistake also lacks a
         # leader and a formation, and those problems would hide why.
         leaders = [str(v.get("id")) for v in vehicles_raw
@@ -387,6 +387,9 @@ def _check_navigation(m: schema.Mission, problems: _Problems) -> None:
         if v.estimator.fuse_range and m.channel.sound_speed is None:
             problems.add(f"vehicles[{v.id}].estimator.fuse_range",
                          "needs a channel with a sound speed (ranges are travel times)")
+        if v.estimator.fuse_range and v.controller.kind == "ros2":
+            problems.add(f"vehicles[{v.id}].estimator.fuse_range",
+                         "not with controller kind ros2 (its node estimates the leader, not our estimator)")
         usbl = v.navigation.fixes.usbl
         if usbl is None or usbl.from_station:
             continue
@@ -553,7 +556,9 @@ def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
     try:
         raw = safe_yaml(text)
     except YamlTooLarge as exc:
-        raise ConfigError(f"line {exc.problem_mark.line + 1}", str(exc.problem), source=source) from None
+        mark = exc.problem_mark  # always set by safe_yaml; PyYAML's types allow None
+        raise ConfigError(f"line {mark.line + 1}" if mark else "YAML", str(exc.problem),
+                          source=source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else "YAML"

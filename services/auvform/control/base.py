@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol
 
+from auvform.control.estimators import LeaderEstimator
 from auvform.errors import ConfigError
 from auvform.state import AutopilotCommand, Pose
 
@@ -127,6 +128,10 @@ class ControlOutput(NamedTuple):
 
 class FollowerController(Protocol):
     """The interface the agent drives: leader samples in, one command per control tick out."""
+
+    @property
+    def estimator(self) -> LeaderEstimator | None:
+        """What it believes of its leader (None: it estimates the leader itself, as a ROS 2 node does)."""
 
     def observe_leader(self, sample: Pose) -> None: ...
 

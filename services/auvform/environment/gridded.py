@@ -98,7 +98,12 @@ class GriddedCurrent:
                          for bits in range(2 ** len(sizes))]
         self._corner_offsets = [sum(b * st for b, st in zip(bits, strides, strict=True))
                                 for bits in self._corners]
-        self._geo = "lat" in axes or "lon" in axes
+        # The origin that places NED positions on a longitude/latitude grid (None: a grid in metres).
+        self._geo_origin: GeoOrigin | None = None
+        if "lat" in axes or "lon" in axes:
+            if origin is None:
+                raise ValueError(f"{source}: a current on longitude/latitude needs the mission origin")
+            self._geo_origin = origin
         self._lon_shift = 0.0
         if "lon" in axes:
             lon = self.grids[axes.index("lon")]
@@ -228,10 +233,10 @@ class GriddedCurrent:
         if self._constant is not None:
             return self._constant
         coords = {"time": t, "depth": z, "north": x, "east": y}
-        if self._geo:
+        if self._geo_origin is not None:
             import pymap3d
 
-            o = self.origin
+            o = self._geo_origin
             lat, lon, _ = pymap3d.ned2geodetic(x, y, 0.0, o.latitude, o.longitude, 0.0)
             if lon < 0.0:
                 lon += self._lon_shift

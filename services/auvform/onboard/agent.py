@@ -39,6 +39,7 @@ from auvform.comms.receiver import (
     ScheduledHearing,
 )
 from auvform.config.schema import Mission
+from auvform.control.estimators import CtrvKalmanEstimator
 from auvform.environment.current import make_current
 from auvform.errors import ConfigError
 from auvform.messages import (
@@ -244,12 +245,16 @@ class Agent:
     def _fuse_range(self, frame: AcousticFrame) -> None:
         """Give the leader estimator the range measured from this leader frame, with where the
         vehicle believed it was when the frame arrived."""
-        nav = self.nav
-        assert nav is not None and self.controller is not None  # only a follower with navigation fuses
+        nav, noise = self.nav, self._range_noise
+        assert nav is not None and self.controller is not None and noise is not None  # a fusing follower's
+        estimator = self.controller.estimator
+        if not isinstance(estimator, CtrvKalmanEstimator):  # the mission loader refuses any other
+            raise TypeError(f"{self.id}: range fusion needs the kalman leader estimator "
+                            f"(the controller has {type(estimator).__name__})")
         rng = nav.recent_ranges.get(nav.key(frame))
         if rng is not None:
             x, y, z = nav.believed_at_arrival(frame)
-            self.controller.estimator.observe_range(frame.t_tx, rng, x, y, z, self._range_noise)
+            estimator.observe_range(frame.t_tx, rng, x, y, z, noise)
 
     def report(self, window: int) -> WindowReport:
         """This agent's end-of-window report for the lockstep coordinator."""
