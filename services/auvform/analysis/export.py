@@ -90,7 +90,7 @@ def _delivered_leader_poses(run: Run) -> list[tuple[str, float, tuple[float, ...
     schedule = run.schedule()
     address = {v.id: v.address for v in run.vehicles}
     by_address = {v.address: v.id for v in run.vehicles}
-    out = []
+    out: list[tuple[str, float, tuple[float, ...]]] = []
     for fid in dict.fromkeys([*run.follower_ids, *schedule.followers()]):
         if fid not in run.modem:
             continue

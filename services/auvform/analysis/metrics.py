@@ -365,8 +365,8 @@ class _RunData:
         segments = self.schedule.segments(fid)
         if fid not in self.truth or len(self.truth[fid]) == 0:
             warnings.append(f"{fid}: no truth recorded")
-            empty = {**dict.fromkeys(METRIC_KEYS), "frames_in_flight": 0, "settling_band_m": None,
-                     "phases": []}
+            empty: dict[str, Any] = {**dict.fromkeys(METRIC_KEYS), "frames_in_flight": 0,
+                                     "settling_band_m": None, "phases": []}
             return empty, LinkStats()
         if not segments:
             warnings.append(f"{fid}: no formation command: no formation errors")

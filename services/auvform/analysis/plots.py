@@ -114,10 +114,10 @@ def formation_error(run: Run, errors: dict[str, FormationErrors], path: Path, ba
         ax_r.plot(t, range_error, color=c, label=fid)
         ax_b.plot(t, bearing, color=c, label=fid)
     ax_p.plot([], [], ":", color="grey", label="settling band")
-    for t in run.schedule().change_times(after=run.t_start):
+    for tc in run.schedule().change_times(after=run.t_start):
         for ax in (ax_p, ax_r, ax_b):
-            ax.axvline(t, color="black", linestyle="--", linewidth=0.8, alpha=0.6)
-        ax_p.annotate(f"t={t:g} s", (t, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
+            ax.axvline(tc, color="black", linestyle="--", linewidth=0.8, alpha=0.6)
+        ax_p.annotate(f"t={tc:g} s", (tc, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
                       textcoords="offset points", fontsize=8)
     ax_p.set_ylabel("Position error (m)")
     ax_r.set_ylabel("Range error (m)")

@@ -78,7 +78,7 @@ def check_run(mission: Mission, args: argparse.Namespace) -> None:
 
 def make_stream(mission: Mission) -> FleetStream:
     """The fleet stream of a mission: its vehicles, modem addresses, initial leaders and rates."""
-    leaders = {f.id: f.leader for f in mission.followers}
+    leaders = {f.id: f.leader for f in mission.followers if f.leader is not None}  # all (the schema)
     return FleetStream(mission.ids, {mission.address(v): v for v in mission.ids}, leaders,
                        mission.timing.control_dt_s, mission.recording.display_rate_hz)
 

@@ -257,8 +257,9 @@ class DisplayDecimator:
             values = tuple(float(r[n]) for n in ("t", "x", "y", "z", "north", "east"))
             if not all(math.isfinite(v) for v in values):
                 continue
-            entity = current_entity(vehicle_id, values[0], *values[1:], self._rgb(vehicle_id))
-            out.append(DisplayMessage(topics.CURRENT_SCENE_TOPIC, topics.SCENE_SCHEMA, to_ns(values[0]),
+            t, x, y, z, north, east = values
+            entity = current_entity(vehicle_id, t, x, y, z, north, east, self._rgb(vehicle_id))
+            out.append(DisplayMessage(topics.CURRENT_SCENE_TOPIC, topics.SCENE_SCHEMA, to_ns(t),
                                       dumps_finite({"deletions": [], "entities": [entity]})))
         return out
 

@@ -31,6 +31,7 @@ from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Odometry as OdometryMsg
 from rclpy.context import Context
 from rclpy.duration import Duration
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import ColorRGBA
@@ -114,8 +115,8 @@ class FleetPublisher:
         self._names = names
         self._odom = {}
         self._odom_msg = {}
-        self._believed = {}
-        self._leader_pose = {}
+        self._believed: dict[str, Publisher] = {}  # made when a vehicle's first believed pose comes
+        self._leader_pose: dict[str, Publisher] = {}  # made at a follower's first delivery
         for vid in self._ids:
             topics = topics_for(vid)
             msg = OdometryMsg()
