@@ -15,12 +15,16 @@ import itertools
 import math
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 from auvform.ros.conventions import MAP_FRAME
 from auvform.ros.install import require_rclpy
-from auvform.vehicle.check import Finding
+from auvform.vehicle.check import Finding, Level
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 PROBE_S = 10.0
 PROBE_DT_S = 0.1
@@ -30,12 +34,12 @@ RATE_WINDOW_S = 2.0
 
 @dataclass
 class _Seen:
-    messages: list = field(default_factory=list)
+    messages: list[Any] = field(default_factory=list)  # nav_msgs/Odometry
     times: list[float] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
 
-def _yaw(q) -> float:
+def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
@@ -59,7 +63,7 @@ def check_ros2(namespace: str, *, timeout_s: float = 10.0, odom_timeout_s: float
     node = rclpy.create_node("auvsim_check_ros2", context=context, start_parameter_services=False)
     seen = _Seen()
 
-    def on_odom(msg) -> None:
+    def on_odom(msg: Any) -> None:
         with seen.lock:
             seen.messages.append(msg)
             seen.times.append(time.monotonic())
@@ -113,21 +117,22 @@ def check_ros2(namespace: str, *, timeout_s: float = 10.0, odom_timeout_s: float
     return findings
 
 
-def _type_finding(check: str, topic: str, types: dict[str, Sequence[str]], expected: str) -> Finding:
+def _type_finding(check: str, topic: str, types: Mapping[str, Sequence[str]], expected: str) -> Finding:
     found = list(types.get(topic, []))
     if found and found != [expected]:
         return Finding("fail", check, f"{topic} has type {', '.join(found)}: expected {expected}")
     return Finding("ok", check, f"{topic} is {expected}")
 
 
-def _odometry_findings(topic: str, msgs: list, times: list[float], odom_timeout_s: float) -> list[Finding]:
-    out = []
+def _odometry_findings(topic: str, msgs: list[Any], times: list[float],
+                       odom_timeout_s: float) -> list[Finding]:
+    out: list[Finding] = []
     frames = sorted({m.header.frame_id for m in msgs})
     if frames != [MAP_FRAME]:
         out.append(Finding("fail", "frame", f"{topic} is in frame(s) {frames}: expected {MAP_FRAME!r} (ENU)"))
     else:
         children = sorted({m.child_frame_id for m in msgs})
-        level = "ok" if all(children) else "warn"
+        level: Level = "ok" if all(children) else "warn"
         out.append(Finding(level, "frame", f"map -> {', '.join(c or '(empty)' for c in children)}"))
     bad = 0
     for m in msgs:
@@ -151,8 +156,8 @@ def _odometry_findings(topic: str, msgs: list, times: list[float], odom_timeout_
     return out
 
 
-def _probe(node, seen: _Seen, clock_type, cmd_type, depth_type, cmd_topic: str, depth_topic: str,
-           speed: float, yaw_rate: float) -> list[Finding]:
+def _probe(node: Node, seen: _Seen, clock_type: Any, cmd_type: Any, depth_type: Any, cmd_topic: str,
+           depth_topic: str, speed: float, yaw_rate: float) -> list[Finding]:
     """Drive the vehicle straight, then turning left, in simulation time of our own."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -163,7 +168,7 @@ def _probe(node, seen: _Seen, clock_type, cmd_type, depth_type, cmd_topic: str, 
     with seen.lock:
         depth = -seen.messages[-1].pose.pose.position.z
     k = 0
-    phases = []
+    phases: list[list[Any]] = []
     started = time.monotonic()
     for r in (0.0, yaw_rate):
         with seen.lock:
@@ -182,7 +187,7 @@ def _probe(node, seen: _Seen, clock_type, cmd_type, depth_type, cmd_topic: str, 
             time.sleep(max(0.0, started + k * PROBE_DT_S - time.monotonic()))
         with seen.lock:
             phases.append(list(seen.messages[first:]))
-    out = []
+    out: list[Finding] = []
     straight, turn = phases
     if len(straight) < 2 or len(turn) < 2:
         return [Finding("fail", "probe", "no odometry while driven")]
@@ -193,7 +198,7 @@ def _probe(node, seen: _Seen, clock_type, cmd_type, depth_type, cmd_topic: str, 
                        f"asked {speed:g} m/s: moved {travel:.1f} m in {PROBE_S:g} s, surge now {u:.2f} m/s"))
     turned = math.remainder(_yaw(turn[-1].pose.pose.orientation) - _yaw(turn[0].pose.pose.orientation),
                             2 * math.pi)
-    level = "ok" if turned * yaw_rate > 0 else "fail"
+    level: Level = "ok" if turned * yaw_rate > 0 else "fail"
     out.append(Finding(level, "probe: turn", f"asked {yaw_rate:g} rad/s (left, REP 103): yaw changed "
                        f"{turned:+.2f} rad in {PROBE_S:g} s"
                        + ("" if level == "ok" else ": the wrong way (or not at all)")))

@@ -24,6 +24,7 @@ import math
 import sys
 import threading
 import time
+from typing import Any
 
 from auvform.errors import VehicleLost
 from auvform.ros.conventions import (
@@ -47,7 +48,7 @@ class VehicleGone(VehicleLost):
     """A ROS 2 vehicle stopped publishing its odometry (or never started)."""
 
 
-def _stamp(t: float):
+def _stamp(t: float) -> Any:  # a builtin_interfaces/Time (ROS messages are untyped)
     from builtin_interfaces.msg import Time
 
     sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)
@@ -111,7 +112,7 @@ class Ros2Vehicle:
         while not self._stop.is_set():
             self._executor.spin_once(timeout_sec=0.05)
 
-    def _on_odom(self, msg) -> None:
+    def _on_odom(self, msg: Any) -> None:  # a nav_msgs/Odometry
         with self._lock:
             self._newest = msg
             self._received_at = time.monotonic()
@@ -162,7 +163,7 @@ class Ros2Vehicle:
         """Advance simulation time by `dt` (the body moves in real time by itself)."""
         self._time += dt
 
-    def _odometry(self):
+    def _odometry(self) -> Any:  # the newest nav_msgs/Odometry
         with self._lock:
             msg, received_at = self._newest, self._received_at
         if time.monotonic() - received_at > self.model.odom_timeout_s:
