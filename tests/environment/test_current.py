@@ -239,3 +239,9 @@ def test_gridded_interpolation_is_scipys_regular_grid_interpolator() -> None:
     corner = [g[-1] for g in grids]  # the upper edge of every axis
     at_corner = field.velocity(corner[0], corner[2], corner[3], corner[1])
     assert at_corner == pytest.approx(tuple(values[-1, -1, -1, -1]))
+
+
+def test_a_grid_on_longitude_latitude_without_an_origin_is_refused_when_built() -> None:
+    grids = (np.array([50.0, 51.0]), np.array([-1.0, 0.0]))
+    with pytest.raises(ValueError, match="a current on longitude/latitude needs the mission origin"):
+        GriddedCurrent(("lat", "lon"), grids, np.zeros((2, 2, 2)), source="tide.nc")
