@@ -97,6 +97,7 @@ def test_a_log_without_the_replayed_vehicle_stops_the_run_before_it_starts(
                  "--set", f"vehicles.leader.replay={{log: {a}, vehicle: nobody}}", timeout=60)
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
-        f"auvsim run: error: vehicles[leader].replay.vehicle: {a} has no track of 'nobody' "
+        f"auvsim run: error: {missions_dir / 'formation_change_acoustic.yaml'}: "
+        f"vehicles[leader].replay.vehicle: {a} has no track of 'nobody' "
         "(it has leader, f1, f2, f3)"]
     assert not out.exists()

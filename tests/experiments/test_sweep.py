@@ -125,19 +125,19 @@ def test_the_sweep_prints_a_table_of_what_it_found(small_sweep, auvsim) -> None:
     res = auvsim("sweep", str(mission), *GRID, "--seeds", "2", "--jobs", "2", "--out", str(out), *SHORT)
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
-    assert lines[0].split() == ["channel.tdma.cycle_s", "vehicles.*.estimator.kind", "runs",
+    assert lines[0].split() == ["channel.tdma.cycle_s", "vehicles.role=follower.estimator.kind", "runs",
                                 "mean.rms_position_error_m"]
     assert set(lines[1]) == {"-", " "}
     metric = "mean.rms_position_error_m"
     summary = _rows(out / "summary.csv")
     for line, s in zip(lines[2:6], summary, strict=True):
         mean, ci = float(s[f"{metric}.mean"]), float(s[f"{metric}.ci95"])
-        assert line.split() == [s["channel.tdma.cycle_s"], s["vehicles.*.estimator.kind"], "2", f"{mean:.2f}",
-                                "±", f"{ci:.2g}"]
+        assert line.split() == [s["channel.tdma.cycle_s"], s["vehicles.role=follower.estimator.kind"], "2",
+                                f"{mean:.2f}", "±", f"{ci:.2g}"]
     best = min(summary, key=lambda r: float(r[f"{metric}.mean"]))
     assert lines[6:] == [f"lowest {metric}: {float(best[f'{metric}.mean']):.2f} at channel.tdma.cycle_s="
-                         f"{best['channel.tdma.cycle_s']}, vehicles.*.estimator.kind="
-                         f"{best['vehicles.*.estimator.kind']}"]
+                         f"{best['channel.tdma.cycle_s']}, vehicles.role=follower.estimator.kind="
+                         f"{best['vehicles.role=follower.estimator.kind']}"]
 
 
 def test_thelines_title_says_what_is_drawn() -> None:
