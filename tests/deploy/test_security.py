@@ -274,7 +274,8 @@ def test_the_legitimate_services_run_a_mission_through_the_access_controlled_rou
     for vid in SERVICES[3:]:
         assert len(run.truth[vid]) == 300
     assert [e.kind for e in run.mission_events if e.kind == "vehicle_lost"] == []
-    # Nothing legitimate was refused: the services saw no malformed or missing messages.
+    # Nothing legitimate was refused: the services saw no malformed message and no vehicle whose token
+    # the access control kept from the mission service.
     for name in procs:
         log = (tmp_path / f"{name}.log").read_text()
-        assert "never arrived" not in log and "malformed" not in log, log
+        assert "unreachable" not in log and "malformed" not in log, log

@@ -50,6 +50,10 @@ READY_LINE = "subscribed"
 START_TIMEOUT_S = 60.0
 # At the end, how long to wait for subscribers to acknowledge what was published.
 ACK_TIMEOUT_S = 5.0
+# At the end, how long to wait for a subscriber of every vehicle's odometry that discovery has not
+# matched yet (Fast DDS matches participants on one host within a second or so, but a loaded machine
+# can take longer than a whole lockstep run).
+DISCOVERY_LINGER_S = 5.0
 
 
 def ros2_sides(mission: Mission) -> list[str]:
@@ -171,6 +175,7 @@ def main(args: argparse.Namespace) -> int:
                 rejected += 1
         stream.settle()
         publisher.publish(stream.release(everything=True))
+        publisher.wait_for_subscribers(DISCOVERY_LINGER_S)
         if not publisher.wait_for_acks(ACK_TIMEOUT_S):
             log("ros2", f"some subscribers did not acknowledge everything within {ACK_TIMEOUT_S:g} s")
     finally:

@@ -224,6 +224,17 @@ class FleetPublisher:
             markers += [slot, link]
         return MarkerArray(markers=markers)
 
+    def wait_for_subscribers(self, timeout_s: float) -> bool:
+        """Wait until every vehicle's odometry has a subscriber (False if not within `timeout_s`). A
+        lockstep run can end before discovery has matched a subscriber that was there from the start;
+        once matched, it gets the transient-local history."""
+        deadline = time.monotonic() + timeout_s
+        while any(p.get_subscription_count() == 0 for p in self._odom.values()):
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.05)
+        return True
+
     def wait_for_acks(self, timeout_s: float) -> bool:
         """Wait until every reliable subscriber has acknowledged everything published (False if some
         had not within `timeout_s` in all)."""
