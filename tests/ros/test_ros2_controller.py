@@ -92,7 +92,7 @@ def test_killing_the_controller_node_drops_the_follower(tmp_path: Path, fleet_li
     from geometry_msgs.msg import TwistStamped
 
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
-    mission.write_text(MISSION.format(duration=120, rtf=2))
+    mission.write_text(MISSION.format(duration=60, rtf=4))
     listener = fleet_listener([])
     listener.listen(TwistStamped, "/team/f1/cmd")
     node = _start_node()

@@ -89,7 +89,7 @@ def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, fleet_listen
     from geometry_msgs.msg import TwistStamped
 
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
-    mission.write_text(MISSION.format(duration=120, rtf=2))
+    mission.write_text(MISSION.format(duration=60, rtf=4))
     listener = fleet_listener([])
     listener.listen(TwistStamped, "/auv1/cmd")
     node = _start_node()
