@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
+import subprocess
 import threading
 import time
 from collections import defaultdict
@@ -29,6 +31,23 @@ def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     return domain
+
+
+def _stop_node(proc: subprocess.Popen) -> None:
+    """Stop a node the test started, as Ctrl-C would (it may write what it heard on the way out)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.fixture
+def stop_node():
+    """`_stop_node`, for the tests that start a node of their own."""
+    return _stop_node
 
 
 def ns(stamp: Any) -> int:

@@ -5,7 +5,6 @@ is dropped."""
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import time
@@ -46,18 +45,8 @@ def _start_node(*heard: str) -> subprocess.Popen:
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auvsim, ros_domain,
-                                                             processes_with) -> None:
+                                                             processes_with, stop_node) -> None:
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
     mission.write_text(MISSION.format(duration=150, rtf=3))
     heard = tmp_path / "heard.txt"  # what the node was told: it writes it when stopped
@@ -65,7 +54,7 @@ def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auv
     try:
         res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=300)
     finally:
-        _stop(node)
+        stop_node(node)
     assert res.returncode == 0, res.stderr
     run = load_run(tmp_path / "run" / "run.mcap")
     truth = run.truth["f1"]
@@ -88,7 +77,7 @@ def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auv
 
 
 def test_killing_the_controller_node_drops_the_follower(tmp_path: Path, fleet_listener,
-                                                        processes_with) -> None:
+                                                        processes_with, stop_node) -> None:
     from geometry_msgs.msg import TwistStamped
 
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
@@ -107,7 +96,7 @@ def test_killing_the_controller_node_drops_the_follower(tmp_path: Path, fleet_li
         node.kill()
         _, err = run_proc.communicate(timeout=240)
     finally:
-        _stop(node)
+        stop_node(node)
         if run_proc.poll() is None:
             run_proc.kill()
             run_proc.wait()

@@ -5,7 +5,6 @@ it is dropped as a dead agent is."""
 from __future__ import annotations
 
 import math
-import signal
 import subprocess
 import sys
 import time
@@ -49,25 +48,15 @@ def _start_node() -> subprocess.Popen:
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path: Path, auvsim, ros_domain,
-                                                                       processes_with) -> None:
+                                                                       processes_with, stop_node) -> None:
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
     mission.write_text(MISSION.format(duration=90, rtf=3))
     node = _start_node()
     try:
         res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=240)
     finally:
-        _stop(node)
+        stop_node(node)
     assert res.returncode == 0, res.stderr
     run = load_run(tmp_path / "run" / "run.mcap")
     truth = run.truth["auv1"]
@@ -85,7 +74,8 @@ def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path:
     assert processes_with(str(mission)) == []
 
 
-def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, fleet_listener, processes_with) -> None:
+def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, fleet_listener, processes_with,
+                                                    stop_node) -> None:
     from geometry_msgs.msg import TwistStamped
 
     mission = tmp_path / f"mission-{tmp_path.name}.yaml"
@@ -105,7 +95,7 @@ def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, fleet_listen
         node.wait()
         _, err = run_proc.communicate(timeout=240)
     finally:
-        _stop(node)
+        stop_node(node)
         if run_proc.poll() is None:
             run_proc.kill()
             run_proc.wait()
@@ -131,7 +121,7 @@ def test_a_ros2_vehicle_needs_its_limits_and_a_realtime_run(tmp_path: Path, auvs
 
 
 def test_check_ros2_finds_the_vehicle_and_drives_it_the_right_way(tmp_path: Path, auvsim,
-                                                                  ros_domain) -> None:
+                                                                  ros_domain, stop_node) -> None:
     mission = tmp_path / "m.yaml"
     mission.write_text(MISSION.format(duration=10, rtf=1))
     absent = auvsim("check-ros2", "--mission", str(mission), "--vehicle", "auv1", "--timeout", "2")
@@ -142,7 +132,7 @@ def test_check_ros2_finds_the_vehicle_and_drives_it_the_right_way(tmp_path: Path
     try:
         res = auvsim("check-ros2", "--mission", str(mission), "--vehicle", "auv1", "--probe")
     finally:
-        _stop(node)
+        stop_node(node)
     assert res.returncode == 0, res.stdout + res.stderr
     lines = res.stdout.splitlines()
     assert lines[-1] == "can fly"
