@@ -23,7 +23,7 @@ MISSION = {
 }
 
 
-def _analyze(tmp_path: Path, auvsim, guidance: str) -> dict:
+def _analyze(tmp_path: Path, auvsim, guidance: str) -> tuple[dict, str]:
     path = tmp_path / f"{guidance}.yaml"
     path.write_text(yaml.safe_dump({**MISSION, "name": f"ilos-{guidance}"}))
     out = tmp_path / guidance
@@ -32,17 +32,22 @@ def _analyze(tmp_path: Path, auvsim, guidance: str) -> dict:
     assert res.returncode == 0, res.stderr
     res = auvsim("analyze", str(out / "run.mcap"), "--json")
     assert res.returncode == 0, res.stderr
-    return json.loads(res.stdout)
+    table = auvsim("analyze", str(out / "run.mcap"))
+    assert table.returncode == 0, table.stderr
+    return json.loads(res.stdout), table.stdout
 
 
 def test_ilos_holds_the_path_in_a_steady_cross_current_where_los_does_not(tmp_path: Path, auvsim) -> None:
-    los = _analyze(tmp_path, auvsim, "los")["leader"]
-    ilos = _analyze(tmp_path, auvsim, "ilos")["leader"]
+    los_metrics, los_table = _analyze(tmp_path, auvsim, "los")
+    los, ilos = los_metrics["leader"], _analyze(tmp_path, auvsim, "ilos")[0]["leader"]
     # LOS settles where atan(y_e / lookahead) is the crab angle asin(v_c / U): y_e = 10 m * tan(asin(0.2)).
     standing = 10.0 * math.tan(math.asin(0.3 / 1.5))
     assert los["id"] == "leader" and los["rms_cross_track_error_m"] == pytest.approx(standing, rel=0.05)
     assert ilos["rms_cross_track_error_m"] < 0.3 * los["rms_cross_track_error_m"]
     assert ilos["max_cross_track_error_m"] < los["max_cross_track_error_m"]
+    # The text report carries the same figure as --json.
+    rms = los["rms_cross_track_error_m"]
+    assert f"leader leader: cross-track error from its planned path rms {rms:.3f} m" in los_table
 
 
 def test_cross_track_error_is_the_distance_to_the_polyline() -> None:

@@ -59,6 +59,11 @@ def format_table(metrics: dict[str, Any]) -> str:
               if w.startswith(("the run was interrupted", "the log is truncated"))),
             _pdr_line(metrics),
         ]
+    leader = metrics.get("leader")
+    if leader:
+        lines.append(f"leader {leader['id']}: cross-track error from its planned path "
+                     f"rms {_num(leader['rms_cross_track_error_m'])} m, "
+                     f"max {_num(leader['max_cross_track_error_m'])} m")
     lines += [f"settling band: {metrics['settling_band']}", ""]
     head = ["follower", "leader", "rms_pos(m)", "max_pos(m)", "final(m)", "rms_range(m)", "rms_bear(deg)",
             "settle(s)", "overshoot(m)", "min_sep(m)", "effort", "PDR", "AoI(s)"]
