@@ -21,9 +21,10 @@ from auvform.comms.modem import Delivery
 from auvform.comms.receiver import Medium, Receiver, ScheduledHearing
 from auvform.config.schema import Mission
 from auvform.coordination.lockstep import LockstepCoordinator
+from auvform.in_process import step_window
 from auvform.onboard import factory
 from auvform.onboard.agent import Agent, make_receiver
-from auvform.transport.inproc import FrameStore, step_window
+from auvform.transport.inproc_medium import FrameStore
 from auvform.vehicle import FmuVehicle, fmu_path
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -194,13 +194,34 @@ def test_no_private_name_is_imported_from_another_module() -> None:
     assert not problems, "\n".join(problems)
 
 
-def test_the_layer_parts_named_in_the_issue() -> None:
-    """transport/ imports nothing of the run's upper layers, processes/ nothing of experiments/."""
-    found = imports()
-    bad = [(part(i.src), part(i.dst)) for i in found
-           if (part(i.src), part(i.dst)) in {("processes", "experiments")}
-           or (part(i.src) == "transport" and part(i.dst) in {"processes", "experiments"})]
-    assert not bad, bad
+# Parts that must not import others, whatever the README's order says: transport/ is how frames and
+# poses travel (the media, the Zenoh keys and sessions, ROS 2), not what runs a mission with them.
+FORBIDDEN = {
+    "transport": {"onboard", "coordination", "recording", "analysis", "in_process", "processes",
+                  "experiments", "cli"},
+    "processes": {"experiments", "cli"},
+}
+
+
+def forbidden(found: list[Import], rules: dict[str, set[str]] = FORBIDDEN,
+              package: str = "auvform") -> list[str]:
+    return [f"{i.where}: {part(i.src, package)} imports {i.dst}" for i in found
+            if part(i.dst, package) in rules.get(part(i.src, package), set())]
+
+
+def test_transport_imports_nothing_that_runs_a_mission() -> None:
+    """transport/ imports nothing of onboard/, coordination/, recording/, analysis/, the run engines
+    or experiments/; processes/ nothing of experiments/."""
+    problems = forbidden(imports())
+    assert not problems, "\n".join(problems)
+
+
+def test_the_forbidden_check_catches_a_planted_import() -> None:
+    planted = [Import("auvform.transport.keys", "auvform.onboard.agent", ("Agent",), "transport/keys.py:1"),
+               Import("auvform.processes.launcher", "auvform.experiments.runner", (), "processes/launcher.py:1"),
+               Import("auvform.processes.launcher", "auvform.transport.keys", (), "processes/launcher.py:2")]
+    assert forbidden(planted) == ["transport/keys.py:1: transport imports auvform.onboard.agent",
+                                  "processes/launcher.py:1: processes imports auvform.experiments.runner"]
 
 
 _FORMS = {

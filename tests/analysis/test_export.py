@@ -16,9 +16,9 @@ from auvform.analysis.load import load_run
 from auvform.analysis.metrics import METRIC_KEYS, formation_errors
 from auvform.cli import main
 from auvform.config.loader import load_mission
+from auvform.in_process import run_inproc
 from auvform.messages import ModemEventKind
 from auvform.ros import conventions as rc
-from auvform.transport.inproc import run_inproc
 
 SHORT = {"duration_s": 60, "ips": (20, 40)}
 NAV = "vehicles.f1.navigation={kind: dead_reckoning, dvl_noise_mps: 0.02, heading_noise: 0.5deg}"

@@ -46,7 +46,7 @@ def topic_digests(mcap_path: Path) -> dict[str, str]:
 def mission_digests(relative: str, workdir: Path) -> dict[str, str]:
     """Run one shipped mission in-process and digest its log."""
     from auvform.config.loader import load_mission
-    from auvform.transport.inproc import run_inproc
+    from auvform.in_process import run_inproc
 
     path = ROOT / "mission" / relative
     out = workdir / (relative.replace("/", "_") + ".mcap")

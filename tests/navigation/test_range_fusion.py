@@ -65,7 +65,7 @@ def test_bad_range_fusion_settings_name_the_field(missions_dir: Path, overrides:
 
 
 def test_a_follower_fusing_ranges_uses_them(missions_dir: Path, tmp_path: Path) -> None:
-    from auvform.transport.inproc import run_inproc
+    from auvform.in_process import run_inproc
 
     base = ["timing.duration_s=60", "inflection_points.0.at.t=20", "inflection_points.1.at.t=40",
             "vehicles.leader.navigation={kind: dead_reckoning, heading_bias_sigma: 3deg, "

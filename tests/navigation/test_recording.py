@@ -83,7 +83,7 @@ def test_a_log_without_navigation_registers_nothing_of_it(tmp_path: Path) -> Non
 
 def test_analyze_json_has_navigation_per_vehicle(missions_dir: Path, tmp_path: Path) -> None:
     from auvform.config.loader import load_mission
-    from auvform.transport.inproc import run_inproc
+    from auvform.in_process import run_inproc
 
     m = load_mission(missions_dir / "formation_change.yaml", [
         "timing.duration_s=20", "inflection_points.0.at.t=5", "inflection_points.1.at.t=10",

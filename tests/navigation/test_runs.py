@@ -13,9 +13,9 @@ import pytest
 from auvform.analysis.load import load_run
 from auvform.analysis.metrics import run_metrics
 from auvform.config.loader import load_mission
+from auvform.in_process import run_inproc
 from auvform.messages import BatchKind, DropReason, FixKind, ModemEventKind
 from auvform.recording import topics
-from auvform.transport.inproc import run_inproc
 
 SHORT = ["timing.duration_s=60", "inflection_points.0.at.t=20", "inflection_points.1.at.t=40"]
 ERRORS = ("{kind: dead_reckoning, dvl_noise_mps: 0.02, dvl_scale_sigma: 0.01, heading_bias_sigma: 1deg, "

@@ -99,7 +99,7 @@ def test_a_gridded_file_of_a_constant_current_gives_the_run_of_the_uniform_kind(
 def _metrics(mission, tmp_path: Path, name: str) -> dict:
     from auvform.analysis.load import load_run
     from auvform.analysis.metrics import run_metrics
-    from auvform.transport.inproc import run_inproc
+    from auvform.in_process import run_inproc
 
     out = tmp_path / f"{name}.mcap"
     run_inproc(mission, out)

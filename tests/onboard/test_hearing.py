@@ -14,7 +14,7 @@ from auvform.config.loader import load_mission, mission_from_data
 from auvform.messages import BatchKind, DropReason
 from auvform.onboard import factory
 from auvform.onboard.agent import Agent
-from auvform.transport.inproc import FrameStore
+from auvform.transport.inproc_medium import FrameStore
 from auvform.vehicle import FmuVehicle, fmu_path
 
 SHORT = ["timing.duration_s=60", "inflection_points.0.at.t=20", "inflection_points.1.at.t=40"]

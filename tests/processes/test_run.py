@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-import auvform.transport.inproc
+import auvform.in_process
 from auvform.analysis.load import load_run
 from auvform.cli import main
 from auvform.messages import EventKind
@@ -171,7 +171,7 @@ def test_a_signal_during_an_inproc_run_asks_it_to_stop_and_raises_nothing_inside
         time.sleep(0.05)  # the handler has run by now (signals are handled between bytecodes)
         seen.append(f"stop={stop()}")  # not reached if the signal raised here
 
-    monkeypatch.setattr(auvform.transport.inproc, "run_inproc", fake_run)
+    monkeypatch.setattr(auvform.in_process, "run_inproc", fake_run)
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     code = main(["run", str(_copy_mission(missions_dir, tmp_path)), "--out", str(tmp_path / "r"),
                  "--transport", "inproc", "--quiet"])

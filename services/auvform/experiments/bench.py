@@ -20,7 +20,7 @@ import psutil
 import yaml
 
 from auvform.config.loader import mission_from_data
-from auvform.transport.inproc import run_inproc
+from auvform.in_process import run_inproc
 
 
 def bench_mission(n_followers: int, channel: str, duration_s: float) -> dict:

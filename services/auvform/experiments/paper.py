@@ -43,8 +43,8 @@ def run_scenario(path: Path, workdir: Path) -> list[ScenarioRow]:
     """Run one scenario in-process and compute its figures."""
     from auvform.analysis.load import load_run
     from auvform.analysis.metrics import run_metrics
+    from auvform.in_process import run_inproc
     from auvform.onboard.factory import make_trajectory
-    from auvform.transport.inproc import run_inproc
 
     mission = load_mission(path)
     out = workdir / f"{mission.name}.mcap"

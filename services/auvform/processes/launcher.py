@@ -341,8 +341,8 @@ def _run_in(out: Path, args: argparse.Namespace) -> int:
     mission = load_mission(mission_path, args.overrides, args.seed)
     started = time.monotonic()
     if args.transport == "inproc":
+        from auvform.in_process import run_inproc
         from auvform.progress import ProgressBar
-        from auvform.transport.inproc import run_inproc
 
         # Ctrl-C and SIGTERM only ask the run to stop at its next window, where run_inproc finishes
         # the log. A KeyboardInterrupt raised wherever the signal lands can cut the MCAP writer's

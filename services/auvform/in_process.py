@@ -1,41 +1,24 @@
-"""The `inproc` transport: every agent of a run stepped in this one process, in lockstep.
+"""A whole run in this one process (`--transport inproc`): every agent stepped in lockstep.
 
-It drives the same `Agent`, `LockstepCoordinator` and `RunRecording` as the Zenoh processes, with the
-medium, the grants and the telemetry handed over as Python objects instead of Zenoh messages: the
-recorded content is identical to a `zenoh` run with the same mission and seed.
+It drives the same `Agent`, `LockstepCoordinator` and `RunRecording` as the Zenoh processes
+(`processes/`), with the medium (`transport.inproc_medium`), the grants and the telemetry handed over
+as Python objects instead of Zenoh messages: the recorded content is identical to a `zenoh` run with
+the same mission and seed.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 from auvform.analysis.replay import make_vehicle
 from auvform.config.schema import Mission
 from auvform.coordination.bookkeeping import MissionBook
 from auvform.coordination.lockstep import LockstepCoordinator
-from auvform.messages import AcousticFrame, FormationCommand, MissionEvent
+from auvform.messages import FormationCommand, MissionEvent
 from auvform.onboard.agent import Agent
 from auvform.recording.run_recording import RunRecording
-
-
-class FrameStore:
-    """The medium of an in-process run: every frame sent so far, per sender address, in send order."""
-
-    def __init__(self, n_addresses: int) -> None:
-        self.sent: list[list[AcousticFrame]] = [[] for _ in range(n_addresses)]
-
-    def sender(self, address: int) -> Callable[[bytes], None]:
-        """The `send` callback of the agent with modem `address` (frames are decoded once, here)."""
-        frames = self.sent[address]
-        return lambda data: frames.append(AcousticFrame.decode(data))
-
-    def frames(self, address: int, start: int, stop: int) -> Sequence[AcousticFrame] | None:
-        have = self.sent[address]
-        return have[start:stop] if len(have) >= stop else None
-
-    def counts(self) -> dict[int, int]:
-        return {address: len(frames) for address, frames in enumerate(self.sent)}
+from auvform.transport.inproc_medium import FrameStore
 
 
 def step_window(agents: list[Agent], store: FrameStore, tick_end: int) -> None:
