@@ -217,9 +217,10 @@ def test_transport_imports_nothing_that_runs_a_mission() -> None:
 
 
 def test_the_forbidden_check_catches_a_planted_import() -> None:
+    launcher = "auvform.processes.launcher"
     planted = [Import("auvform.transport.keys", "auvform.onboard.agent", ("Agent",), "transport/keys.py:1"),
-               Import("auvform.processes.launcher", "auvform.experiments.runner", (), "processes/launcher.py:1"),
-               Import("auvform.processes.launcher", "auvform.transport.keys", (), "processes/launcher.py:2")]
+               Import(launcher, "auvform.experiments.runner", (), "processes/launcher.py:1"),
+               Import(launcher, "auvform.transport.keys", (), "processes/launcher.py:2")]
     assert forbidden(planted) == ["transport/keys.py:1: transport imports auvform.onboard.agent",
                                   "processes/launcher.py:1: processes imports auvform.experiments.runner"]
 
