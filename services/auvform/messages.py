@@ -20,9 +20,9 @@ import struct
 import types
 import typing
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from enum import IntEnum, StrEnum, nonmember
+from enum import Enum, IntEnum, StrEnum, nonmember
 from typing import Any, TypeVar
 
 import numpy as np
@@ -264,46 +264,113 @@ class FixKind(LabelledEnum):
     USBL_VEHICLE = 3
 
 
+_NO_CODES: Mapping[str, type[LabelledEnum]] = types.MappingProxyType({})
+
+
+class Recorded(Enum):
+    """When a run log has the per-vehicle channels of a kind of telemetry."""
+
+    ALWAYS = "always"
+    """Registered when the log opens."""
+    PHYSICAL = "physical"
+    """Registered when the log of a run on a physical channel opens."""
+    WHEN_WRITTEN = "when_written"
+    """Registered when first written, so that the logs of runs without such rows stay as they were."""
+
+
 class BatchKind(IntEnum):
-    """The kind of rows a telemetry batch carries (its header's kind byte)."""
+    """The kinds of telemetry, and every name each goes by: the one registry of them.
 
-    TRUTH = 1
-    CONTROLLER = 2
-    MODEM = 3
-    LINK = 4  # physical channels only
-    NAVIGATION = 5  # only from vehicles whose navigation is not perfect
-    RANGE = 6
-    CURRENT = 7  # only in a mission with an ocean current
+    The value is the kind byte of a batch's header. A member also gives its rows' `dtype`; its
+    `stem`, which names its topic (`/<id>/<stem>`), its CSV table (`<stem>.csv`) and its attribute of a
+    loaded run; the `schema` of its messages in a run log; its `codes` (columns of integer codes
+    written by their labels); when a log has its channels (`recorded`); and the first column of its
+    CSV table (`table_key`; None: no table), a table written only when the run has rows of the kind
+    named `table_with` (None: always). Recording, analysis and the tables loop over the members, so
+    a new kind is one line here (and, where it has one, a schema with descriptions in
+    `recording.schemas` and a drawing in `recording.display`).
+    """
+
+    _value_: int
+    stem: str
+    dtype: np.dtype
+    schema: str
+    codes: Mapping[str, type[LabelledEnum]]
+    recorded: Recorded
+    table_key: str | None
+    table_with: str | None
+
+    def __new__(cls, code: int, stem: str, dtype: np.dtype, schema: str,
+                codes: Mapping[str, type[LabelledEnum]], recorded: Recorded, table_key: str | None = None,
+                table_with: str | None = None) -> BatchKind:
+        member = int.__new__(cls, code)
+        member._value_ = code
+        member.stem, member.dtype, member.schema = stem, dtype, schema
+        member.codes = types.MappingProxyType(dict(codes))
+        member.recorded, member.table_key, member.table_with = recorded, table_key, table_with
+        return member
+
+    # code, stem, dtype, schema, codes, recorded, table_key, table_with
+    TRUTH = 1, "truth", TRUTH_DTYPE, "auvsim.Truth", _NO_CODES, Recorded.ALWAYS, "vehicle"
+    CONTROLLER = (2, "controller", CONTROLLER_DTYPE, "auvsim.Controller", {"mode": ControllerMode},
+                  Recorded.ALWAYS, "vehicle")
+    MODEM = (3, "modem", MODEM_EVENT_DTYPE, "auvsim.ModemEvent",
+             {"kind": ModemEventKind, "reason": DropReason}, Recorded.ALWAYS, "recorded_by")
+    # Physical channels only.
+    LINK = (4, "link", LINK_DTYPE, "auvsim.LinkQuality", {"reason": DropReason}, Recorded.PHYSICAL,
+            "recorded_by", "link")
+    # Only from vehicles whose navigation is not perfect.
+    NAVIGATION = (5, "navigation", NAVIGATION_DTYPE, "auvsim.Navigation", {"fix": FixKind},
+                  Recorded.WHEN_WRITTEN, "vehicle", "navigation")
+    RANGE = (6, "ranges", RANGE_DTYPE, "auvsim.Range", _NO_CODES, Recorded.WHEN_WRITTEN, "measured_by",
+             "navigation")
+    # Only in a mission with an ocean current; no CSV table.
+    CURRENT = 7, "current", CURRENT_DTYPE, "auvsim.Current", _NO_CODES, Recorded.WHEN_WRITTEN
+
+    def topic(self, vehicle_id: str) -> str:
+        """The kind's topic of one vehicle in a run log."""
+        return f"/{vehicle_id}/{self.stem}"
+
+    def column_labels(self) -> dict[str, dict[int, str]]:
+        """Per coded column, code -> the label the logs and tables write."""
+        return {column: enum.labels() for column, enum in self.codes.items()}
 
 
-_BATCH_DTYPES: dict[int, np.dtype] = {BatchKind.TRUTH: TRUTH_DTYPE, BatchKind.CONTROLLER: CONTROLLER_DTYPE,
-                 BatchKind.MODEM: MODEM_EVENT_DTYPE, BatchKind.LINK: LINK_DTYPE,
-                 BatchKind.NAVIGATION: NAVIGATION_DTYPE, BatchKind.RANGE: RANGE_DTYPE,
-                 BatchKind.CURRENT: CURRENT_DTYPE}
+_BATCH_KINDS: dict[int, BatchKind] = {int(k): k for k in BatchKind}
+
+
+def batch_kind(code: int) -> BatchKind:
+    """The kind of telemetry whose kind byte is `code`; MessageError if there is none."""
+    kind = _BATCH_KINDS.get(code)
+    if kind is None:
+        raise MessageError(f"no kind of telemetry has the code {code}")
+    return kind
+
 _BATCH_HEADER = struct.Struct("<4sBBHI")  # magic, kind, version, vehicle address, row count
 _BATCH_MAGIC = b"AUVB"
 
 
 def encode_batch(kind: int, vehicle: int, rows: np.ndarray) -> bytes:
     """Pack telemetry rows of one vehicle (a structured array of the kind's dtype)."""
-    dtype = _BATCH_DTYPES[kind]
+    dtype = batch_kind(kind).dtype
     if rows.dtype != dtype:
         raise MessageError(f"batch rows have dtype {rows.dtype}, expected {dtype}")
     return _BATCH_HEADER.pack(_BATCH_MAGIC, kind, 1, vehicle, len(rows)) + rows.tobytes()
 
 
-def decode_batch(data: bytes) -> tuple[int, int, np.ndarray]:
+def decode_batch(data: bytes) -> tuple[BatchKind, int, np.ndarray]:
     """Unpack a telemetry batch into (kind, vehicle address, rows); MessageError if malformed."""
     if len(data) < _BATCH_HEADER.size:
         raise MessageError("telemetry batch shorter than its header")
     magic, kind, version, vehicle, count = _BATCH_HEADER.unpack_from(data)
-    if magic != _BATCH_MAGIC or version != 1 or kind not in _BATCH_DTYPES:
+    batch_kind = _BATCH_KINDS.get(kind)
+    if magic != _BATCH_MAGIC or version != 1 or batch_kind is None:
         raise MessageError("not a telemetry batch")
-    dtype = _BATCH_DTYPES[kind]
+    dtype = batch_kind.dtype
     if len(data) != _BATCH_HEADER.size + count * dtype.itemsize:
         raise MessageError(f"telemetry batch size does not match its {count} rows")
     rows = np.frombuffer(data, dtype=dtype, count=count, offset=_BATCH_HEADER.size)
-    return kind, vehicle, rows
+    return batch_kind, vehicle, rows
 
 
 # --------------------------------------------------------------------------------------------------

@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from auvform.geometry import slot_position
-from auvform.messages import MODEM_EVENT_DTYPE, TRUTH_DTYPE, FormationCommand, MissionEvent, ModemEventKind
+from auvform.messages import (
+    MODEM_EVENT_DTYPE,
+    TRUTH_DTYPE,
+    BatchKind,
+    FormationCommand,
+    MissionEvent,
+    ModemEventKind,
+)
 from auvform.recording.run_log import RunLogWriter, VehicleInfo
 
 DT = 0.1
@@ -97,9 +104,9 @@ def write_run(tmp_path: Path) -> WriteRun:
             for start in range(0, n, batch):
                 for vid, rows in truths.items():
                     if start < len(rows):
-                        w.write_truth(vid, rows[start:start + batch])
+                        w.write_rows(BatchKind.TRUTH, vid, rows[start:start + batch])
             for vid, rows in (modem or {}).items():
-                w.write_modem(vid, rows)
+                w.write_rows(BatchKind.MODEM, vid, rows)
             w.write_summary({"synthetic": True})
         return path
 

@@ -14,6 +14,7 @@ from auvform.messages import (
     CONTROLLER_DTYPE,
     MODEM_EVENT_DTYPE,
     TRUTH_DTYPE,
+    BatchKind,
     DropReason,
     FormationCommand,
     MissionEvent,
@@ -49,10 +50,10 @@ def test_rows_round_trip_exactly(tmp_path: Path) -> None:
     with RunLogWriter(path, VEHICLES, metadata={"seed": "3", "overrides": '["a=1"]', "mission_name": "m"},
                       attachments={"mission.yaml": b"name: m\n"}) as w:
         w.write_formation_command(FormationCommand(0.0, "f1", 4.0, math.pi / 2, label="start"))
-        w.write_truth("L", truth[250:])  # batches may come late: the loader sorts by time
-        w.write_truth("L", truth[:250])
-        w.write_controller("f1", ctrl)
-        w.write_modem("f1", modem)
+        w.write_rows(BatchKind.TRUTH, "L", truth[250:])  # batches may come late: the loader sorts by time
+        w.write_rows(BatchKind.TRUTH, "L", truth[:250])
+        w.write_rows(BatchKind.CONTROLLER, "f1", ctrl)
+        w.write_rows(BatchKind.MODEM, "f1", modem)
         w.write_mission_event(MissionEvent(12.5, "vehicle_lost", "f1", "silent for 10 s", 1.7e9))
         w.write_summary({"interrupted": False, "value": math.inf})
     run = load_run(path)
@@ -81,7 +82,7 @@ def test_a_code_without_a_label_is_written_as_its_number_and_read_back(tmp_path:
     modem[1] = (2.0, ModemEventKind.DROP, DropReason.BURST_LOSS, 0, 1, 4, 1.9, np.nan, 0.37)
     path = tmp_path / "run.mcap"
     with RunLogWriter(path, VEHICLES, metadata={}) as w:
-        w.write_modem("f1", modem)
+        w.write_rows(BatchKind.MODEM, "f1", modem)
     assert list(load_run(path).modem["f1"]["reason"]) == [42, DropReason.BURST_LOSS]
 
 
@@ -90,7 +91,7 @@ def test_rows_of_a_vehicle_come_sorted_by_time(tmp_path: Path) -> None:
     path = tmp_path / "run.mcap"
     with RunLogWriter(path, VEHICLES, metadata={"seed": "1"}) as w:
         for i in (2, 0, 1):
-            w.write_truth("L", rows[10 * i:10 * i + 10])
+            w.write_rows(BatchKind.TRUTH, "L", rows[10 * i:10 * i + 10])
     assert np.array_equal(load_run(path).truth["L"]["t"], rows["t"])
 
 

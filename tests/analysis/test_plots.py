@@ -13,7 +13,7 @@ import pytest
 
 from auvform.analysis.load import load_run
 from auvform.analysis.plots import link_quality_figure, modem_timeline_figure
-from auvform.messages import LINK_DTYPE, DropReason, FormationCommand
+from auvform.messages import LINK_DTYPE, BatchKind, DropReason, FormationCommand
 from auvform.recording.run_log import RunLogWriter, VehicleInfo
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,9 +31,9 @@ def _link_log(path: Path, synth, snr: np.ndarray, reason: np.ndarray, sinr: np.n
     with RunLogWriter(path, vehicles, metadata={"seed": "1", "mission_name": "flat", "overrides": "[]"},
                       physical=True) as w:
         w.write_formation_command(FormationCommand(0.0, "f1", 2.0, math.pi / 2))
-        w.write_truth("L", leader)
-        w.write_truth("f1", follower)
-        w.write_link("f1", rows)
+        w.write_rows(BatchKind.TRUTH, "L", leader)
+        w.write_rows(BatchKind.TRUTH, "f1", follower)
+        w.write_rows(BatchKind.LINK, "f1", rows)
     return path
 
 

@@ -21,6 +21,7 @@ from auvform.messages import (
     CONTROLLER_DTYPE,
     MODEM_EVENT_DTYPE,
     TRUTH_DTYPE,
+    BatchKind,
     FormationCommand,
     ModemEventKind,
 )
@@ -51,7 +52,7 @@ def write_log(path: Path, minutes: float, n: int, dt: float = 0.1, batch: int = 
                 rows["z"] = 10.0
                 rows["u"] = 1.5
                 rows["u_ref"] = 1.5
-                w.write_truth(vid, rows)
+                w.write_rows(BatchKind.TRUTH, vid, rows)
                 if i:
                     c = np.zeros(len(t), CONTROLLER_DTYPE)
                     c["t"] = t
@@ -59,7 +60,7 @@ def write_log(path: Path, minutes: float, n: int, dt: float = 0.1, batch: int = 
                     c["mode"] = 2
                     c["l_d"] = 10.0
                     c["u_ref"] = 1.5
-                    w.write_controller(vid, c)
+                    w.write_rows(BatchKind.CONTROLLER, vid, c)
             # The leader's frames every 4 s, delivered to every follower 0.1 s later.
             tx_times = t[np.isclose(np.mod(t, 4.0), 0.0)]
             for tx in tx_times:
@@ -68,9 +69,9 @@ def write_log(path: Path, minutes: float, n: int, dt: float = 0.1, batch: int = 
                 ev[0] = (tx, ModemEventKind.TX, 0, 0, -1, seq, tx, math.nan, 0.04)
                 for r in range(1, n):
                     ev[r] = (tx + 0.1, ModemEventKind.DELIVERY, 0, 0, r, seq, tx, 0.1, 0.04)
-                w.write_modem("leader", ev[:1])
+                w.write_rows(BatchKind.MODEM, "leader", ev[:1])
                 for r in range(1, n):
-                    w.write_modem(ids[r], ev[r:r + 1])
+                    w.write_rows(BatchKind.MODEM, ids[r], ev[r:r + 1])
     return ticks * n
 
 

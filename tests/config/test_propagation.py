@@ -10,7 +10,7 @@ import yaml
 
 from auvform.config.loader import channel_from_data, mission_from_data, resolved_config
 from auvform.errors import ConfigError
-from auvform.recording import topics
+from auvform.messages import BatchKind
 from auvform.recording.schemas import PHYSICAL_SCHEMAS, SCHEMAS, schema_bytes
 
 
@@ -28,11 +28,11 @@ def test_statistical_is_the_default_and_resolves_as_before() -> None:
 
 
 def test_statistical_logs_keep_their_modem_schema() -> None:
-    modem = schema_bytes(topics.MODEM_SCHEMA)
+    modem = schema_bytes(BatchKind.MODEM.schema)
     for new in (b"below_threshold", b"bit_errors", b"interference"):
         assert new not in modem
-        assert new in schema_bytes(topics.MODEM_SCHEMA, physical=True)
-    assert topics.LINK_SCHEMA not in SCHEMAS and topics.LINK_SCHEMA in PHYSICAL_SCHEMAS
+        assert new in schema_bytes(BatchKind.MODEM.schema, physical=True)
+    assert BatchKind.LINK.schema not in SCHEMAS and BatchKind.LINK.schema in PHYSICAL_SCHEMAS
 
 
 def test_a_preset_gives_a_physical_channel_and_overrides_reach_inside_it() -> None:

@@ -14,10 +14,10 @@ import numpy as np
 from mcap.reader import make_reader
 
 from auvform.analysis.load import load_run
-from auvform.messages import NAVIGATION_DTYPE, RANGE_DTYPE, TRUTH_DTYPE, FixKind
+from auvform.messages import NAVIGATION_DTYPE, RANGE_DTYPE, TRUTH_DTYPE, BatchKind, FixKind
 from auvform.recording import topics
 from auvform.recording.run_log import RunLogWriter, VehicleInfo
-from auvform.recording.schemas import NAVIGATION_SCHEMAS
+from auvform.recording.schemas import WHEN_WRITTEN_SCHEMAS
 
 _spec = importlib.util.spec_from_file_location(
     "schema_checks", Path(__file__).parents[1] / "recording" / "test_schemas.py")
@@ -27,7 +27,7 @@ _spec.loader.exec_module(checks)
 
 
 def test_the_navigation_schemas_are_valid_json_schema() -> None:
-    for name, schema in NAVIGATION_SCHEMAS.items():
+    for name, schema in WHEN_WRITTEN_SCHEMAS.items():
         assert checks.schema_problems(schema) == [], name
         assert schema["title"] == name
 
@@ -39,16 +39,16 @@ def _write(path: Path, navigation: bool) -> None:
         for vid in ("L", "f1"):
             rows = np.zeros(len(t), dtype=TRUTH_DTYPE)
             rows["t"], rows["x"], rows["psi"] = t, t, 0.1
-            w.write_truth(vid, rows)
+            w.write_rows(BatchKind.TRUTH, vid, rows)
         if navigation:
             nav = np.zeros(len(t), dtype=NAVIGATION_DTYPE)
             nav["t"], nav["x"], nav["y"], nav["psi"], nav["sigma"] = t, t + 0.5, 0.2, 0.12, 0.3
             nav["fix"][10] = FixKind.USBL_VEHICLE
-            w.write_navigation("f1", nav)
+            w.write_rows(BatchKind.NAVIGATION, "f1", nav)
             ranges = np.zeros(2, dtype=RANGE_DTYPE)
             ranges[0] = (0.4, 0, 0, 0.2, 8.3, 8.0)
             ranges[1] = (1.4, 0, 1, 1.2, math.nan, 8.1)
-            w.write_ranges("f1", ranges)
+            w.write_rows(BatchKind.RANGE, "f1", ranges)
 
 
 def test_navigation_messages_match_their_schemas_and_feed_a_believed_pose(tmp_path: Path) -> None:
@@ -63,7 +63,7 @@ def test_navigation_messages_match_their_schemas_and_feed_a_believed_pose(tmp_pa
             if channel.topic == topics.believed_pose_topic("f1"):
                 assert set(doc) == checks.POSE_IN_FRAME
                 assert doc["pose"]["position"]["x"] == 0.2  # ENU: x is east, the believed NED y
-    assert seen[topics.navigation_topic("f1")] == 50 and seen[topics.range_topic("f1")] == 2
+    assert seen[BatchKind.NAVIGATION.topic("f1")] == 50 and seen[BatchKind.RANGE.topic("f1")] == 2
     # Decimated like the true pose (5 Hz of 10 Hz rows).
     assert seen[topics.believed_pose_topic("f1")] == seen[topics.pose_topic("f1")] == 25
     run = load_run(path)
@@ -76,7 +76,7 @@ def test_a_log_without_navigation_registers_nothing_of_it(tmp_path: Path) -> Non
     _write(path, navigation=False)
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
-    assert not {s.name for s in summary.schemas.values()} & set(NAVIGATION_SCHEMAS)
+    assert not {s.name for s in summary.schemas.values()} & set(WHEN_WRITTEN_SCHEMAS)
     assert not any("navigation" in c.topic or "believed" in c.topic or "ranges" in c.topic
                    for c in summary.channels.values())
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from auvform.errors import AuvsimError
-from auvform.messages import TRUTH_DTYPE, FormationCommand
+from auvform.messages import TRUTH_DTYPE, BatchKind, FormationCommand
 from auvform.recording.frames import ned_to_enu
 from auvform.recording.live import LiveSink
 from auvform.recording.run_log import RunLogWriter, VehicleInfo
@@ -107,7 +107,7 @@ def test_a_client_receives_live_poses(tmp_path: Path) -> None:
         writer.write_formation_command(FormationCommand(0.0, "f1", 4.0, math.pi / 2))
         received = None
         for k in range(200):
-            writer.write_truth("L", _truth(np.array([0.5 * k])))
+            writer.write_rows(BatchKind.TRUTH, "L", _truth(np.array([0.5 * k])))
             while received is None and client.waiting(0.05):
                 opcode, payload = client.frame()
                 if opcode == 2 and payload[0] == 0x01:  # message data: op, subscription id, log time, payload

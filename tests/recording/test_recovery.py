@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 
 from auvform.analysis.load import load_run
 from auvform.errors import AuvsimError
-from auvform.messages import TRUTH_DTYPE
+from auvform.messages import TRUTH_DTYPE, BatchKind
 from auvform.recording.run_log import RunLogWriter, VehicleInfo, read_run_info
 
 ROWS = 4000
@@ -25,7 +25,7 @@ _CHILD = textwrap.dedent(f"""
     import sys
     from pathlib import Path
     import numpy as np
-    from auvform.messages import TRUTH_DTYPE
+    from auvform.messages import TRUTH_DTYPE, BatchKind
     from auvform.recording.run_log import RunLogWriter, VehicleInfo
 
     vehicles = [VehicleInfo("L", 0, "leader", "Unicycle")]
@@ -37,7 +37,7 @@ _CHILD = textwrap.dedent(f"""
         rows["t"] = (k * 100 + np.arange(100)) * 0.1
         rows["x"] = rows["t"] * 2.0
         for w in writers:
-            w.write_truth("L", rows)
+            w.write_rows(BatchKind.TRUTH, "L", rows)
     writers[0].flush()
     print("ready", flush=True)
     sys.stdin.read()
@@ -55,7 +55,7 @@ def complete_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
             rows = np.zeros(100, dtype=TRUTH_DTYPE)
             rows["t"] = t[start:start + 100]
             rows["x"] = rows["t"] * 2.0
-            w.write_truth("L", rows)
+            w.write_rows(BatchKind.TRUTH, "L", rows)
     return path
 
 

@@ -13,7 +13,14 @@ from mcap.reader import make_reader
 
 from auvform.errors import AuvsimError, ConfigError
 from auvform.geometry import slot_position
-from auvform.messages import CONTROLLER_DTYPE, TRUTH_DTYPE, FormationCommand, MessageError, MissionEvent
+from auvform.messages import (
+    CONTROLLER_DTYPE,
+    TRUTH_DTYPE,
+    BatchKind,
+    FormationCommand,
+    MessageError,
+    MissionEvent,
+)
 from auvform.recording import topics
 from auvform.recording.frames import ned_to_enu
 from auvform.recording.log_reader import read_log
@@ -42,7 +49,7 @@ def _write(path: Path, order: list[str], t_end: float = 20.0, batch: int = 25,
         w.write_formation_command(FormationCommand(0.0, "f2", 4.0, -math.pi / 2))
         for start in range(0, len(t), batch):
             for vid in order:
-                w.write_truth(vid, _track(vid, t[start:start + batch]))
+                w.write_rows(BatchKind.TRUTH, vid, _track(vid, t[start:start + batch]))
         w.write_mission_event(MissionEvent(5.0, "vehicle_lost", "f2", "silent for 10 s"))
         w.write_summary({"interrupted": False})
     return Counter(topic for topic, *_ in _messages(path))
@@ -139,9 +146,9 @@ def test_a_vehicle_that_stops_reporting_does_not_freeze_the_scene(tmp_path: Path
     path = tmp_path / "run.mcap"
     t = np.arange(1201) * 0.1
     with RunLogWriter(path, VEHICLES[:2], metadata={"seed": "1"}) as w:
-        w.write_truth("f1", _track("f1", t[:50]))  # f1 goes silent at t = 5 s
+        w.write_rows(BatchKind.TRUTH, "f1", _track("f1", t[:50]))  # f1 goes silent at t = 5 s
         for start in range(0, len(t), 100):
-            w.write_truth("L", _track("L", t[start:start + 100]))
+            w.write_rows(BatchKind.TRUTH, "L", _track("L", t[start:start + 100]))
         # Before close: every tick up to 30 s behind the newest one is out already.
         assert _written(w, "/scene") >= 2 * (120 - 30)
     scenes = [doc for topic, _, _, _, doc in _messages(path) if topic == "/scene"]
@@ -153,8 +160,9 @@ def test_telemetry_later_than_the_scene_lag_does_not_draw_a_tick_twice(tmp_path:
     path = tmp_path / "run.mcap"
     t = np.arange(1201) * 0.1
     with RunLogWriter(path, VEHICLES[:2], metadata={"seed": "1"}, scene_lag_s=30.0) as w:
-        w.write_truth("L", _track("L", t))  # the leader's 120 s first: ticks up to 90 s are drawn
-        w.write_truth("f1", _track("f1", t))  # then f1's, most of it for ticks already drawn
+        # The leader's 120 s first: ticks up to 90 s are drawn.
+        w.write_rows(BatchKind.TRUTH, "L", _track("L", t))
+        w.write_rows(BatchKind.TRUTH, "f1", _track("f1", t))  # then f1's, most of it for ticks already drawn
     scenes = [(log, doc) for topic, log, _, _, doc in _messages(path) if topic == "/scene"]
     assert [log for log, _ in scenes] == [round(k * 0.5e9) for k in range(241)]  # once each
     ids = [{e["id"] for e in doc["entities"]} for _, doc in scenes]
@@ -177,8 +185,8 @@ def test_non_finite_values_are_written_as_null(tmp_path: Path) -> None:
     ctrl = np.zeros(2, dtype=CONTROLLER_DTYPE)
     ctrl["est_x"] = np.nan
     with RunLogWriter(path, VEHICLES, metadata={}) as w:
-        w.write_truth("L", rows)
-        w.write_controller("f1", ctrl)
+        w.write_rows(BatchKind.TRUTH, "L", rows)
+        w.write_rows(BatchKind.CONTROLLER, "f1", ctrl)
     docs = {(topic, doc["t"]): doc for topic, _, _, _, doc in _messages(path)
             if topic in ("/L/truth", "/f1/controller")}
     assert docs[("/L/truth", 0.1)]["rpm"] is None and docs[("/L/truth", 0.2)]["rpm"] == 0.0
@@ -190,13 +198,13 @@ def test_invalid_telemetry_is_a_message_error(tmp_path: Path) -> None:
     with RunLogWriter(tmp_path / "run.mcap", VEHICLES, metadata={}) as w:
         rows = _track("L", np.arange(3) * 0.1)
         with pytest.raises(MessageError, match="unknown vehicle"):
-            w.write_truth("x9", rows)
+            w.write_rows(BatchKind.TRUTH, "x9", rows)
         with pytest.raises(MessageError, match="wrong dtype"):
-            w.write_controller("f1", rows)
+            w.write_rows(BatchKind.CONTROLLER, "f1", rows)
         bad = rows.copy()
         bad["t"][1] = np.nan
         with pytest.raises(MessageError, match="times"):
-            w.write_truth("L", bad)
+            w.write_rows(BatchKind.TRUTH, "L", bad)
         with pytest.raises(MessageError, match="not finite"):
             w.write_mission_event(MissionEvent(-1.0, "x"))
         with pytest.raises(MessageError, match="non-finite"):
@@ -209,7 +217,7 @@ def test_close_is_idempotent_and_writing_after_it_fails(tmp_path: Path) -> None:
     w.close()
     w.close()
     with pytest.raises(RuntimeError, match="closed"):
-        w.write_truth("L", _track("L", np.arange(2) * 0.1))
+        w.write_rows(BatchKind.TRUTH, "L", _track("L", np.arange(2) * 0.1))
 
 
 def test_configuration_errors(tmp_path: Path) -> None:
@@ -242,8 +250,8 @@ def _widening_run(path: Path, command_first: bool) -> list[dict]:
         if command_first:
             w.write_formation_command(late)
         for vid in ("L", "f1"):
-            w.write_truth(vid, _track(vid, t))
-        w.write_controller("f1", _held(t, np.where(t < 5.0 - 1e-9, 4.0, 8.0), math.pi / 2))
+            w.write_rows(BatchKind.TRUTH, vid, _track(vid, t))
+        w.write_rows(BatchKind.CONTROLLER, "f1", _held(t, np.where(t < 5.0 - 1e-9, 4.0, 8.0), math.pi / 2))
         assert _written(w, "/scene") == 21  # every tick complete: nothing waits for close
         if not command_first:
             w.write_formation_command(late)
@@ -263,7 +271,7 @@ def test_scenes_wait_for_the_followers_controller_rows(tmp_path: Path) -> None:
     t = np.arange(101) * 0.1
     with RunLogWriter(tmp_path / "run.mcap", VEHICLES[:2], metadata={}) as w:
         for vid in ("L", "f1"):
-            w.write_truth(vid, _track(vid, t))
+            w.write_rows(BatchKind.TRUTH, vid, _track(vid, t))
         assert _written(w, "/scene") == 0
-        w.write_controller("f1", _held(t[:50], np.full(50, 4.0), math.pi / 2))
+        w.write_rows(BatchKind.CONTROLLER, "f1", _held(t[:50], np.full(50, 4.0), math.pi / 2))
         assert _written(w, "/scene") == 10  # ticks 0.0 .. 4.5 s

@@ -16,6 +16,7 @@ from auvform.messages import (
     CONTROLLER_DTYPE,
     MODEM_EVENT_DTYPE,
     TRUTH_DTYPE,
+    BatchKind,
     FormationCommand,
     MissionEvent,
     ModemEventKind,
@@ -180,14 +181,14 @@ def _write_sample_log(path: Path) -> None:
         for vid, dy in (("L", 0.0), ("f1", 4.0)):
             rows = np.zeros(len(t), dtype=TRUTH_DTYPE)
             rows["t"], rows["x"], rows["y"], rows["z"], rows["psi"], rows["theta"] = t, t, dy, 3.0, 0.1, 0.05
-            w.write_truth(vid, rows)
+            w.write_rows(BatchKind.TRUTH, vid, rows)
         ctrl = np.zeros(len(t), dtype=CONTROLLER_DTYPE)
         ctrl["t"], ctrl["mode"], ctrl["est_x"] = t, 2, np.nan
-        w.write_controller("f1", ctrl)
+        w.write_rows(BatchKind.CONTROLLER, "f1", ctrl)
         modem = np.zeros(2, dtype=MODEM_EVENT_DTYPE)
         modem[0] = (0.0, ModemEventKind.TX, 0, 0, -1, 0, 0.0, np.nan, 0.37)
         modem[1] = (0.4, ModemEventKind.DELIVERY, 0, 0, 1, 0, 0.0, 0.4, 0.37)
-        w.write_modem("f1", modem)
+        w.write_rows(BatchKind.MODEM, "f1", modem)
         w.write_mission_event(MissionEvent(2.0, "vehicle_lost", "f1", "silent"))
         w.write_summary({"ok": True})
 

@@ -25,43 +25,20 @@ import orjson
 from auvform.errors import AuvsimError
 from auvform.formation import FormationSchedule
 from auvform.messages import (
-    CONTROLLER_DTYPE,
-    CURRENT_DTYPE,
-    LINK_DTYPE,
     MODEM_EVENT_DTYPE,
-    NAVIGATION_DTYPE,
-    RANGE_DTYPE,
-    TRUTH_DTYPE,
-    ControllerMode,
-    DropReason,
-    FixKind,
+    BatchKind,
     FormationCommand,
     MessageError,
     MissionEvent,
-    ModemEventKind,
     message_from,
 )
 from auvform.recording import topics
 from auvform.recording.log_reader import read_log
 from auvform.recording.run_log import RunInfo, VehicleInfo
 
-_ROW_DTYPES = {topics.TRUTH_SCHEMA: TRUTH_DTYPE, topics.CONTROLLER_SCHEMA: CONTROLLER_DTYPE,
-               topics.MODEM_SCHEMA: MODEM_EVENT_DTYPE, topics.LINK_SCHEMA: LINK_DTYPE,
-               topics.NAVIGATION_SCHEMA: NAVIGATION_DTYPE, topics.RANGE_SCHEMA: RANGE_DTYPE,
-               topics.CURRENT_SCHEMA: CURRENT_DTYPE}
-# String fields of our row messages and the integer codes they stand for.
-_CODES: dict[str, dict[str, dict[str, int]]] = {
-    topics.TRUTH_SCHEMA: {},
-    topics.CONTROLLER_SCHEMA: {"mode": {v: k for k, v in ControllerMode.labels().items()}},
-    topics.MODEM_SCHEMA: {"kind": {v: k for k, v in ModemEventKind.labels().items()},
-                          "reason": {v: k for k, v in DropReason.labels().items()}},
-    topics.LINK_SCHEMA: {"reason": {v: k for k, v in DropReason.labels().items()}},
-    topics.NAVIGATION_SCHEMA: {"fix": {v: k for k, v in FixKind.labels().items()}},
-    topics.RANGE_SCHEMA: {},
-    topics.CURRENT_SCHEMA: {},
-}
+_KINDS = {kind.schema: kind for kind in BatchKind}
 _TIME_TOL = 1e-9
-_OUR_SCHEMAS = {*_ROW_DTYPES, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
+_OUR_SCHEMAS = {*_KINDS, topics.FORMATION_SCHEMA, topics.MISSION_EVENT_SCHEMA, topics.SUMMARY_SCHEMA}
 
 
 class LazyRows(Mapping[str, np.ndarray]):
@@ -71,8 +48,8 @@ class LazyRows(Mapping[str, np.ndarray]):
     controller rows when only metrics are wanted) costs nothing.
     """
 
-    def __init__(self, schema_name: str, warnings: list[str]) -> None:
-        self._schema_name = schema_name
+    def __init__(self, kind: BatchKind, warnings: list[str]) -> None:
+        self._kind = kind
         self._warnings = warnings
         self._payloads: dict[str, list[tuple[str, list[bytes]]]] = {}
         self._rows: dict[str, np.ndarray] = {}
@@ -83,7 +60,7 @@ class LazyRows(Mapping[str, np.ndarray]):
 
     def __getitem__(self, vehicle_id: str) -> np.ndarray:
         if vehicle_id not in self._rows:
-            parts = [decode_rows(p, self._schema_name, self._warnings, topic)
+            parts = [decode_rows(p, self._kind, self._warnings, topic)
                      for topic, p in self._payloads[vehicle_id]]
             rows = np.concatenate(parts) if len(parts) > 1 else parts[0]
             self._rows[vehicle_id] = rows[np.argsort(rows["t"], kind="stable")]
@@ -153,6 +130,11 @@ class Run:
     current: Mapping[str, np.ndarray] = field(default_factory=dict)
     """CURRENT_DTYPE rows per vehicle (runs with an ocean current only)."""
 
+    def rows(self, kind: BatchKind) -> Mapping[str, np.ndarray]:
+        """The rows of one kind of telemetry per vehicle (the attribute named by the kind's stem)."""
+        rows: Mapping[str, np.ndarray] = getattr(self, kind.stem)
+        return rows
+
     @property
     def ids(self) -> list[str]:
         """Vehicle ids in mission order."""
@@ -202,9 +184,10 @@ class Run:
         def cut(rows: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
             return RowsUntil(rows, t_end)
 
+        # Any: the attributes are the kinds' stems, which mypy cannot match to the fields.
+        telemetry: dict[str, Any] = {kind.stem: cut(self.rows(kind)) for kind in BatchKind}
         return dataclasses.replace(
-            self, truth=cut(self.truth), controller=cut(self.controller), modem=cut(self.modem),
-            link=cut(self.link), navigation=cut(self.navigation), ranges=cut(self.ranges),
+            self, **telemetry,
             formation_commands=tuple(c for c in self.formation_commands if c.t <= t_end + _TIME_TOL))
 
 
@@ -238,18 +221,20 @@ def _code(name: str, table: Mapping[str, int], dtype: np.dtype) -> int:
 _DECODE_BATCH = 20_000
 
 
-def decode_rows(payloads: list[bytes], schema_name: str, warnings: list[str], topic: str = "") -> np.ndarray:
-    """Rows of one of our row topics (truth, controller, modem) as a structured array, in message order."""
+def decode_rows(payloads: list[bytes], kind: BatchKind, warnings: list[str], topic: str = "") -> np.ndarray:
+    """The messages of a topic of one kind of telemetry as a structured array, in message order."""
     if len(payloads) > _DECODE_BATCH:
-        parts = [_decode_row_batch(payloads[i:i + _DECODE_BATCH], schema_name, warnings, topic)
+        parts = [_decode_row_batch(payloads[i:i + _DECODE_BATCH], kind, warnings, topic)
                  for i in range(0, len(payloads), _DECODE_BATCH)]
         return np.concatenate(parts)
-    return _decode_row_batch(payloads, schema_name, warnings, topic)
+    return _decode_row_batch(payloads, kind, warnings, topic)
 
 
-def _decode_row_batch(payloads: list[bytes], schema_name: str, warnings: list[str], topic: str) -> np.ndarray:
-    dtype = _ROW_DTYPES[schema_name]
-    codes = _CODES[schema_name]
+def _decode_row_batch(payloads: list[bytes], kind: BatchKind, warnings: list[str], topic: str) -> np.ndarray:
+    dtype = kind.dtype
+    # The labels of coded columns and the codes they stand for.
+    codes = {column: {label: code for code, label in labels.items()}
+             for column, labels in kind.column_labels().items()}
     objs = _decode_objects(payloads, warnings, topic)
     names = dtype.names or ()
     getter = operator.itemgetter(*names)
@@ -262,7 +247,7 @@ def _decode_row_batch(payloads: list[bytes], schema_name: str, warnings: list[st
         for o in objs:
             with contextlib.suppress(KeyError, TypeError, ValueError):
                 good.append(np.array([getter(o)], dtype=tmp_dtype))
-        warnings.append(f"{topic}: {len(objs) - len(good)} message(s) do not match {schema_name}; skipped")
+        warnings.append(f"{topic}: {len(objs) - len(good)} message(s) do not match {kind.schema}; skipped")
         rows = np.concatenate(good) if good else np.zeros(0, dtype=tmp_dtype)
     out = np.empty(len(rows), dtype=dtype)
     for n in names:
@@ -301,7 +286,9 @@ def load_run(path: Path | str) -> Run:
                         f"{contents.chunks} complete chunk(s), data up to t={end:g} s")
     warnings.extend(f"{path}: {p}" for p in contents.problems)
 
-    rows = {name: LazyRows(name, warnings) for name in _ROW_DTYPES}
+    rows = {kind: LazyRows(kind, warnings) for kind in BatchKind}
+    # Any: the attributes are the kinds' stems, which mypy cannot match to the fields.
+    telemetry: dict[str, Any] = {kind.stem: rows[kind] for kind in BatchKind}
     commands: list[FormationCommand] = []
     events: list[MissionEvent] = []
     summary: dict[str, Any] | None = None
@@ -310,10 +297,11 @@ def load_run(path: Path | str) -> Run:
         channel = contents.channels[cid]
         schema_name = contents.schemas[channel.schema_id].name
         vid = channel.metadata.get(topics.VEHICLE_KEY, channel.topic.strip("/").split("/")[0])
-        if schema_name in _ROW_DTYPES:
+        kind = _KINDS.get(schema_name)
+        if kind is not None:
             per_vehicle.append(vid)
             if payloads:
-                rows[schema_name].add(vid, channel.topic, payloads)
+                rows[kind].add(vid, channel.topic, payloads)
         elif schema_name == topics.FORMATION_SCHEMA:
             commands.extend(_dataclasses(FormationCommand, payloads, warnings, channel.topic))
         elif schema_name == topics.MISSION_EVENT_SCHEMA:
@@ -330,14 +318,11 @@ def load_run(path: Path | str) -> Run:
     return Run(
         path=path,
         vehicles=_vehicles(contents.metadata, per_vehicle, warnings),
-        truth=rows[topics.TRUTH_SCHEMA], controller=rows[topics.CONTROLLER_SCHEMA],
-        modem=rows[topics.MODEM_SCHEMA],
+        **telemetry,
         formation_commands=tuple(sorted(commands, key=lambda c: c.t)),
         mission_events=tuple(sorted(events, key=lambda e: e.t)),
         metadata=contents.metadata, info=info, summary=summary, truncated=truncated,
-        warnings=warnings, link=rows[topics.LINK_SCHEMA],
-        navigation=rows[topics.NAVIGATION_SCHEMA], ranges=rows[topics.RANGE_SCHEMA],
-        current=rows[topics.CURRENT_SCHEMA],
+        warnings=warnings,
     )
 
 

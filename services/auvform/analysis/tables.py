@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
@@ -12,23 +12,7 @@ import numpy as np
 
 from auvform.analysis.load import Run
 from auvform.analysis.metrics import METRIC_KEYS
-from auvform.messages import (
-    CONTROLLER_DTYPE,
-    LINK_DTYPE,
-    MODEM_EVENT_DTYPE,
-    NAVIGATION_DTYPE,
-    RANGE_DTYPE,
-    TRUTH_DTYPE,
-    ControllerMode,
-    DropReason,
-    FixKind,
-    FormationCommand,
-    MissionEvent,
-    ModemEventKind,
-)
-
-_NAMES = {"mode": ControllerMode.labels(), "kind": ModemEventKind.labels(),
-          "reason": DropReason.labels(), "fix": FixKind.labels()}
+from auvform.messages import BatchKind, FormationCommand, MissionEvent
 
 
 def _write(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> Path:
@@ -39,10 +23,11 @@ def _write(path: Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> 
     return path
 
 
-def _row_table(path: Path, key: str, dtype: np.dtype, per_vehicle: dict[str, np.ndarray]) -> Path:
-    """Rows of several vehicles in one table, with a first column naming the vehicle; codes as names."""
-    names = list(dtype.names or ())
-    convert = [(names.index(n), _NAMES[n]) for n in names if n in _NAMES]
+def _row_table(out_dir: Path, kind: BatchKind, per_vehicle: Mapping[str, np.ndarray]) -> Path:
+    """`<stem>.csv`: rows of one kind of several vehicles in one table, with a first column naming the
+    vehicle (`table_key`); codes as their labels."""
+    names = list(kind.dtype.names or ())
+    convert = [(names.index(n), labels) for n, labels in kind.column_labels().items()]
 
     def lines() -> Iterable[list[Any]]:
         for vid, rows in per_vehicle.items():
@@ -52,7 +37,7 @@ def _row_table(path: Path, key: str, dtype: np.dtype, per_vehicle: dict[str, np.
                     values[i] = table.get(values[i], values[i])
                 yield [vid, *values]
 
-    return _write(path, [key, *names], lines())
+    return _write(out_dir / f"{kind.stem}.csv", [kind.table_key or "vehicle", *names], lines())
 
 
 def metric_rows(metrics: dict[str, Any]) -> tuple[list[str], list[list[Any]]]:
@@ -70,25 +55,23 @@ def metric_rows(metrics: dict[str, Any]) -> tuple[list[str], list[list[Any]]]:
 
 
 def write_tables(run: Run, metrics: dict[str, Any], out_dir: Path) -> list[Path]:
-    """truth.csv, controller.csv, modem.csv, mission_events.csv, formation_commands.csv and metrics.csv
-    (and link.csv on a physical channel; navigation.csv, ranges.csv for runs with modelled navigation)."""
+    """The table of every kind of telemetry that has one (truth.csv, controller.csv, modem.csv), then
+    mission_events.csv, formation_commands.csv and metrics.csv, then the tables of the kinds a run has
+    only sometimes: link.csv on a physical channel; navigation.csv, ranges.csv for runs with modelled
+    navigation (`BatchKind.table_with`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    tabled = [kind for kind in BatchKind if kind.table_key is not None]
     paths = [
-        _row_table(out_dir / "truth.csv", "vehicle", TRUTH_DTYPE, dict(run.truth)),
-        _row_table(out_dir / "controller.csv", "vehicle", CONTROLLER_DTYPE, dict(run.controller)),
-        _row_table(out_dir / "modem.csv", "recorded_by", MODEM_EVENT_DTYPE, dict(run.modem)),
+        *(_row_table(out_dir, kind, run.rows(kind)) for kind in tabled if kind.table_with is None),
         _write(out_dir / "mission_events.csv", [f.name for f in fields(MissionEvent)],
                (list(asdict(e).values()) for e in run.mission_events)),
         _write(out_dir / "formation_commands.csv", [f.name for f in fields(FormationCommand)],
                (["" if v is None else v for v in asdict(c).values()] for c in run.formation_commands)),
         _write(out_dir / "metrics.csv", *metric_rows(metrics)),
     ]
-    if run.link:  # physical channels: link.csv, one row per reception with its range, SNR and SINR
-        paths.append(_row_table(out_dir / "link.csv", "recorded_by", LINK_DTYPE, dict(run.link)))
-    if len(run.navigation):  # only runs with modelled navigation have these
-        paths.append(_row_table(out_dir / "navigation.csv", "vehicle", NAVIGATION_DTYPE,
-                                dict(run.navigation)))
-        paths.append(_row_table(out_dir / "ranges.csv", "measured_by", RANGE_DTYPE, dict(run.ranges)))
+    by_stem = {kind.stem: kind for kind in BatchKind}
+    paths += [_row_table(out_dir, kind, run.rows(kind)) for kind in tabled
+              if kind.table_with is not None and len(run.rows(by_stem[kind.table_with]))]
     return paths
 
 
@@ -98,7 +81,7 @@ def write_bag_tables(run: Run, metrics: dict[str, Any], out_dir: Path) -> list[P
     out_dir.mkdir(parents=True, exist_ok=True)
     tracks = metrics["tracks"]
     return [
-        _row_table(out_dir / "truth.csv", "vehicle", TRUTH_DTYPE, dict(run.truth)),
+        _row_table(out_dir, BatchKind.TRUTH, run.truth),
         _write(out_dir / "formation_commands.csv", [f.name for f in fields(FormationCommand)],
                (["" if v is None else v for v in asdict(c).values()] for c in run.formation_commands)),
         _write(out_dir / "metrics.csv", *metric_rows(metrics)),

@@ -20,6 +20,7 @@ import numpy as np
 
 from auvform.formation import FormationSchedule
 from auvform.geometry import slot_position
+from auvform.messages import BatchKind
 from auvform.recording import topics
 from auvform.recording.encode import dumps_finite
 from auvform.recording.frames import ned_euler_to_enu_quaternion, ned_to_enu
@@ -161,6 +162,16 @@ class _Tick:
     held: dict[str, Held] = field(default_factory=dict)
 
 
+def display_channels(kind: BatchKind, vehicle_id: str) -> list[tuple[str, str, bool]]:
+    """The display channels (topic, schema, per vehicle) that the rows of one vehicle bring with
+    them, of a kind whose channels a log has only once written (so that they come and go together)."""
+    if kind is BatchKind.NAVIGATION:
+        return [(topics.believed_pose_topic(vehicle_id), topics.POSE_SCHEMA, True)]
+    if kind is BatchKind.CURRENT:
+        return [(topics.CURRENT_SCENE_TOPIC, topics.SCENE_SCHEMA, False)]
+    return []
+
+
 class DisplayDecimator:
     """Turns truth and controller batches into decimated pose, transform and scene messages.
 
@@ -196,6 +207,14 @@ class DisplayDecimator:
         self._last_truth: dict[str, Sample] = {}
         self._last_held: dict[str, Held] = {}
         self._lag_ticks = max(1, math.ceil(lag_s * rate_hz))
+        # What is drawn of each kind of telemetry (nothing of the others).
+        self._draw = {BatchKind.TRUTH: self.add_truth, BatchKind.CONTROLLER: self.add_controller,
+                      BatchKind.NAVIGATION: self.add_believed, BatchKind.CURRENT: self.add_current}
+
+    def add(self, kind: BatchKind, vehicle_id: str, rows: np.ndarray) -> list[DisplayMessage]:
+        """Display messages due for these rows of one vehicle (of `kind`, in time order)."""
+        draw = self._draw.get(kind)
+        return draw(vehicle_id, rows) if draw is not None else []
 
     def _first_of_each_tick(self, rows: np.ndarray, next_tick: dict[str, int], vehicle_id: str) -> list[int]:
         """Indices of the first row of each display tick not taken yet (and advance the vehicle's tick)."""

@@ -15,30 +15,7 @@ from typing import Any
 import numpy as np
 import orjson
 
-from auvform.messages import (
-    CONTROLLER_DTYPE,
-    CURRENT_DTYPE,
-    LINK_DTYPE,
-    MODEM_EVENT_DTYPE,
-    NAVIGATION_DTYPE,
-    RANGE_DTYPE,
-    TRUTH_DTYPE,
-    ControllerMode,
-    DropReason,
-    FixKind,
-    ModemEventKind,
-)
-
-# Fields written as strings (their integer codes mapped to names), per dtype.
-_STRING_FIELDS: dict[np.dtype, dict[str, Mapping[int, str]]] = {
-    TRUTH_DTYPE: {},
-    CONTROLLER_DTYPE: {"mode": ControllerMode.labels()},
-    MODEM_EVENT_DTYPE: {"kind": ModemEventKind.labels(), "reason": DropReason.labels()},
-    LINK_DTYPE: {"reason": DropReason.labels()},
-    NAVIGATION_DTYPE: {"fix": FixKind.labels()},
-    RANGE_DTYPE: {},
-    CURRENT_DTYPE: {},
-}
+from auvform.messages import BatchKind
 
 
 def json_compatible(value: Any) -> Any:
@@ -68,24 +45,13 @@ def dumps_finite(value: Any) -> bytes:
 
 
 class RowEncoder:
-    """Encodes rows of one telemetry dtype (TRUTH_DTYPE, CONTROLLER_DTYPE or MODEM_EVENT_DTYPE) as JSON."""
+    """Encodes rows of one kind of telemetry as JSON, its coded columns by their labels."""
 
-    def __init__(self, dtype: np.dtype) -> None:
-        self.dtype = dtype
-        self.names: tuple[str, ...] = dtype.names or ()
-        self._strings = _STRING_FIELDS[dtype]
-        self._float_names = [n for n in self.names if dtype[n].kind == "f"]
-        parts = []
-        for name in self.names:
-            if name in self._strings:
-                parts.append(f'"{name}":"%s"')
-            elif dtype[name].kind == "f":
-                parts.append(f'"{name}":%r')
-            else:
-                parts.append(f'"{name}":%d')
-        self._template = "{" + ",".join(parts) + "}"
+    def __init__(self, kind: BatchKind) -> None:
+        self.dtype = kind.dtype
+        self.names: tuple[str, ...] = kind.dtype.names or ()
         self._convert: list[tuple[int, Mapping[int, str]]] = [
-            (self.names.index(n), names) for n, names in self._strings.items()]
+            (self.names.index(n), labels) for n, labels in kind.column_labels().items()]
 
     def encode(self, rows: np.ndarray) -> list[bytes]:
         """One JSON message per row."""
@@ -104,10 +70,5 @@ class RowEncoder:
         return out
 
 
-TRUTH_ENCODER = RowEncoder(TRUTH_DTYPE)
-CONTROLLER_ENCODER = RowEncoder(CONTROLLER_DTYPE)
-MODEM_ENCODER = RowEncoder(MODEM_EVENT_DTYPE)
-LINK_ENCODER = RowEncoder(LINK_DTYPE)
-NAVIGATION_ENCODER = RowEncoder(NAVIGATION_DTYPE)
-RANGE_ENCODER = RowEncoder(RANGE_DTYPE)
-CURRENT_ENCODER = RowEncoder(CURRENT_DTYPE)
+ENCODERS: dict[BatchKind, RowEncoder] = {kind: RowEncoder(kind) for kind in BatchKind}
+"""The encoder of each kind of telemetry."""

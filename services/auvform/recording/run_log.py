@@ -26,34 +26,26 @@ from auvform import __version__
 from auvform.errors import AuvsimError, ConfigError, InputError
 from auvform.formation import FormationSchedule
 from auvform.messages import (
-    CONTROLLER_DTYPE,
-    CURRENT_DTYPE,
-    LINK_DTYPE,
-    MODEM_EVENT_DTYPE,
-    NAVIGATION_DTYPE,
-    RANGE_DTYPE,
-    TRUTH_DTYPE,
+    BatchKind,
     FormationCommand,
     MessageError,
     MissionEvent,
+    Recorded,
     message_from,
     to_wire,
 )
 from auvform.recording import topics
-from auvform.recording.display import SCENE_LAG_S, DisplayDecimator, DisplayMessage, log_entry, to_ns
-from auvform.recording.encode import (
-    CONTROLLER_ENCODER,
-    CURRENT_ENCODER,
-    LINK_ENCODER,
-    MODEM_ENCODER,
-    NAVIGATION_ENCODER,
-    RANGE_ENCODER,
-    TRUTH_ENCODER,
-    RowEncoder,
-    dumps,
+from auvform.recording.display import (
+    SCENE_LAG_S,
+    DisplayDecimator,
+    DisplayMessage,
+    display_channels,
+    log_entry,
+    to_ns,
 )
+from auvform.recording.encode import ENCODERS, dumps
 from auvform.recording.log_reader import read_log
-from auvform.recording.schemas import NAVIGATION_SCHEMAS, PHYSICAL_SCHEMAS, SCHEMAS, schema_bytes
+from auvform.recording.schemas import PHYSICAL_SCHEMAS, SCHEMAS, WHEN_WRITTEN_SCHEMAS, schema_bytes
 from auvform.recording.style import rgb, vehicle_colors
 
 if TYPE_CHECKING:
@@ -239,6 +231,7 @@ class RunLogWriter:
             raise ConfigError("vehicles", f"ids and addresses must be unique (got {ids})")
         self.path = Path(path)
         self.vehicles = tuple(vehicles)
+        self._vehicle_ids = set(ids)
         self._live = live
         self._flush_interval_s = flush_interval_s
         self._last_flush = time.monotonic()
@@ -263,14 +256,15 @@ class RunLogWriter:
                             for name in (PHYSICAL_SCHEMAS if physical else SCHEMAS)}
         self._channel_ids: dict[str, int] = {}
         self._sequence: dict[int, int] = {}
+        opened = [k for k in BatchKind if k.recorded is Recorded.ALWAYS]
+        opened_physical = [k for k in BatchKind if k.recorded is Recorded.PHYSICAL] if physical else []
         for v in self.vehicles:
-            for topic, schema in ((topics.truth_topic(v.id), topics.TRUTH_SCHEMA),
-                                  (topics.controller_topic(v.id), topics.CONTROLLER_SCHEMA),
-                                  (topics.modem_topic(v.id), topics.MODEM_SCHEMA),
-                                  (topics.pose_topic(v.id), topics.POSE_SCHEMA)):
-                self._register(topic, schema, {topics.VEHICLE_KEY: v.id})
-            if physical:
-                self._register(topics.link_topic(v.id), topics.LINK_SCHEMA, {topics.VEHICLE_KEY: v.id})
+            per_vehicle = {topics.VEHICLE_KEY: v.id}
+            for kind in opened:
+                self._register(kind.topic(v.id), kind.schema, per_vehicle)
+            self._register(topics.pose_topic(v.id), topics.POSE_SCHEMA, per_vehicle)
+            for kind in opened_physical:
+                self._register(kind.topic(v.id), kind.schema, per_vehicle)
         for topic, schema in ((topics.FORMATION_TOPIC, topics.FORMATION_SCHEMA),
                               (topics.MISSION_EVENTS_TOPIC, topics.MISSION_EVENT_SCHEMA),
                               (topics.SUMMARY_TOPIC, topics.SUMMARY_SCHEMA),
@@ -288,65 +282,23 @@ class RunLogWriter:
 
     # --- public API ------------------------------------------------------------------------------
 
-    def write_truth(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """Ground-truth rows (TRUTH_DTYPE) of one vehicle; also feeds the display topics."""
-        rows = self._rows(vehicle_id, rows, TRUTH_DTYPE)
-        self._write_rows(topics.truth_topic(vehicle_id), rows, TRUTH_ENCODER)
-        for msg in self._display.add_truth(vehicle_id, rows):
-            self._write_display(msg)
-        self._maybe_flush()
-
-    def write_controller(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """Controller rows (CONTROLLER_DTYPE) of one follower; the scene draws its slot from them."""
-        rows = self._rows(vehicle_id, rows, CONTROLLER_DTYPE)
-        self._write_rows(topics.controller_topic(vehicle_id), rows, CONTROLLER_ENCODER)
-        for msg in self._display.add_controller(vehicle_id, rows):
-            self._write_display(msg)
-        self._maybe_flush()
-
-    def write_modem(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """Modem events (MODEM_EVENT_DTYPE) recorded by one vehicle's modem."""
-        rows = self._rows(vehicle_id, rows, MODEM_EVENT_DTYPE)
-        self._write_rows(topics.modem_topic(vehicle_id), rows, MODEM_ENCODER)
-        self._maybe_flush()
-
-    def write_link(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """Link-quality rows (LINK_DTYPE) of one vehicle's modem (physical channels only)."""
-        rows = self._rows(vehicle_id, rows, LINK_DTYPE)
-        topic = topics.link_topic(vehicle_id)
+    def write_rows(self, kind: BatchKind, vehicle_id: str, rows: np.ndarray) -> None:
+        """Telemetry rows of one vehicle (of `kind`'s dtype; sorted by time here if they are not),
+        and the display messages they are due for. The channels of a kind recorded only when
+        written are registered with its first rows, so that logs of runs without it do not change;
+        rows of a physical channel's kind in a log without one raise MessageError."""
+        rows = self._rows(vehicle_id, rows, kind.dtype)
+        topic = kind.topic(vehicle_id)
         if topic not in self._channel_ids:
-            raise MessageError(f"link-quality rows of {vehicle_id} in a log without a physical channel")
-        self._write_rows(topic, rows, LINK_ENCODER)
-
-    def write_navigation(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """What a vehicle with modelled navigation believes (NAVIGATION_DTYPE rows); also feeds its
-        believed-pose display topic. The channels are registered when first written, so logs of runs
-        without modelled navigation do not change."""
-        rows = self._rows(vehicle_id, rows, NAVIGATION_DTYPE)
-        self._ensure_channel(topics.navigation_topic(vehicle_id), topics.NAVIGATION_SCHEMA, vehicle_id)
-        self._ensure_channel(topics.believed_pose_topic(vehicle_id), topics.POSE_SCHEMA, vehicle_id)
-        self._write_rows(topics.navigation_topic(vehicle_id), rows, NAVIGATION_ENCODER)
-        for msg in self._display.add_believed(vehicle_id, rows):
-            self._write_display(msg)
-        self._maybe_flush()
-
-    def write_ranges(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """One-way-travel-time ranges one vehicle measured (RANGE_DTYPE rows; channel registered when
-        first written)."""
-        rows = self._rows(vehicle_id, rows, RANGE_DTYPE)
-        self._ensure_channel(topics.range_topic(vehicle_id), topics.RANGE_SCHEMA, vehicle_id)
-        self._write_rows(topics.range_topic(vehicle_id), rows, RANGE_ENCODER)
-        self._maybe_flush()
-
-    def write_current(self, vehicle_id: str, rows: np.ndarray) -> None:
-        """The ocean current at one vehicle (CURRENT_DTYPE rows; channel registered when first written,
-        so that logs of runs in still water do not change)."""
-        rows = self._rows(vehicle_id, rows, CURRENT_DTYPE)
-        self._ensure_channel(topics.current_topic(vehicle_id), topics.CURRENT_SCHEMA, vehicle_id)
-        self._write_rows(topics.current_topic(vehicle_id), rows, CURRENT_ENCODER)
-        if topics.CURRENT_SCENE_TOPIC not in self._channel_ids:
-            self._register(topics.CURRENT_SCENE_TOPIC, topics.SCENE_SCHEMA, {})
-        for msg in self._display.add_current(vehicle_id, rows):
+            if kind.recorded is not Recorded.WHEN_WRITTEN:
+                raise MessageError(f"{kind.name.lower()} rows of {vehicle_id} in a log without a "
+                                   f"{kind.recorded.value} channel")
+            metadata = {topics.VEHICLE_KEY: vehicle_id}
+            self._ensure_channel(topic, kind.schema, metadata)
+            for display_topic, schema, per_vehicle in display_channels(kind, vehicle_id):
+                self._ensure_channel(display_topic, schema, metadata if per_vehicle else {})
+        self._write_rows(topic, rows, kind)
+        for msg in self._display.add(kind, vehicle_id, rows):
             self._write_display(msg)
         self._maybe_flush()
 
@@ -413,15 +365,15 @@ class RunLogWriter:
         self._channel_ids[topic] = cid
         self._sequence[cid] = 0
         if self._live is not None and schema.startswith("foxglove."):
-            self._live.advertise(topic, schema, SCHEMAS.get(schema) or NAVIGATION_SCHEMAS[schema])
+            self._live.advertise(topic, schema, SCHEMAS.get(schema) or WHEN_WRITTEN_SCHEMAS[schema])
 
-    def _ensure_channel(self, topic: str, schema: str, vehicle_id: str) -> None:
+    def _ensure_channel(self, topic: str, schema: str, metadata: dict[str, str]) -> None:
         if topic in self._channel_ids:
             return
         if schema not in self._schema_ids:
             self._schema_ids[schema] = self._mcap.register_schema(schema, topics.SCHEMA_ENCODING,
                                                                   schema_bytes(schema))
-        self._register(topic, schema, {topics.VEHICLE_KEY: vehicle_id})
+        self._register(topic, schema, metadata)
 
     def _check_open(self) -> None:
         if self._closed:
@@ -429,7 +381,7 @@ class RunLogWriter:
 
     def _rows(self, vehicle_id: str, rows: np.ndarray, dtype: np.dtype) -> np.ndarray:
         self._check_open()
-        if topics.truth_topic(vehicle_id) not in self._channel_ids:
+        if vehicle_id not in self._vehicle_ids:
             raise MessageError(f"telemetry of unknown vehicle {vehicle_id!r}")
         if not isinstance(rows, np.ndarray) or rows.dtype != dtype:
             raise MessageError(f"telemetry rows of {vehicle_id} have the wrong dtype")
@@ -446,12 +398,12 @@ class RunLogWriter:
             raise MessageError(f"simulation time {t} is not finite and in 0..{MAX_TIME_S:g} s")
         return to_ns(t)
 
-    def _write_rows(self, topic: str, rows: np.ndarray, encoder: RowEncoder) -> None:
+    def _write_rows(self, topic: str, rows: np.ndarray, kind: BatchKind) -> None:
         times = np.rint(rows["t"] * 1e9).astype(np.int64).tolist()
         cid = self._channel_ids[topic]
         seq = self._sequence[cid]
         add = self._mcap.add_message
-        for t_ns, data in zip(times, encoder.encode(rows), strict=True):
+        for t_ns, data in zip(times, ENCODERS[kind].encode(rows), strict=True):
             add(cid, t_ns, data, t_ns, seq)
             seq += 1
         self._sequence[cid] = seq

@@ -16,7 +16,7 @@ import numpy as np
 from auvform import __version__
 from auvform.config.loader import resolved_config
 from auvform.config.schema import Mission
-from auvform.messages import BatchKind, FormationCommand, MissionEvent
+from auvform.messages import FormationCommand, MissionEvent, batch_kind
 from auvform.recording.display import SCENE_LAG_S
 from auvform.recording.run_log import RunInfo, RunLogWriter, VehicleInfo, read_run_info
 
@@ -71,21 +71,8 @@ class RunRecording:
         return cls(writer, mission)
 
     def add_batch(self, kind: int, vehicle_id: str, rows: np.ndarray) -> None:
-        """Telemetry rows of one vehicle."""
-        if kind == BatchKind.TRUTH:
-            self.writer.write_truth(vehicle_id, rows)
-        elif kind == BatchKind.CONTROLLER:
-            self.writer.write_controller(vehicle_id, rows)
-        elif kind == BatchKind.MODEM:
-            self.writer.write_modem(vehicle_id, rows)
-        elif kind == BatchKind.LINK:
-            self.writer.write_link(vehicle_id, rows)
-        elif kind == BatchKind.NAVIGATION:
-            self.writer.write_navigation(vehicle_id, rows)
-        elif kind == BatchKind.RANGE:
-            self.writer.write_ranges(vehicle_id, rows)
-        elif kind == BatchKind.CURRENT:
-            self.writer.write_current(vehicle_id, rows)
+        """Telemetry rows of one vehicle, of the kind whose code is `kind`."""
+        self.writer.write_rows(batch_kind(kind), vehicle_id, rows)
 
     def add_formation(self, cmd: FormationCommand) -> None:
         self.writer.write_formation_command(cmd)

@@ -9,16 +9,17 @@ which we never write.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 from auvform.messages import (
-    CONTROLLER_DTYPE,
-    TRUTH_DTYPE,
+    BatchKind,
     ControllerMode,
     DropReason,
     EventKind,
     FixKind,
     ModemEventKind,
+    Recorded,
 )
 from auvform.recording import topics
 
@@ -62,14 +63,28 @@ def _object(title: str, description: str, properties: dict[str, Schema],
     }
 
 
+_DESCRIBED: dict[BatchKind, Callable[[], Schema]] = {}
+
+
+def _describes(kind: BatchKind) -> Callable[[Callable[..., Schema]], Callable[..., Schema]]:
+    """Marks the function that writes out the schema of a kind of telemetry."""
+    def mark(function: Callable[..., Schema]) -> Callable[..., Schema]:
+        _DESCRIBED[kind] = function
+        return function
+
+    return mark
+
+
+@_describes(BatchKind.TRUTH)
 def _truth() -> Schema:
-    return _object(topics.TRUTH_SCHEMA, "Ground truth of one vehicle at one control tick (NED, SI units).",
-                   {name: _float(name) for name in TRUTH_DTYPE.names or ()})
+    return _object(BatchKind.TRUTH.schema, "Ground truth of one vehicle at one control tick (NED, SI units).",
+                   {name: _float(name) for name in BatchKind.TRUTH.dtype.names or ()})
 
 
+@_describes(BatchKind.CONTROLLER)
 def _controller() -> Schema:
     props: dict[str, Schema] = {}
-    for name in CONTROLLER_DTYPE.names or ():
+    for name in BatchKind.CONTROLLER.dtype.names or ():
         if name == "leader":
             props[name] = {"type": "integer", "description": "modem address of the leader (-1: none)"}
         elif name == "mode":
@@ -77,14 +92,16 @@ def _controller() -> Schema:
                            "description": "what the controller could do at this tick"}
         else:
             props[name] = _float(name)
-    return _object(topics.CONTROLLER_SCHEMA, "A follower controller's own view at one control tick.", props)
+    return _object(BatchKind.CONTROLLER.schema, "A follower controller's own view at one control tick.",
+                   props)
 
 
+@_describes(BatchKind.MODEM)
 def _modem(physical: bool = False) -> Schema:
     # A statistical channel's logs list the reasons it can give, as they did before physical ones.
     labels = DropReason.labels()
     reasons = labels if physical else {r: labels[r] for r in DropReason.STATISTICAL}
-    return _object(topics.MODEM_SCHEMA, "One modem event: a transmission, a delivery or a drop.", {
+    return _object(BatchKind.MODEM.schema, "One modem event: a transmission, a delivery or a drop.", {
         "t": {"type": "number", "description": "event time: start of transmission, delivery or drop (s)"},
         "kind": {"enum": list(ModemEventKind.labels().values())},
         "reason": {"enum": list(reasons.values()), "description": "why a frame was dropped"},
@@ -98,8 +115,9 @@ def _modem(physical: bool = False) -> Schema:
     })
 
 
+@_describes(BatchKind.LINK)
 def _link() -> Schema:
-    return _object(topics.LINK_SCHEMA, "Link quality of one reception on a physical channel.", {
+    return _object(BatchKind.LINK.schema, "Link quality of one reception on a physical channel.", {
         "t": {"type": "number", "description": "delivery or drop time (s)"},
         "sender": {"type": "integer", "description": "modem address of the sender"},
         "receiver": {"type": "integer", "description": "modem address of the receiver"},
@@ -114,8 +132,10 @@ def _link() -> Schema:
     })
 
 
+@_describes(BatchKind.NAVIGATION)
 def _navigation() -> Schema:
-    return _object(topics.NAVIGATION_SCHEMA, "What a vehicle believes at one control tick (NED, SI units).", {
+    return _object(BatchKind.NAVIGATION.schema,
+                   "What a vehicle believes at one control tick (NED, SI units).", {
         "t": _float("t"),
         "x": {"type": ["number", "null"], "description": "believed north (m)"},
         "y": {"type": ["number", "null"], "description": "believed east (m)"},
@@ -127,8 +147,9 @@ def _navigation() -> Schema:
     })
 
 
+@_describes(BatchKind.RANGE)
 def _range() -> Schema:
-    return _object(topics.RANGE_SCHEMA, "A one-way-travel-time range measured from a delivered frame.", {
+    return _object(BatchKind.RANGE.schema, "A one-way-travel-time range measured from a delivered frame.", {
         "t": {"type": "number", "description": "delivery time (s)"},
         "sender": {"type": "integer", "description": "modem address of the frame's sender"},
         "seq": {"type": "integer", "minimum": 0, "description": "sender's frame counter"},
@@ -139,8 +160,9 @@ def _range() -> Schema:
     })
 
 
+@_describes(BatchKind.CURRENT)
 def _current() -> Schema:
-    return _object(topics.CURRENT_SCHEMA, "The ocean current at a vehicle's true position and depth, "
+    return _object(BatchKind.CURRENT.schema, "The ocean current at a vehicle's true position and depth, "
                    "felt by its dynamics over the control step from t.", {
         "t": {"type": "number", "description": "simulation time (s)"},
         "x": {"type": ["number", "null"], "description": "the vehicle's true north position (m)"},
@@ -329,10 +351,19 @@ def _log() -> Schema:
     }, "required": ["timestamp", "level", "message", "name", "file", "line"]}
 
 
+def _kinds(recorded: Recorded) -> dict[str, Schema]:
+    """The schemas of the kinds of telemetry recorded so, by schema name."""
+    out = {}
+    for kind in BatchKind:
+        if kind.recorded is recorded:
+            if kind not in _DESCRIBED:
+                raise TypeError(f"BatchKind.{kind.name} has no schema: write it out with @_describes")
+            out[kind.schema] = _DESCRIBED[kind]()
+    return out
+
+
 SCHEMAS: dict[str, Schema] = {
-    topics.TRUTH_SCHEMA: _truth(),
-    topics.CONTROLLER_SCHEMA: _controller(),
-    topics.MODEM_SCHEMA: _modem(),
+    **_kinds(Recorded.ALWAYS),
     topics.FORMATION_SCHEMA: _formation(),
     topics.MISSION_EVENT_SCHEMA: _mission_event(),
     topics.SUMMARY_SCHEMA: _summary(),
@@ -341,22 +372,18 @@ SCHEMAS: dict[str, Schema] = {
     topics.SCENE_SCHEMA: _scene_update(),
     topics.LOG_SCHEMA: _log(),
 }
-"""Every schema of a run log, by schema name."""
+"""The schemas registered when a run log opens, by schema name."""
 
-PHYSICAL_SCHEMAS: dict[str, Schema] = {**SCHEMAS, topics.MODEM_SCHEMA: _modem(physical=True),
-                                       topics.LINK_SCHEMA: _link()}
-"""The schemas of a run log on a physical channel: every drop reason, and link quality."""
-NAVIGATION_SCHEMAS: dict[str, Schema] = {
-    topics.NAVIGATION_SCHEMA: _navigation(),
-    topics.RANGE_SCHEMA: _range(),
-    topics.CURRENT_SCHEMA: _current(),
-}
-"""Schemas registered only in logs of runs with modelled navigation (or, the current's, an ocean
-current), when first written (so that the logs of other runs stay as they were)."""
-
+PHYSICAL_SCHEMAS: dict[str, Schema] = {**SCHEMAS, BatchKind.MODEM.schema: _modem(physical=True),
+                                       **_kinds(Recorded.PHYSICAL)}
+"""The schemas registered when the log of a run on a physical channel opens: every drop reason, and
+link quality."""
+WHEN_WRITTEN_SCHEMAS: dict[str, Schema] = _kinds(Recorded.WHEN_WRITTEN)
+"""Schemas registered only when first written (navigation, ranges, the ocean current), so that the
+logs of runs without them stay as they were."""
 
 
 def schema_bytes(name: str, physical: bool = False) -> bytes:
     """The schema as the bytes stored in the MCAP Schema record."""
-    schema = (PHYSICAL_SCHEMAS if physical else SCHEMAS).get(name) or NAVIGATION_SCHEMAS[name]
+    schema = (PHYSICAL_SCHEMAS if physical else SCHEMAS).get(name) or WHEN_WRITTEN_SCHEMAS[name]
     return json.dumps(schema, separators=(",", ":")).encode()
