@@ -4,8 +4,9 @@ Three families:
 
 * The acoustic frame: the only thing vehicles learn about each other. Compact binary, like a real
   modem frame; its size sets its airtime on the channel.
-* Telemetry batches: ground truth, controller internals and modem events, packed as numpy structured
-  arrays (one batch per agent per time window). They feed the recorder only; no controller reads them.
+* Telemetry batches: ground truth, controller internals, modem events and the other kinds of
+  `BatchKind` (the one registry of them), packed as numpy structured arrays (one batch per agent per
+  time window). They feed the recorder only; no controller reads them.
 * Control-plane messages (time grants, window reports, formation commands, mission events, the
   realtime start): small JSON objects, every field checked by its declared type on decode, so that
   garbage on a key is rejected with `MessageError`.
@@ -286,9 +287,10 @@ class BatchKind(IntEnum):
     loaded run; the `schema` of its messages in a run log; its `codes` (columns of integer codes
     written by their labels); when a log has its channels (`recorded`); and the first column of its
     CSV table (`table_key`; None: no table), a table written only when the run has rows of the kind
-    named `table_with` (None: always). Recording, analysis and the tables loop over the members, so
-    a new kind is one line here (and, where it has one, a schema with descriptions in
-    `recording.schemas` and a drawing in `recording.display`).
+    named `table_with` (None: always). The batch codec, the run log's writer, encoders and schemas,
+    the loader and the CSV tables loop over the members, so a new kind is one member here, beside
+    what only a person can write: its schema's descriptions (`recording.schemas`), a `Run` attribute
+    of its stem (`analysis.load`), and a drawing (`recording.display`) if it is drawn.
     """
 
     _value_: int

@@ -108,3 +108,21 @@ def test_not_an_mcap_file_is_a_clear_error(tmp_path: Path) -> None:
         load_run(tmp_path / "missing.mcap")
     with pytest.raises(AuvsimError, match="is a directory"):
         load_run(tmp_path)
+
+
+def test_every_kind_of_telemetry_round_trips_and_is_cut_by_until(tmp_path: Path) -> None:
+    """Writer, loader and `Run.until` loop over the registry: each kind comes back as written."""
+    rng = np.random.default_rng(4)
+    written = {kind: _random_rows(kind.dtype, 40, rng) for kind in BatchKind}
+    path = tmp_path / "run.mcap"
+    with RunLogWriter(path, VEHICLES, metadata={"seed": "1"}, physical=True) as w:
+        for kind, rows in written.items():
+            w.write_rows(kind, "f1", rows)
+    run = load_run(path)
+    assert run.warnings == []
+    cut = run.until(1.95)
+    for kind, rows in written.items():
+        assert kind.topic("f1") == f"/f1/{kind.stem}"
+        for name in kind.dtype.names:
+            assert np.array_equal(run.rows(kind)["f1"][name], rows[name], equal_nan=True), (kind, name)
+        assert len(cut.rows(kind)["f1"]) == 20, kind

@@ -25,7 +25,6 @@ import time
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError
 from auvform.messages import (
-    BatchKind,
     EventKind,
     MessageError,
     decode_batch,
@@ -131,14 +130,7 @@ def main(args: argparse.Namespace) -> int:
             vid = ids_by_address.get(address)
             if vid is None or vid != RunKeys.last_segment(key):
                 raise MessageError(f"telemetry for address {address} on {key}")
-            if kind == BatchKind.TRUTH:
-                stream.add_truth(vid, rows)
-            elif kind == BatchKind.CONTROLLER:
-                stream.add_controller(vid, rows)
-            elif kind == BatchKind.MODEM:
-                stream.add_modem(vid, rows)
-            elif kind == BatchKind.NAVIGATION:
-                stream.add_navigation(vid, rows)
+            stream.add(kind, vid, rows)
         elif topic == "events":
             ev = decode_mission_event(data)
             end.on_event(ev)

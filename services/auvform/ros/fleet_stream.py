@@ -33,7 +33,7 @@ from typing import cast
 import numpy as np
 
 from auvform.geometry import slot_position
-from auvform.messages import ModemEventKind
+from auvform.messages import BatchKind, ModemEventKind
 from auvform.ros.conventions import attitude_ned_to_enu, body_frd_to_flu, ned_to_enu
 
 Vector = tuple[float, float, float]
@@ -161,6 +161,9 @@ class FleetStream:
         self._next_marker = 0
         self._pruned_at = -math.inf
         self.unresolved = 0  # deliveries whose sender's pose was not known (sender lost early)
+        # What the stream takes of each kind of telemetry (nothing of the others).
+        self._take = {BatchKind.TRUTH: self.add_truth, BatchKind.CONTROLLER: self.add_controller,
+                      BatchKind.MODEM: self.add_modem, BatchKind.NAVIGATION: self.add_navigation}
 
     @property
     def clock(self) -> float:
@@ -174,6 +177,12 @@ class FleetStream:
 
     def _tick(self, t: float) -> int:
         return round(t / self.dt)
+
+    def add(self, kind: BatchKind, vid: str, rows: np.ndarray) -> None:
+        """Telemetry rows of one vehicle (one batch of `kind`, in time order)."""
+        take = self._take.get(kind)
+        if take is not None:
+            take(vid, rows)
 
     def add_truth(self, vid: str, rows: np.ndarray) -> None:
         """TRUTH_DTYPE rows of one vehicle (one batch, in time order)."""
