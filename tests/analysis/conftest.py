@@ -11,8 +11,6 @@ import pytest
 
 from auvform.geometry import slot_position
 from auvform.messages import (
-    MODEM_EVENT_DTYPE,
-    TRUTH_DTYPE,
     BatchKind,
     FormationCommand,
     MissionEvent,
@@ -31,8 +29,8 @@ def ticks(t_end: float, dt: float = DT) -> np.ndarray:
 def truth(t: np.ndarray, x: np.ndarray | float, y: np.ndarray | float, z: np.ndarray | float = 0.0,
           psi: np.ndarray | float = 0.0, u_ref: np.ndarray | float = 1.0,
           r_ref: np.ndarray | float = 0.0) -> np.ndarray:
-    """TRUTH_DTYPE rows with the given track and commands (other fields zero)."""
-    rows = np.zeros(len(t), dtype=TRUTH_DTYPE)
+    """Truth rows with the given track and commands (other fields zero)."""
+    rows = np.zeros(len(t), dtype=BatchKind.TRUTH.dtype)
     rows["t"], rows["x"], rows["y"], rows["z"], rows["psi"] = t, x, y, z, psi
     rows["u_ref"], rows["r_ref"] = u_ref, r_ref
     return rows
@@ -53,8 +51,8 @@ def follower_at(leader: np.ndarray, l_d: float, alpha_d: float, offset_x: np.nda
 
 
 def modem_events(rows: Sequence[tuple[float, int, int, int, int, int, float]]) -> np.ndarray:
-    """MODEM_EVENT_DTYPE rows from (t, kind, reason, sender, receiver, seq, t_tx)."""
-    out = np.zeros(len(rows), dtype=MODEM_EVENT_DTYPE)
+    """Modem-event rows from (t, kind, reason, sender, receiver, seq, t_tx)."""
+    out = np.zeros(len(rows), dtype=BatchKind.MODEM.dtype)
     for i, (t, kind, reason, sender, receiver, seq, t_tx) in enumerate(rows):
         latency = t - t_tx if kind == ModemEventKind.DELIVERY else math.nan
         out[i] = (t, kind, reason, sender, receiver, seq, t_tx, latency, 0.37)

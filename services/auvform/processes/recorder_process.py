@@ -11,10 +11,13 @@ import argparse
 import contextlib
 import os
 import time
+from collections.abc import Mapping
 
+import numpy as np
 import zenoh
 
 from auvform.messages import (
+    BatchKind,
     EventKind,
     MessageError,
     MissionEvent,
@@ -185,6 +188,17 @@ def normal_priority() -> None:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
+def decode_telemetry(data: bytes, key: str,
+                     ids_by_address: Mapping[int, str]) -> tuple[BatchKind, str, np.ndarray]:
+    """A telemetry batch as (kind, vehicle id, rows); MessageError if malformed or not from the vehicle
+    whose key it came on."""
+    kind, address, rows = decode_batch(data)
+    vid = ids_by_address.get(address)
+    if vid is None or vid != RunKeys.last_segment(key):
+        raise MessageError(f"telemetry for address {address} on {key}")
+    return kind, vid, rows
+
+
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim recorder`."""
     stop = StopFlag()
@@ -203,11 +217,7 @@ def main(args: argparse.Namespace) -> int:
     def handle(topic: str, key: str, data: bytes) -> None:
         try:
             if topic == "telemetry":
-                kind, address, rows = decode_batch(data)
-                vid = ids_by_address.get(address)
-                if vid is None or vid != RunKeys.last_segment(key):
-                    raise MessageError(f"telemetry for address {address} on {key}")
-                recording.add_batch(kind, vid, rows)
+                recording.add_batch(*decode_telemetry(data, key, ids_by_address))
             elif topic == "formation":
                 recording.add_formation(decode_formation_command(data))
             elif topic == "events":

@@ -27,19 +27,24 @@ from auvform.errors import AuvsimError, ConfigError
 from auvform.messages import (
     EventKind,
     MessageError,
-    decode_batch,
     decode_grant,
     decode_mission_event,
     decode_report,
 )
 from auvform.onboard.factory import ros2_namespace
 from auvform.processes.common import StopFlag, log, service_mission
-from auvform.processes.recorder_process import QUIET_S, Inbox, RunEnd, background_priority, normal_priority
+from auvform.processes.recorder_process import (
+    QUIET_S,
+    Inbox,
+    RunEnd,
+    background_priority,
+    decode_telemetry,
+    normal_priority,
+)
 from auvform.ros.conventions import ros_name
 from auvform.ros.fleet_stream import FleetStream
 from auvform.ros.install import require_rclpy
 from auvform.subprocesses import CHILD_PREEXEC
-from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session
 from auvform.vehicle.model_spec import Ros2Model
 
@@ -126,11 +131,7 @@ def main(args: argparse.Namespace) -> int:
 
     def handle(topic: str, key: str, data: bytes) -> None:
         if topic == "telemetry":
-            kind, address, rows = decode_batch(data)
-            vid = ids_by_address.get(address)
-            if vid is None or vid != RunKeys.last_segment(key):
-                raise MessageError(f"telemetry for address {address} on {key}")
-            stream.add(kind, vid, rows)
+            stream.add(*decode_telemetry(data, key, ids_by_address))
         elif topic == "events":
             ev = decode_mission_event(data)
             end.on_event(ev)
