@@ -27,6 +27,11 @@ def service_mission(args: argparse.Namespace) -> tuple[Mission, RunKeys]:
     return mission, RunKeys(args.prefix, args.run_id)
 
 
+# The name of the liveliness token a recorder declares while it waits for a first viewer of a lockstep
+# run's live view (`auvsim run --live`): the mission service waits for it as long as it waits.
+RECORDER_AWAITING_VIEWER = "awaiting-viewer"
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM so that loops end cleanly (and files get finished)."""
 

@@ -319,6 +319,9 @@ def run_command(args: argparse.Namespace) -> int:
         raise ConfigError("mission", "give a mission file or --from RUN.mcap")
     if args.realtime and args.transport == "inproc":
         raise ConfigError("--realtime", "realtime pacing needs the zenoh transport")
+    if args.live is not None and args.transport == "inproc":
+        raise ConfigError("--live", "the live view is served by a zenoh run's recorder: not with --transport "
+                          "inproc")
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")

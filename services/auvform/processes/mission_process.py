@@ -38,7 +38,7 @@ from auvform.messages import (
     decode_report,
     encode_json,
 )
-from auvform.processes.common import StopFlag, log, service_mission
+from auvform.processes.common import RECORDER_AWAITING_VIEWER, StopFlag, log, service_mission
 from auvform.subprocesses import describe_exit
 from auvform.transport.keys import RunKeys
 from auvform.transport.presence import Presence
@@ -77,6 +77,7 @@ class MissionLink:
         self.presence = Presence(self.router)
         self.alive = self.presence.present
         self.recorder_up = threading.Event()
+        self.recorder_awaits_viewer = False  # its token of RECORDER_AWAITING_VIEWER is there
         self._changed = self.presence.changed
         self.pub_grant = reliable_publisher(session, keys.grant(), express=True)
         # What the recorder logs must reach it even across a router restart.
@@ -145,7 +146,9 @@ class MissionLink:
         return self.presence.gone_for(timeout_s)
 
     def _on_recorder(self, sample: zenoh.Sample) -> None:
-        if sample.kind == zenoh.SampleKind.PUT:
+        if RunKeys.last_segment(str(sample.key_expr)) == RECORDER_AWAITING_VIEWER:
+            self.recorder_awaits_viewer = sample.kind == zenoh.SampleKind.PUT
+        elif sample.kind == zenoh.SampleKind.PUT:
             self.recorder_up.set()
 
     def wait_for_everyone(self, stop: StopFlag) -> None:
@@ -158,6 +161,9 @@ class MissionLink:
                 if self.exits:
                     vid, code = sorted(self.exits.items())[0]
                     raise AuvsimError(f"agent {vid} exited before it joined ({describe_exit(code)})")
+                if self.recorder_awaits_viewer and not self.recorder_up.is_set():
+                    # Someone is to open the live view first, however long that takes.
+                    deadline = time.monotonic() + JOIN_TIMEOUT_S
                 if time.monotonic() > deadline:
                     missing = sorted(want - self.alive) + ([] if self.recorder_up.is_set() else ["recorder"])
                     raise AuvsimError(f"not everyone joined within {JOIN_TIMEOUT_S:.0f} s: missing {missing}")

@@ -24,7 +24,8 @@ from auvform.messages import (
     decode_mission_event,
     decode_report,
 )
-from auvform.processes.common import StopFlag, log, service_mission
+from auvform.processes.common import RECORDER_AWAITING_VIEWER, StopFlag, log, service_mission
+from auvform.recording.live import LiveSink
 from auvform.recording.run_recording import RunRecording
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session, recovering_subscriber
@@ -36,6 +37,8 @@ INBOX_LIMIT = 2000
 BACKLOG_LIMIT_BYTES = 64 * 1024 * 1024
 # Where SCHED_IDLE is not available: the niceness of the recording thread.
 RECORDER_NICENESS = 19
+# How long a lockstep run with a live view waits, once a first viewer has connected, before it starts.
+VIEWER_SETTLE_S = 1.0
 # After the mission's end, how long to wait for final reports of agents that went silent.
 FINISH_GRACE_S = 10.0
 # Once the run is over, how long the subscriptions must stay silent before the file is finished.
@@ -185,18 +188,51 @@ def normal_priority() -> None:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
+def _open_live(port: int) -> LiveSink:
+    """The live view's server, and a line saying where to open it."""
+    live = LiveSink(port)
+    log("recorder", f"live view on {live.url} (in Foxglove or Lichtblick: Open connection > Foxglove "
+        "WebSocket)")
+    return live
+
+
+def _await_viewer(live: LiveSink, session: zenoh.Session, keys: RunKeys, stop: StopFlag) -> bool:
+    """Hold a lockstep run until a first viewer has connected (it would be over before anyone could
+    look); False if stopped first. Meanwhile a token tells the mission service to wait for us."""
+    if live.wait_for_viewer(0.0):
+        return True
+    log("recorder", "lockstep run: waiting for a first viewer before it starts (or watch a run as it "
+        "flies: --realtime --rtf N)")
+    waiting = session.liveliness().declare_token(keys.alive("recorder", RECORDER_AWAITING_VIEWER))
+    try:
+        while not stop.is_set:
+            if live.wait_for_viewer(0.1):
+                log("recorder", "a viewer connected: the run starts")
+                # A moment for its panels to subscribe, or a run over in seconds would be half gone.
+                return not stop.event.wait(VIEWER_SETTLE_S)
+        return False
+    finally:
+        waiting.undeclare()
+
+
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim recorder`."""
     stop = StopFlag()
     mission, keys = service_mission(args)
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
-    recording = RunRecording.open(args.out, mission, mission_path=args.mission, overrides=args.overrides,
-                                  live_port=args.live)
+    live = _open_live(args.live) if args.live is not None else None
+    try:
+        recording = RunRecording.open(args.out, mission, mission_path=args.mission, overrides=args.overrides,
+                                      live=live)
+    except BaseException:
+        if live is not None:
+            live.close()
+        raise
     background_priority()
     inbox = Inbox(session, {"telemetry": keys.telemetry_all(), "formation": keys.formation_all(),
                              "events": keys.events(), "grant": keys.grant(), "report": keys.report_all()},
                    recovering=frozenset({"telemetry", "formation", "events"}))
-    token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
+    token = None
     ids_by_address = dict(enumerate(mission.ids))
     end = RunEnd(set(mission.ids), mission.timing.rejoin_grace_s)
 
@@ -242,6 +278,8 @@ def main(args: argparse.Namespace) -> int:
             write_backlog()
 
     try:
+        if live is None or mission.timing.mode != "lockstep" or _await_viewer(live, session, keys, stop):
+            token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
         while not stop.is_set and not end.done():
             item = inbox.get(timeout=0.1)
             if item is not None:
@@ -260,7 +298,8 @@ def main(args: argparse.Namespace) -> int:
             receive(item)
     finally:
         normal_priority()
-        token.undeclare()
+        if token is not None:
+            token.undeclare()
         # Take what already arrived, then finish the file.
         while (item := inbox.get(timeout=0.0)) is not None:
             receive(item)

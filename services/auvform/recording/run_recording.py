@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from auvform.config.schema import Mission
 from auvform.messages import BatchKind, FormationCommand, MissionEvent
 from auvform.recording.display import SCENE_LAG_S
 from auvform.recording.run_log import RunInfo, RunLogWriter, VehicleInfo, read_run_info
+
+if TYPE_CHECKING:
+    from auvform.recording.live import LiveSink
 
 
 def git_commit() -> str:
@@ -48,17 +52,12 @@ class RunRecording:
 
     @classmethod
     def open(cls, path: Path, mission: Mission, *, mission_path: Path | None = None,
-             overrides: tuple[str, ...] | list[str] = (), live_port: int | None = None) -> RunRecording:
-        """Create the log file and write the run's metadata."""
+             overrides: tuple[str, ...] | list[str] = (), live: LiveSink | None = None) -> RunRecording:
+        """Create the log file and write the run's metadata (the writer also feeds `live`, and closes it)."""
         text = Path(mission_path).read_text() if mission_path is not None else ""
         info = RunInfo(mission_text=text, config_json=json.dumps(resolved_config(mission), default=str),
                        seed=mission.seed, overrides=tuple(overrides), version=__version__,
                        commit=git_commit(), mission_name=mission.name, mission_file=str(mission_path or ""))
-        live = None
-        if live_port is not None:
-            from auvform.recording.live import LiveSink
-
-            live = LiveSink(live_port)
         # One vehicle's telemetry can reach the recorder up to a batch and a window or two after
         # another's (agents run a window apart): scenes wait for that.
         timing = mission.timing
