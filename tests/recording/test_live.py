@@ -1,4 +1,6 @@
-"""LiveSink: a Foxglove WebSocket client subscribes to a vehicle's pose and receives it while the run goes."""
+"""LiveSink: a Foxglove WebSocket client subscribes to a vehicle's pose and receives it while the run goes,
+under either name of the protocol; a handshake offering neither is refused. (tests/live has the run
+watched by Foxglove's own client library.)"""
 
 from __future__ import annotations
 
@@ -21,24 +23,35 @@ from auvform.recording.frames import ned_to_enu
 from auvform.recording.live import LiveSink
 from auvform.recording.run_log import RunLogWriter, VehicleInfo
 
-# foxglove-sdk 0.30 speaks this subprotocol (it refuses the older "foxglove.websocket.v1").
-SUBPROTOCOL = "foxglove.sdk.v1"
+# foxglove-sdk's name of the protocol, and the older one (Lichtblick, older Foxglove releases).
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+
+
+def _handshake(port: int, subprotocol: str | None) -> tuple[socket.socket, bytes, bytes]:
+    """Open a WebSocket connection offering `subprotocol` (none if None): (socket, response head, rest)."""
+    sock = socket.create_connection(("127.0.0.1", port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    offer = f"Sec-WebSocket-Protocol: {subprotocol}\r\n" if subprotocol is not None else ""
+    sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                  f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                  f"{offer}\r\n").encode())
+    buf = b""
+    while b"\r\n\r\n" not in buf:
+        data = sock.recv(65536)
+        if not data:
+            break
+        buf += data
+    head, _, rest = buf.partition(b"\r\n\r\n")
+    return sock, head, rest
 
 
 class MiniClient:
     """Just enough of a WebSocket client (RFC 6455) for the Foxglove protocol: text out, frames in."""
 
-    def __init__(self, port: int) -> None:
-        self.sock = socket.create_connection(("127.0.0.1", port), timeout=10)
-        key = base64.b64encode(os.urandom(16)).decode()
-        self.sock.sendall((f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-                           f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
-                           f"Sec-WebSocket-Protocol: {SUBPROTOCOL}\r\n\r\n").encode())
-        self.buf = b""
-        while b"\r\n\r\n" not in self.buf:
-            self.buf += self._recv()
-        head, _, self.buf = self.buf.partition(b"\r\n\r\n")
+    def __init__(self, port: int, subprotocol: str = SUBPROTOCOLS[0]) -> None:
+        self.sock, head, self.buf = _handshake(port, subprotocol)
         assert head.startswith(b"HTTP/1.1 101"), head
+        assert f"\r\nSec-WebSocket-Protocol: {subprotocol}\r\n".lower().encode() in head.lower() + b"\r\n"
 
     def _recv(self) -> bytes:
         data = self.sock.recv(65536)
@@ -82,13 +95,19 @@ def _truth(t: np.ndarray) -> np.ndarray:
     return rows
 
 
-def test_a_client_receives_live_poses(tmp_path: Path) -> None:
+@pytest.mark.parametrize("subprotocol", SUBPROTOCOLS)
+def test_a_client_receives_live_poses(tmp_path: Path, subprotocol: str) -> None:
     sink = LiveSink(port=0)
-    assert sink.port > 0
+    assert sink.port > 0 and sink.url == f"ws://127.0.0.1:{sink.port}"
     vehicles = [VehicleInfo("L", 0, "leader", "Unicycle"), VehicleInfo("f1", 1, "follower", "Unicycle")]
     writer = RunLogWriter(tmp_path / "run.mcap", vehicles, metadata={}, live=sink)
-    client = MiniClient(sink.port)
+    assert not sink.wait_for_viewer(0.0)
+    client = MiniClient(sink.port, subprotocol)
     try:
+        opcode, payload = client.frame()
+        info = json.loads(payload)
+        assert opcode == 1 and info["op"] == "serverInfo" and info["capabilities"] == ["time"]
+        assert sink.wait_for_viewer(10.0) and sink.viewers == 1
         channels: dict[str, dict] = {}
         while "/L/pose" not in channels:
             opcode, payload = client.frame()
@@ -134,6 +153,18 @@ def test_a_client_receives_live_poses(tmp_path: Path) -> None:
             break
         assert time.monotonic() < deadline, "the live server still accepts connections after close()"
         time.sleep(0.1)
+
+
+@pytest.mark.parametrize("offer", [None, "foxglove.websocket.v2"])
+def test_a_handshake_without_either_subprotocol_is_refused(offer: str | None) -> None:
+    sink = LiveSink(port=0)
+    try:
+        sock, head, _ = _handshake(sink.port, offer)
+        sock.close()
+        assert head.startswith(b"HTTP/1.1 400"), head
+        assert sink.viewers == 0
+    finally:
+        sink.close()
 
 
 def test_a_busy_port_is_a_clear_error() -> None:

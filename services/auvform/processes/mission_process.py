@@ -157,7 +157,8 @@ class MissionLink:
         with self._changed:
             while not (want <= self.alive and self.recorder_up.is_set()):
                 if stop.is_set:
-                    raise AuvsimError("interrupted while waiting for agents")
+                    raise AuvsimError("interrupted while waiting for " + (
+                        "a first viewer of the live view" if self.recorder_awaits_viewer else "agents"))
                 if self.exits:
                     vid, code = sorted(self.exits.items())[0]
                     raise AuvsimError(f"agent {vid} exited before it joined ({describe_exit(code)})")

@@ -30,6 +30,8 @@ LEGACY_SUBPROTOCOL = "foxglove.websocket.v1"
 SUBPROTOCOLS = (SDK_SUBPROTOCOL, LEGACY_SUBPROTOCOL)
 # How long starting or stopping the front server may take before it is an error.
 FRONT_TIMEOUT_S = 10.0
+# How long a closing connection waits for the other side's close before it drops the connection.
+CLOSE_TIMEOUT_S = 1.0
 
 
 class LiveSink:
@@ -130,23 +132,28 @@ class _Front:
         from websockets.asyncio.server import serve
 
         # No compression: the SDK's server offers none either, and a deflate per message per viewer
-        # would cost the recorder's CPU.
+        # would cost the recorder's CPU. A viewer that does not answer the close at the end of the
+        # run (or reads nothing) is cut off after CLOSE_TIMEOUT_S.
         return await serve(self._relay, host, port, subprotocols=list(SUBPROTOCOLS),  # type: ignore[arg-type]
-                           compression=None)
+                           compression=None, close_timeout=CLOSE_TIMEOUT_S)
 
     async def _relay(self, viewer: Any) -> None:
+        from websockets.exceptions import ConnectionClosed
+
+        # websockets has already refused (HTTP 400) a viewer that offered neither subprotocol. A
+        # viewer gone, or the SDK's server stopped, ends the relay quietly (nothing to report).
+        with contextlib.suppress(ConnectionClosed, OSError):
+            await self._relay_to_sdk(viewer)
+
+    async def _relay_to_sdk(self, viewer: Any) -> None:
         from websockets.asyncio.client import connect
         from websockets.exceptions import ConnectionClosed
 
-        # websockets has already refused (HTTP 400) a viewer that offered neither subprotocol.
         async with connect(self._upstream, subprotocols=[SDK_SUBPROTOCOL], compression=None,  # type: ignore[list-item]
-                           max_size=None, ping_interval=None) as upstream:
+                           max_size=None, ping_interval=None, close_timeout=CLOSE_TIMEOUT_S) as upstream:
             # The SDK's first message (server info) says it has taken the viewer on: what is sent
             # from now on (the time above all) reaches it. Only then does it count as connected.
-            try:
-                await viewer.send(await upstream.recv())
-            except ConnectionClosed:
-                return
+            await viewer.send(await upstream.recv())
             self._sink._viewer_connected()
 
             async def pump(source: Any, dest: Any) -> None:
@@ -156,11 +163,13 @@ class _Front:
 
             tasks = [asyncio.ensure_future(pump(viewer, upstream)),
                      asyncio.ensure_future(pump(upstream, viewer))]
-            # Whichever side goes first ends the relay: the other is then closed.
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-            for task in tasks:
-                task.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
+            try:
+                # Whichever side goes first ends the relay: the other is then closed.
+                await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            finally:
+                for task in tasks:
+                    task.cancel()
+                await asyncio.gather(*tasks, return_exceptions=True)
 
     async def _shutdown(self) -> None:
         self._server.close(close_connections=True)
