@@ -367,7 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--from", dest="from_run", type=Path, default=None, metavar="RUN.mcap",
                    help="repeat the run recorded in RUN.mcap (same mission, overrides and seed)")
     p.add_argument("--live", nargs="?", type=int, const=8765, default=None, metavar="PORT",
-                   help="also serve the run to Foxglove over WebSocket (default port 8765)")
+                   help="also serve the run live to Foxglove or Lichtblick over WebSocket (default port "
+                   "8765, 0: a free one; a lockstep run waits for a first viewer)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     p.add_argument("--ros2", action="store_true",
                    help="also publish the run on ROS 2 (auvsim ros2; needs the [ros2] extra, docs/ros2.md)")
