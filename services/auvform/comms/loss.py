@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from auvform.comms.params import LossParams
@@ -24,28 +26,41 @@ def link_rng(seed: int, sender: int, receiver: int, purpose: int) -> np.random.G
 
 
 class LinkLoss:
-    """The loss process of one link: `draw()` once per frame heard on the link, in send order.
+    """The loss process of one link: `draw()` once per frame heard on the link, in send order
+    (DropReason.NONE if the frame survives, else LOSS for Bernoulli or BURST for Gilbert-Elliott).
 
     The Gilbert-Elliott chain starts in a state drawn from its stationary distribution (so that short
     runs are not biased towards the good state); each frame is judged in the current state, then the
     chain makes its transition.
     """
 
-    __slots__ = ("_bad", "_params", "_rng")
+    __slots__ = ("_bad", "_params", "_rng", "draw")
 
     def __init__(self, params: LossParams, rng: np.random.Generator) -> None:
         self._params = params
         self._rng = rng
         self._bad = params.model == "gilbert_elliott" and rng.random() < params.stationary_bad
+        # `draw` is bound once to the model's own function: it is called for every frame heard.
+        self.draw: Callable[[], int]
+        if params.model == "bernoulli":
+            self.draw = self._bernoulli
+        elif params.model == "gilbert_elliott":
+            self.draw = self._gilbert_elliott
+        else:
+            self.draw = _no_loss
 
-    def draw(self) -> int:
-        """DropReason.NONE if the next frame survives, else LOSS (Bernoulli) or BURST (Gilbert-Elliott)."""
+    def _bernoulli(self) -> int:
+        """DropReason.LOSS with probability p, else NONE."""
+        return DropReason.LOSS if self._rng.random() < self._params.p else DropReason.NONE
+
+    def _gilbert_elliott(self) -> int:
+        """Judged in the current state (BURST if lost), then the chain's transition."""
         p = self._params
-        if p.model == "bernoulli":
-            return DropReason.LOSS if self._rng.random() < p.p else DropReason.NONE
-        if p.model == "gilbert_elliott":
-            rng = self._rng
-            lost = rng.random() < (p.loss_bad if self._bad else p.loss_good)
-            self._bad = rng.random() >= p.p_bad_to_good if self._bad else rng.random() < p.p_good_to_bad
-            return DropReason.BURST if lost else DropReason.NONE
-        return DropReason.NONE
+        rng = self._rng
+        lost = rng.random() < (p.loss_bad if self._bad else p.loss_good)
+        self._bad = rng.random() >= p.p_bad_to_good if self._bad else rng.random() < p.p_good_to_bad
+        return DropReason.BURST if lost else DropReason.NONE
+
+
+def _no_loss() -> int:
+    return DropReason.NONE

@@ -47,7 +47,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from itertools import chain, pairwise
 from operator import attrgetter, itemgetter
-from typing import cast
+from typing import NamedTuple, cast
 
 import numpy as np
 
@@ -75,9 +75,12 @@ from auvform.messages import (
 from auvform.state import Pose
 
 
-@dataclass(frozen=True, slots=True)
-class Delivery:
-    """A frame decoded by the receiver, with the simulation time at which it was fully heard."""
+class Delivery(NamedTuple):
+    """A frame decoded by the receiver, with the simulation time at which it was fully heard.
+
+    (A NamedTuple: a receiver with 15 senders on a perfect channel builds 150 a second, and a frozen
+    dataclass costs several times as much to construct.)
+    """
 
     frame: AcousticFrame
     t_delivery: float
@@ -137,6 +140,8 @@ class _Link:
 
 
 _resolution_order = attrgetter("delivery", "frame.sender", "frame.seq")
+# Plain ints for the event rows built per frame (the same values numpy stores for the enum members).
+_DELIVERY, _DROP, _NONE = int(ModemEventKind.DELIVERY), int(ModemEventKind.DROP), int(DropReason.NONE)
 
 
 def _overlap(a0: float, a1: float, b0: float, b1: float) -> bool:
@@ -183,6 +188,10 @@ class Modem:
         self.late_bound_s = late_bound_s
         self.stats = ModemStats()
         self._airtime = params.airtime_s
+        # Read for every frame heard: copied out of `params` once.
+        self._sound_speed = params.sound_speed
+        self._jitter_s = params.jitter_s
+        self._max_range = params.max_range
         self._links = {
             sender: _Link(LinkLoss(params.loss, link_rng(seed, sender, address, PURPOSE_LOSS)),
                           link_rng(seed, sender, address, PURPOSE_JITTER))
@@ -264,23 +273,24 @@ class Modem:
         if link is None:
             self.stats.rejected_malformed += 1
             raise MessageError(f"acoustic frame from unknown modem address {sender}")
-        params = self.params
         origin = frame.origin  # sound travels from where the sender is, not where it thinks it is
         if origin is None:
             distance = math.hypot(frame.x - own_x, frame.y - own_y, frame.z - own_z)
         else:
             distance = math.hypot(origin[0] - own_x, origin[1] - own_y, origin[2] - own_z)
-        arrival = frame.t_tx
-        if params.sound_speed is not None:
-            arrival += distance / params.sound_speed
-        if params.jitter_s > 0.0:
-            arrival += link.jitter_rng.random() * params.jitter_s
+        t_tx = frame.t_tx
+        arrival = t_tx
+        if self._sound_speed is not None:
+            arrival += distance / self._sound_speed
+        if self._jitter_s > 0.0:
+            arrival += link.jitter_rng.random() * self._jitter_s
         loss = link.loss.draw()
         delivery = arrival + self._airtime
-        heard = params.max_range is None or distance <= params.max_range
+        max_range = self._max_range
+        heard = max_range is None or distance <= max_range
         # Late: an earlier deliver_due call promised to know it (it was sent before that call's
         # horizon) and would already have resolved it (realtime transport lag).
-        late = delivery <= self._last_now + TIME_EPS_S and frame.t_tx < self._horizon - TIME_EPS_S
+        late = delivery <= self._last_now + TIME_EPS_S and t_tx < self._horizon - TIME_EPS_S
         late_drop = late and self.late_bound_s is not None and now - delivery > self.late_bound_s
         if late and not late_drop:
             self.stats.late += 1
@@ -326,22 +336,25 @@ class Modem:
         self._next_due = min(rec.delivery for rec in waiting) if waiting else math.inf
         if not ready:
             return []
-        ready.sort(key=_resolution_order)
+        if len(ready) > 1:
+            ready.sort(key=_resolution_order)
         deliveries = []
         outcome = self._outcome if self._phys is None else self._physical_outcome
+        events = self._events
+        stats = self.stats
+        address, airtime = self.address, self._airtime
         for rec in ready:
             reason = outcome(rec, ready)
             frame = rec.frame
-            if reason == DropReason.NONE:
+            if reason == _NONE:
                 deliveries.append(Delivery(frame, rec.delivery))
-                self.stats.delivered += 1
-                self._events.append((rec.delivery, ModemEventKind.DELIVERY, reason, frame.sender,
-                                     self.address, frame.seq, frame.t_tx, rec.delivery - frame.t_tx,
-                                     self._airtime))
+                stats.delivered += 1
+                events.append((rec.delivery, _DELIVERY, _NONE, frame.sender, address,
+                               frame.seq, frame.t_tx, rec.delivery - frame.t_tx, airtime))
             else:
-                self.stats.dropped[reason] += 1
-                self._events.append((rec.delivery, ModemEventKind.DROP, reason, frame.sender, self.address,
-                                     frame.seq, frame.t_tx, math.nan, self._airtime))
+                stats.dropped[reason] += 1
+                events.append((rec.delivery, _DROP, reason, frame.sender, address,
+                               frame.seq, frame.t_tx, math.nan, airtime))
         if self._airtime > 0.0:
             self._recent.extend(rec for rec in ready if rec.heard)
             self._prune()

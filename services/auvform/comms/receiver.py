@@ -188,7 +188,9 @@ class Receiver:
 
     def ingest(self, frame: AcousticFrame) -> None:
         """Hand one frame to the modem, with the receiver's position one tick after it was sent."""
-        pos = self.track.at(min(round(frame.t_tx / self.dt) + 1, self.tick))
+        track = self.track  # PositionTrack.at, inlined: every frame heard comes through here
+        rows = track._rows
+        pos = rows[min(max(min(round(frame.t_tx / self.dt) + 1, self.tick) - track._first, 0), len(rows) - 1)]
         try:
             delivery = self.modem.ingest_frame(frame, self.tick * self.dt, pos[0], pos[1], pos[2])
         except MessageError:  # a sender the mission does not have
@@ -217,8 +219,9 @@ class Receiver:
         frames = medium.frames(address, have, want)
         if frames is None:
             return False
+        ingest = self.ingest
         for frame in frames:
-            self.ingest(frame)
+            ingest(frame)
         self.heard[address] = have + len(frames)
         return True
 
