@@ -26,6 +26,7 @@ from pathlib import Path
 from auvform.cluster import available_cores
 from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import parse_grid_option
+from auvform.experiments.results import Metric
 from auvform.experiments.sweep import Sweep, finish, plan, prepare_fmus, validate
 
 MISSION = Path(__file__).resolve().parents[2] / "mission" / "experiments" / "lawnmower_remus.yaml"
@@ -83,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
                 if execution.failed:
                     print(f"{backend}: {len(execution.failed)} runs failed", file=sys.stderr)
                     return 1
-                finish(sweep, out, runs, execution, metric="mean.rms_position_error_m", plots=False)
+                finish(sweep, out, runs, execution, metric=Metric.parse("mean.rms_position_error_m"),
+                       plots=False)
                 tables[backend] = _rows(out / "results.csv")
                 rate = len(runs) / wall * 60
                 rates[backend].append(rate)

@@ -120,15 +120,18 @@ def test_the_shipped_study_is_valid_and_its_loss_levels_have_the_mean_loss_they_
 
 
 def test_markdown_table_cells_are_mean_and_interval() -> None:
+    from auvform.experiments.results import Metric
     from auvform.experiments.study import TableSpec
 
-    summary = [{"c": 1, "m": "a", "x.mean": 1.234, "x.ci95": 0.1, "y.mean": 0.5},
-               {"c": 3, "m": "a", "x.mean": 8.4123, "x.ci95": 0.004737, "y.mean": 0.5},
-               {"c": 1, "m": "b", "x.mean": 2.0, "x.ci95": None, "y.mean": 0.7},
-               {"c": 2, "m": "a", "x.mean": None, "x.ci95": None, "y.mean": None}]
-    table = markdown_table(summary, TableSpec(("c",), "m", ("y",)), "x", {"c": "C (s)"})
+    x, y = "mean.overshoot_m", "run.packet_delivery_ratio"
+    summary = [{"c": 1, "m": "a", f"{x}.mean": 1.234, f"{x}.ci95": 0.1, f"{y}.mean": 0.5},
+               {"c": 3, "m": "a", f"{x}.mean": 8.4123, f"{x}.ci95": 0.004737, f"{y}.mean": 0.5},
+               {"c": 1, "m": "b", f"{x}.mean": 2.0, f"{x}.ci95": None, f"{y}.mean": 0.7},
+               {"c": 2, "m": "a", f"{x}.mean": None, f"{x}.ci95": None, f"{y}.mean": None}]
+    table = markdown_table(summary, TableSpec(("c",), "m", (Metric.parse(y),)), Metric.parse(x),
+                           {"c": "C (s)"})
     lines = table.splitlines()
-    assert lines[0] == "| C (s) | y | a | b |"
+    assert lines[0] == "| C (s) | packet delivery ratio (whole run) | a | b |"
     assert lines[2] == "| 1 | 0.60 | 1.23 ± 0.1 | 2.00 |"
     assert lines[3] == "| 3 | 0.50 | 8.41 ± 0.0047 | - |"
     assert lines[4] == "| 2 | - | - | - |"

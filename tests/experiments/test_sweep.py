@@ -18,7 +18,7 @@ import pytest
 from auvform.analysis.metrics import METRIC_KEYS
 from auvform.errors import ConfigError
 from auvform.experiments.grid import axis_from_data, grid_points, parse_grid_option, run_id
-from auvform.experiments.results import flatten_metrics, summarize
+from auvform.experiments.results import Metric, flatten_metrics, summarize
 from auvform.experiments.stats import mean_ci, t_quantile
 
 # formation_change.yaml cut to 20 s, over Micro-Modem PSK TDMA with jitter so that seeds differ.
@@ -143,11 +143,12 @@ def test_the_sweep_prints_a_table_of_what_it_found(small_sweep, auvsim) -> None:
 def test_thelines_title_says_what_is_drawn() -> None:
     from auvform.experiments.figures import lines_title
 
-    one = [{"m.mean": 1.0, "m.ci95": None, "m.n": 1}, {"m.mean": 2.0, "m.ci95": None, "m.n": 1}]
-    assert lines_title(one, "m") == "One run per point (one seed: no confidence interval)"
-    three = [{"m.mean": 1.0, "m.ci95": 0.1, "m.n": 3}]
-    assert lines_title(three, "m") == "Mean over 3 seeds and its 95 % confidence interval"
-    assert lines_title([*three, {"m.mean": 1.0, "m.ci95": 0.1, "m.n": 2}], "m") == (
+    m = Metric.parse("mean.overshoot_m")
+    one = [{f"{m}.mean": v, f"{m}.ci95": None, f"{m}.n": 1} for v in (1.0, 2.0)]
+    assert lines_title(one, m) == "One run per point (one seed: no confidence interval)"
+    three = [{f"{m}.mean": 1.0, f"{m}.ci95": 0.1, f"{m}.n": 3}]
+    assert lines_title(three, m) == "Mean over 3 seeds and its 95 % confidence interval"
+    assert lines_title([*three, {f"{m}.mean": 1.0, f"{m}.ci95": 0.1, f"{m}.n": 2}], m) == (
         "Mean over up to 3 seeds and its 95 % confidence interval")
 
 
@@ -161,6 +162,37 @@ def test_a_changed_override_reruns_instead_of_reusing_stale_results(small_sweep,
                  "--set", "channel.jitter_s=0.05")
     assert res.returncode == 0, res.stderr
     assert "(1 started, 0 already done)" in res.stderr
+
+
+@pytest.mark.parametrize("text", ["mean.rms_position_error_m", "f1.settling_time_s", "run.wall_s",
+                                  "run.frames_dropped"])
+def test_a_metric_is_parsed_once_and_names_its_column_as_written(text: str) -> None:
+    metric = Metric.parse(text)
+    metric.check(["f1", "f2"])
+    assert str(metric) == f"{metric}" == text
+    assert Metric.parse(str(metric)) == metric
+
+
+@pytest.mark.parametrize("text", ["mean.nothing", "rms_position_error_m", ".rms_position_error_m",
+                                  "run.rms_position_error_m", "mean.wall_s", "f9.settling_time_s"])
+def test_a_metric_that_is_no_results_column_is_refused_with_the_column_forms(text: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        Metric.parse(text).check(["f1", "f2"])
+    assert str(err.value) == (f"--metric: not a results column (got {text!r}); use mean.<metric>, "
+                              "<follower>.<metric> or run.<item> with a metric among "
+                              f"{', '.join(METRIC_KEYS)}")
+
+
+def test_metric_labels_name_the_owner_and_the_unit() -> None:
+    from auvform.experiments.figures import metric_label, metric_scale
+
+    assert metric_label(Metric.parse("mean.rms_position_error_m")) == (
+        "RMS position error (m), mean of followers")
+    assert metric_label(Metric.parse("f1.overshoot_m")) == "f1: overshoot (m)"
+    assert metric_label(Metric.parse("run.wall_s")) == "wall time (s)"
+    assert metric_label(Metric.parse("run.frames_dropped")) == "frames dropped (whole run)"
+    assert metric_scale(Metric.parse("f1.rms_bearing_error_rad")) == pytest.approx(180 / math.pi)
+    assert metric_scale(Metric.parse("f1.rms_range_error_m")) == 1.0
 
 
 def test_an_invalid_grid_point_is_reported_before_anything_starts(missions_dir: Path, tmp_path: Path,

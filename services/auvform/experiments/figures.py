@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from auvform.experiments.results import Metric
 from auvform.recording.style import PALETTE
 
 _METRIC_NAMES = {
@@ -47,21 +48,20 @@ _COLUMN_NAMES = {
 }
 
 
-def metric_label(metric: str) -> str:
+def metric_label(metric: Metric) -> str:
     """An axis label for a results column, with its unit: `mean.rms_position_error_m` ->
     "RMS position error (m), mean of followers"."""
-    owner, _, key = metric.rpartition(".")
-    name = _METRIC_NAMES.get(key, key)
-    if owner == "mean":
+    name = _METRIC_NAMES.get(metric.key, metric.key)
+    if metric.owner == "mean":
         return f"{name}, mean of followers"
-    if owner == "run":
+    if metric.owner == "run":
         return f"{name} (whole run)" if "(" not in name else name
-    return f"{owner}: {name}" if owner else name
+    return f"{metric.owner}: {name}"
 
 
-def metric_scale(metric: str) -> float:
+def metric_scale(metric: Metric) -> float:
     """Factor from stored values to displayed ones (radians are shown in degrees)."""
-    return 180.0 / math.pi if metric.endswith("_rad") else 1.0
+    return 180.0 / math.pi if metric.in_radians else 1.0
 
 
 def column_label(column: str, labels: Mapping[str, str] | None = None) -> str:
@@ -104,7 +104,7 @@ def _value(row: Mapping[str, Any], key: str, scale: float) -> float:
     return float(v) * scale if v is not None and _is_number(v) else math.nan
 
 
-def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metric: str,
+def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metric: Metric,
                  hue: str | None = None, panel: str | None = None, labels: Mapping[str, str] | None = None,
                  title: str = "", log_y: bool = False) -> Path:
     """`metric` against parameter `x` with 95 % confidence bands; one line per `hue` value, one panel
@@ -157,7 +157,7 @@ def lines_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, metri
     return _save(fig, path)
 
 
-def lines_title(rows: Sequence[Mapping[str, Any]], metric: str) -> str:
+def lines_title(rows: Sequence[Mapping[str, Any]], metric: Metric) -> str:
     """What a lines figure draws: a mean and its confidence band over seeds, or single runs."""
     counts = {int(r.get(f"{metric}.n") or 0) for r in rows} - {0}
     if not counts or max(counts) == 1:
@@ -176,7 +176,7 @@ def _log_axis(ax: Any) -> None:
     ax.yaxis.set_minor_formatter(NullFormatter())
 
 
-def heatmap_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, y: str, metric: str,
+def heatmap_figure(rows: Sequence[Mapping[str, Any]], path: Path, *, x: str, y: str, metric: Metric,
                    panel: str | None = None, labels: Mapping[str, str] | None = None,
                    title: str = "") -> Path:
     """Mean of `metric` over the grid of parameters `x` (columns) and `y` (rows), one panel per

@@ -13,16 +13,55 @@ import io
 import math
 import os
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from auvform.analysis.metrics import METRIC_KEYS
+from auvform.errors import ConfigError
 from auvform.experiments.stats import mean_ci
 
 RUN_ITEMS = ("packet_delivery_ratio", "frames_transmitted", "frames_delivered", "frames_dropped",
              "duration_s", "wall_s", "nav_rms_error_m", "nav_error_per_distance",
              "believed_rms_position_error_m", "leader_rms_cross_track_error_m")
 """Run-level columns (prefixed `run.`)."""
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A metric column of the results: `owner` is `mean`, `run` or a follower id, `key` a metric of
+    `auvsim analyze` (a run item for `run`). `str()` gives the column name, `<owner>.<key>`, as CSV
+    headers, summary keys, JSON and stored tune studies spell it."""
+
+    owner: str
+    key: str
+
+    @classmethod
+    def parse(cls, text: str) -> Metric:
+        """The metric a user named (`--metric`, a study file): ConfigError unless it can be a results
+        column. Whether a follower owner exists depends on the mission: see `check`."""
+        owner, _, key = text.rpartition(".")
+        if not owner or not (key in RUN_ITEMS if owner == "run" else key in METRIC_KEYS):
+            raise _not_a_column(text)
+        return cls(owner, key)
+
+    def check(self, followers: Sequence[str]) -> None:
+        """ConfigError unless the owner is `mean`, `run` or one of the mission's `followers`."""
+        if self.owner not in ("mean", "run", *followers):
+            raise _not_a_column(str(self))
+
+    @property
+    def in_radians(self) -> bool:
+        """Stored in radians (shown in degrees)."""
+        return self.key.endswith("_rad")
+
+    def __str__(self) -> str:
+        return f"{self.owner}.{self.key}"
+
+
+def _not_a_column(text: str) -> ConfigError:
+    return ConfigError("--metric", f"not a results column (got {text!r}); use mean.<metric>, "
+                       f"<follower>.<metric> or run.<item> with a metric among {', '.join(METRIC_KEYS)}")
 
 
 def flatten_metrics(record: Mapping[str, Any]) -> dict[str, float | None]:

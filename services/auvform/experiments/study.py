@@ -40,15 +40,16 @@ from typing import Any
 import yaml
 
 from auvform.errors import ConfigError
+from auvform.experiments.cli_options import DEFAULT_METRIC
 from auvform.experiments.execution import execute_runs
 from auvform.experiments.figures import column_label, metric_label, metric_scale
 from auvform.experiments.grid import axis_from_data, format_value
+from auvform.experiments.results import Metric
 from auvform.experiments.sweep import (
     PlannedRun,
     Sweep,
     SweepOutcome,
     check_backend,
-    check_metric,
     finish,
     format_metric,
     metric_cell,
@@ -76,7 +77,7 @@ class FigureSpec:
     panel: str | None = None
     log_y: bool = False
     title: str = ""
-    metric: str | None = None
+    metric: Metric | None = None
 
 
 @dataclass(frozen=True)
@@ -86,8 +87,8 @@ class TableSpec:
 
     rows: tuple[str, ...]
     columns: str | None = None
-    also: tuple[str, ...] = ()
-    metric: str | None = None
+    also: tuple[Metric, ...] = ()
+    metric: Metric | None = None
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,7 @@ class Study:
     description: str
     path: Path
     seeds: int
-    metric: str
+    metric: Metric
     labels: dict[str, str]
     sweeps: tuple[StudySweep, ...]
 
@@ -130,6 +131,11 @@ def _str_or_none(raw: Any, where: str) -> str | None:
     raise ConfigError(where, f"expected a column name, got {shown(raw)}")
 
 
+def _metric_or_none(raw: Any, where: str) -> Metric | None:
+    text = _str_or_none(raw, where)
+    return None if text is None else Metric.parse(text)
+
+
 def _figure(raw: Any, where: str, index: int, sweep_name: str) -> FigureSpec:
     raw = _mapping(raw, where, _FIGURE_KEYS)
     if "x" not in raw:
@@ -138,7 +144,7 @@ def _figure(raw: Any, where: str, index: int, sweep_name: str) -> FigureSpec:
                       hue=_str_or_none(raw.get("hue"), f"{where}.hue"),
                       panel=_str_or_none(raw.get("panel"), f"{where}.panel"),
                       log_y=bool(raw.get("log_y", False)), title=str(raw.get("title", "")),
-                      metric=_str_or_none(raw.get("metric"), f"{where}.metric"))
+                      metric=_metric_or_none(raw.get("metric"), f"{where}.metric"))
 
 
 def _table(raw: Any, where: str) -> TableSpec:
@@ -151,7 +157,8 @@ def _table(raw: Any, where: str) -> TableSpec:
     if not isinstance(also, list):
         raise ConfigError(f"{where}.also", f"expected a list of metrics, got {shown(also)}")
     return TableSpec(tuple(str(r) for r in rows), _str_or_none(raw.get("columns"), f"{where}.columns"),
-                     tuple(str(a) for a in also), _str_or_none(raw.get("metric"), f"{where}.metric"))
+                     tuple(Metric.parse(str(a)) for a in also),
+                     _metric_or_none(raw.get("metric"), f"{where}.metric"))
 
 
 def load_study(path: Path, seeds: int | None = None) -> Study:
@@ -178,7 +185,7 @@ def _load_study(path: Path, seeds: int | None) -> Study:
         raise ConfigError("seeds", f"must be an integer >= 1 (got {shown(n_seeds)})")
     labels_raw = raw.get("labels") or {}
     labels = {str(k): str(v) for k, v in _mapping(labels_raw, "labels", set(labels_raw)).items()}
-    metric = str(raw.get("metric", "mean.rms_position_error_m"))
+    metric = Metric.parse(str(raw.get("metric", DEFAULT_METRIC)))
     sweeps_raw = raw.get("sweeps")
     if not isinstance(sweeps_raw, list) or not sweeps_raw:
         raise ConfigError("sweeps", "a study needs a non-empty list of sweeps")
@@ -222,7 +229,7 @@ def _sweep_from_data(raw: Any, where: str, index: int, default_mission: Any, pat
     return StudySweep(name, str(raw.get("title", name)), sweep, figures, table)
 
 
-def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric: str,
+def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric: Metric,
                    labels: Mapping[str, str]) -> str:
     """The table of a sweep's summary rows as GitHub Markdown."""
     metric = spec.metric or metric
@@ -271,7 +278,7 @@ def run_study(study: Study, out: Path, *, jobs: int | None, transport: str = "in
         table_metrics = (s.table.metric, *s.table.also) if s.table else ()
         for m in [study.metric, *(f.metric for f in s.figures), *table_metrics]:
             if m is not None:
-                check_metric(m, followers)
+                m.check(followers)
         plans[s.name] = plan(s.sweep, base_seed, out / s.name)
     prepare_fmus(sorted({s.sweep.mission for s in chosen}), ())
     specs = [r.spec for s in chosen for r in plans[s.name]]

@@ -32,7 +32,7 @@ from auvform.experiments.execution import execute_runs
 from auvform.experiments.figures import metric_scale
 from auvform.experiments.grid import Axis, GridPoint, format_value, grid_points, parse_grid_option, run_id
 from auvform.experiments.results import (
-    RUN_ITEMS,
+    Metric,
     flatten_metrics,
     metric_columns,
     summarize,
@@ -111,17 +111,6 @@ def plan(sweep: Sweep, base_seed: int, out: Path) -> list[PlannedRun]:
     return runs
 
 
-def check_metric(metric: str, followers: Sequence[str]) -> None:
-    """The metric must be a results column: `mean.<m>`, `<follower>.<m>` or `run.<item>`."""
-    from auvform.analysis.metrics import METRIC_KEYS
-
-    owner, _, key = metric.rpartition(".")
-    ok = (owner in ("mean", *followers) and key in METRIC_KEYS) or (owner == "run" and key in RUN_ITEMS)
-    if not ok:
-        raise ConfigError("--metric", f"not a results column (got {metric!r}); use mean.<metric>, "
-                          f"<follower>.<metric> or run.<item> with a metric among {', '.join(METRIC_KEYS)}")
-
-
 def result_rows(sweep: Sweep, runs: Sequence[PlannedRun], execution: Execution) -> list[dict[str, Any]]:
     """One row per finished run of the plan, in plan order."""
     rows = []
@@ -153,7 +142,7 @@ def write_tables(sweep: Sweep, out: Path,
     return summary, [results, summary_file]
 
 
-def write_plots(sweep: Sweep, out: Path, summary: list[dict[str, Any]], metric: str,
+def write_plots(sweep: Sweep, out: Path, summary: list[dict[str, Any]], metric: Metric,
                 log_y: bool = False) -> list[Path]:
     """lines.png (and heatmap.png with 2-3 parameters) of `metric`; nothing for other shapes."""
     from auvform.experiments.figures import heatmap_figure, lines_figure
@@ -171,7 +160,7 @@ def write_plots(sweep: Sweep, out: Path, summary: list[dict[str, Any]], metric: 
     return files
 
 
-def finish(sweep: Sweep, out: Path, runs: Sequence[PlannedRun], execution: Execution, *, metric: str,
+def finish(sweep: Sweep, out: Path, runs: Sequence[PlannedRun], execution: Execution, *, metric: Metric,
            plots: bool = True, log_y: bool = False) -> SweepOutcome:
     """Tables from every finished run (also after an interrupt), and plots unless interrupted."""
     out.mkdir(parents=True, exist_ok=True)
@@ -191,7 +180,7 @@ def format_metric(value: float | None, scale: float = 1.0) -> str:
     return f"{v:.3g}" if abs(v) >= 1000 or (abs(v) < 0.01 and v != 0) else f"{v:.2f}"
 
 
-def metric_cell(entry: Mapping[str, Any] | None, metric: str) -> str:
+def metric_cell(entry: Mapping[str, Any] | None, metric: Metric) -> str:
     """A summary row's mean of `metric`, with its 95 % CI half-width where there is one."""
     if entry is None:
         return "-"
@@ -203,11 +192,11 @@ def metric_cell(entry: Mapping[str, Any] | None, metric: str) -> str:
     return format_metric(mean, scale) if ci is None else f"{format_metric(mean, scale)} ± {ci * scale:.2g}"
 
 
-def summary_table(sweep: Sweep, summary: Sequence[Mapping[str, Any]], metric: str) -> str:
+def summary_table(sweep: Sweep, summary: Sequence[Mapping[str, Any]], metric: Metric) -> str:
     """What a sweep found, as a plain table: one line per grid point (its parameters, the runs that
     finished, `metric` with its 95 % CI over seeds), then the point where `metric` is lowest."""
     params = sweep.param_columns
-    unit = " (deg)" if metric.endswith("_rad") else ""
+    unit = " (deg)" if metric.in_radians else ""
     header = [*params, "runs", f"{metric}{unit}"]
     rows = [[format_value(r.get(c)) for c in params] + [str(r.get("runs", 0)), metric_cell(r, metric)]
             for r in summary]
@@ -273,14 +262,15 @@ def sweep_command(args: argparse.Namespace) -> int:
     sweep = Sweep(args.mission, axes, n_seeds=args.seeds, base_overrides=tuple(args.overrides),
                   band_m=args.band)
     followers, base_seed = validate(sweep)
-    check_metric(args.metric, followers)
+    metric = Metric.parse(args.metric)
+    metric.check(followers)
     runs = plan(sweep, base_seed, args.out)
     prepare_fmus([sweep.mission], sweep.base_overrides)
     execution = execute_runs([r.spec for r in runs], jobs=jobs, transport=args.transport,
                              band_m=sweep.band_m, label="sweep", backend=args.backend,
                              ray_address=args.ray_address)
-    outcome = finish(sweep, args.out, runs, execution, metric=args.metric, log_y=args.log_y)
-    print(summary_table(sweep, outcome.summary, args.metric))
+    outcome = finish(sweep, args.out, runs, execution, metric=metric, log_y=args.log_y)
+    print(summary_table(sweep, outcome.summary, metric))
     print(execution.summary("sweep", len(runs)), file=sys.stderr)
     for path in outcome.files:
         print(f"sweep: wrote {path}", file=sys.stderr)

@@ -41,12 +41,12 @@ from typing import Any
 
 from auvform.config.loader import load_mission, path_text, resolved_config, split_override
 from auvform.errors import AuvsimError, ConfigError, InputError
-from auvform.experiments.cli_options import SAMPLERS
+from auvform.experiments.cli_options import DEFAULT_METRIC, SAMPLERS
 from auvform.experiments.execution import execute_runs
 from auvform.experiments.grid import format_value, parse_value, safe_run_id, short_names
-from auvform.experiments.results import flatten_metrics, write_csv_atomic
+from auvform.experiments.results import Metric, flatten_metrics, write_csv_atomic
 from auvform.experiments.runner import CpuMeter, CpuUsage, RunSpec
-from auvform.experiments.sweep import check_backend, check_metric, prepare_fmus
+from auvform.experiments.sweep import check_backend, prepare_fmus
 from auvform.output_paths import check_output_folder
 from auvform.progress import ProgressBar
 
@@ -56,6 +56,7 @@ STUDY_FILE = "study.journal"
 _SHORTHAND = ("controller.", "estimator.")
 DIGITS = 4
 """Decimals kept of each parameter value (the cache and the run ids use the rounded values)."""
+_DEFAULT_METRIC = Metric.parse(DEFAULT_METRIC)
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,7 @@ class TuneObjective:
     params: tuple[TuneParam, ...]
     seeds: tuple[int, ...]
     base_overrides: tuple[str, ...]
-    metric: str
+    metric: Metric
     out: Path
     jobs: int | None
     transport: str
@@ -197,7 +198,7 @@ class TuneObjective:
     def _metric(self, record: dict[str, Any] | None) -> float | None:
         if record is None:
             return None
-        value = flatten_metrics(record).get(self.metric)
+        value = flatten_metrics(record).get(str(self.metric))
         return float(value) if value is not None and math.isfinite(value) else None
 
 
@@ -224,7 +225,7 @@ class TuneResult:
 
 
 def tune(scenarios: Sequence[Path], params: Sequence[TuneParam], *, out: Path, n_seeds: int = 1,
-         base_overrides: Sequence[str] = (), metric: str = "mean.rms_position_error_m", budget: int = 30,
+         base_overrides: Sequence[str] = (), metric: Metric = _DEFAULT_METRIC, budget: int = 30,
          jobs: int | None = 1, transport: str = "inproc", band_m: float | None = None,
          sampler: str = "tpe", sampler_seed: int = 0, backend: str = "local",
          ray_address: str | None = None) -> TuneResult:
@@ -242,7 +243,7 @@ def tune(scenarios: Sequence[Path], params: Sequence[TuneParam], *, out: Path, n
     first = load_mission(scenarios[0], base_overrides)
     for path in scenarios:
         mission = load_mission(path, base_overrides)
-        check_metric(metric, [v.id for v in mission.followers])
+        metric.check([v.id for v in mission.followers])
         for corner in ("lower", "upper"):
             overrides = [*base_overrides, *(f"{p.path}={format_value(getattr(p, corner))}" for p in params)]
             try:
@@ -310,7 +311,7 @@ def _setup_digest(objective: TuneObjective, sampler: str, sampler_seed: int) -> 
     blob = json.dumps({"scenarios": [p.read_text() for p in objective.scenarios],
                        "params": [(p.path, p.lower, p.upper, p.log) for p in objective.params],
                        "seeds": list(objective.seeds), "overrides": list(objective.base_overrides),
-                       "metric": objective.metric, "band_m": objective.band_m, "sampler": sampler,
+                       "metric": str(objective.metric), "band_m": objective.band_m, "sampler": sampler,
                        "sampler_seed": sampler_seed}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -522,10 +523,10 @@ def _search_nelder_mead(study: Any, objective: TuneObjective, budget: int,
 def write_evaluations(result: TuneResult, path: Path) -> Path:
     """Every evaluated point with its objective and per-scenario metric, in evaluation order."""
     obj = result.objective
-    names = [p.name for p in obj.params]
-    rows = [{**dict(zip(names, e.point, strict=True)), obj.metric: e.value,
-             **{f"{s}.{obj.metric}": v for s, v in e.per_scenario.items()}} for e in obj.evaluations.values()]
-    header = [*names, obj.metric, *(f"{s}.{obj.metric}" for s in obj.scenario_labels)]
+    names, metric = [p.name for p in obj.params], str(obj.metric)
+    rows = [{**dict(zip(names, e.point, strict=True)), metric: e.value,
+             **{f"{s}.{metric}": v for s, v in e.per_scenario.items()}} for e in obj.evaluations.values()]
+    header = [*names, metric, *(f"{s}.{metric}" for s in obj.scenario_labels)]
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_csv_atomic(path, header, rows)
 
@@ -538,7 +539,7 @@ def result_dict(result: TuneResult) -> dict[str, Any]:
     """The result as JSON-ready data."""
     obj, ref = result.objective, result.reference_eval
     return {
-        "metric": obj.metric,
+        "metric": str(obj.metric),
         "scenarios": [str(p) for p in obj.scenarios],
         "seeds": list(obj.seeds),
         "params": [{"name": p.name, "path": p.path, "lower": p.lower, "upper": p.upper,
@@ -590,8 +591,9 @@ def tune_command(args: argparse.Namespace) -> int:
     params = [parse_param(p) for p in args.param]
     out = args.out or Path("runs") / f"tune-{args.mission.stem}"
     check_output_folder(out, "--out")
+    metric = Metric.parse(args.metric)
     result = tune([args.mission, *args.scenario], params, out=out, n_seeds=args.seeds,
-                  base_overrides=args.overrides, metric=args.metric, budget=args.budget, jobs=jobs,
+                  base_overrides=args.overrides, metric=metric, budget=args.budget, jobs=jobs,
                   transport=args.transport, band_m=args.band, sampler=args.sampler,
                   sampler_seed=args.sampler_seed, backend=args.backend, ray_address=args.ray_address)
     if args.json:
