@@ -8,6 +8,7 @@ import signal
 import sys
 import threading
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
 
@@ -52,6 +53,38 @@ def new_run_id(mission: Mission) -> str:
     """A run id unique on this Zenoh network: the mission name plus random hex."""
     safe = "".join(c if c.isalnum() or c in "-_" else "-" for c in mission.name)[:40] or "run"
     return f"{safe}-{uuid.uuid4().hex[:10]}"
+
+
+@dataclass(frozen=True)
+class RunProcess:
+    """One OS process of a zenoh run, as the launcher and the Ray placement hold it: a service
+    (`kind` router, recorder, mission or ros2) or the agent of `vehicle`."""
+
+    kind: str
+    vehicle: str | None = None
+
+    @classmethod
+    def agent(cls, vehicle_id: str) -> RunProcess:
+        """The agent process of a vehicle."""
+        return cls("agent", vehicle_id)
+
+    @property
+    def is_agent(self) -> bool:
+        """The agent of a vehicle (not a service)."""
+        return self.vehicle is not None
+
+    @property
+    def label(self) -> str:
+        """Its name in lists and files: `recorder`, `agent:f1` (as `placement.json` keys it)."""
+        return self.kind if self.vehicle is None else f"{self.kind}:{self.vehicle}"
+
+    @property
+    def title(self) -> str:
+        """Its name in a message: `recorder`, `agent f1`."""
+        return self.kind if self.vehicle is None else f"{self.kind} {self.vehicle}"
+
+
+ROUTER, RECORDER, MISSION, ROS2 = (RunProcess(k) for k in ("router", "recorder", "mission", "ros2"))
 
 
 def service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_id: str,

@@ -34,7 +34,16 @@ from auvform.analysis.replay import check_replays
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError, ConfigError, VehicleLost
-from auvform.processes.common import StopFlag, new_run_id, service_argv
+from auvform.processes.common import (
+    MISSION,
+    RECORDER,
+    ROS2,
+    ROUTER,
+    RunProcess,
+    StopFlag,
+    new_run_id,
+    service_argv,
+)
 from auvform.subprocesses import CHILD_PREEXEC, ERROR_FILE_ENV, describe_exit
 
 # Wall-clock bounds on shutdown: after the mission ends, and after a signal to the children.
@@ -55,10 +64,10 @@ class ProcessGroup:
     """Child processes of a run, stopped together. With `error_dir`, each child writes the error it
     ends with into a file of its own there (`subprocesses.ERROR_FILE_ENV`), read back by `failure`."""
 
-    procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+    procs: dict[RunProcess, subprocess.Popen] = field(default_factory=dict)
     error_dir: Path | None = None
 
-    def start(self, name: str, argv: list[str], *, stderr=None) -> subprocess.Popen:
+    def start(self, name: RunProcess, argv: list[str], *, stderr=None) -> subprocess.Popen:
         env = None
         if self.error_dir is not None:
             env = {**os.environ, ERROR_FILE_ENV: str(self._error_file(name))}
@@ -68,14 +77,14 @@ class ProcessGroup:
         self.procs[name] = proc
         return proc
 
-    def _error_file(self, name: str) -> Path:
+    def _error_file(self, name: RunProcess) -> Path:
         assert self.error_dir is not None
-        return self.error_dir / (name.replace(":", "-") + ".err")
+        return self.error_dir / (name.label.replace(":", "-") + ".err")
 
-    def failure(self, name: str) -> ProcessFailed:
+    def failure(self, name: RunProcess) -> ProcessFailed:
         """The run's error for child `name`, which has exited: its own error message if it wrote one."""
         proc = self.procs[name]
-        who = name.replace(":", " ")
+        who = name.title
         message = ""
         if self.error_dir is not None:
             with contextlib.suppress(OSError):
@@ -86,13 +95,13 @@ class ProcessGroup:
         return ProcessFailed(f"{who} failed ({describe_exit(code)}; see its output above)",
                              code if code > 0 else 1)
 
-    def signal_all(self, sig: int, names: list[str] | None = None) -> None:
+    def signal_all(self, sig: int, names: list[RunProcess] | None = None) -> None:
         for name, proc in self.procs.items():
             if (names is None or name in names) and proc.poll() is None:
                 with contextlib.suppress(ProcessLookupError):
                     os.killpg(proc.pid, sig)
 
-    def wait(self, names: list[str], timeout: float) -> bool:
+    def wait(self, names: list[RunProcess], timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         for name in names:
             proc = self.procs.get(name)
@@ -126,11 +135,11 @@ def _sigterm_as_interrupt() -> dict[signal.Signals, Any]:
 def _stop_in_order(group: ProcessGroup) -> None:
     """Stop a run under way: agents and the mission first, then the recorder, so that it finishes the
     file last (what is still running after that, `ProcessGroup.stop` ends)."""
-    services = [n for n in group.procs if n not in ("recorder", "router")]
+    services = [n for n in group.procs if n not in (RECORDER, ROUTER)]
     group.signal_all(signal.SIGINT, services)
     group.wait(services, KILL_TIMEOUT_S)
-    group.signal_all(signal.SIGTERM, ["recorder"])
-    group.wait(["recorder"], KILL_TIMEOUT_S)
+    group.signal_all(signal.SIGTERM, [RECORDER])
+    group.wait([RECORDER], KILL_TIMEOUT_S)
 
 
 class ExitNotices:
@@ -160,7 +169,7 @@ def _supervise(group: ProcessGroup, mission_proc: subprocess.Popen, router: subp
     """Until the mission service exits: a child's own error ends the run (ProcessFailed, everything
     stopped); an agent's exit is told to the mission service at once (an agent killed by a signal is a
     vehicle lost: the run goes on without it, as without a recorder killed so)."""
-    seen: set[str] = set()
+    seen: set[RunProcess] = set()
     while mission_proc.poll() is None:
         if router is not None and router.poll() is not None:
             # Nobody restarts a router this command started: its clients would wait for it for
@@ -168,12 +177,12 @@ def _supervise(group: ProcessGroup, mission_proc: subprocess.Popen, router: subp
             _stop_in_order(group)
             raise AuvsimError(f"the run's Zenoh router exited (code {router.returncode}): run stopped")
         for name, proc in group.procs.items():
-            if name in seen or name in ("router", "mission") or proc.poll() is None:
+            if name in seen or name in (ROUTER, MISSION) or proc.poll() is None:
                 continue
             seen.add(name)
-            if name.startswith("agent:"):
-                notices.exited(name.removeprefix("agent:"), proc.returncode)
-            lost = name.startswith("agent:") and proc.returncode == VehicleLost.exit_code
+            if name.vehicle is not None:
+                notices.exited(name.vehicle, proc.returncode)
+            lost = name.is_agent and proc.returncode == VehicleLost.exit_code
             if proc.returncode > 0 and not lost:
                 _stop_in_order(group)
                 raise group.failure(name)
@@ -181,7 +190,7 @@ def _supervise(group: ProcessGroup, mission_proc: subprocess.Popen, router: subp
                 print(f"auvsim run: {group.failure(name)} (dropped from the run)", file=sys.stderr,
                       flush=True)
             elif proc.returncode < 0:
-                print(f"auvsim run: {name.replace(':', ' ')} {describe_exit(proc.returncode)}",
+                print(f"auvsim run: {name.title} {describe_exit(proc.returncode)}",
                       file=sys.stderr, flush=True)
         time.sleep(0.1)
 
@@ -204,30 +213,30 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
         else:
             # The router binds a port the system picks and says which: concurrent runs never race.
             router, connect = spawn_router()
-            group.procs["router"] = router
+            group.procs[ROUTER] = router
         notices = ExitNotices(connect, RunKeys("auvsim", run_id), list(mission.ids))
         if getattr(args, "ros2", False):
             from auvform.processes.ros2_gateway import start_gateway, wait_subscribed
 
-            group.procs["ros2"] = start_gateway(service_argv("ros2", mission_path, args, run_id, connect))
+            group.procs[ROS2] = start_gateway(service_argv("ros2", mission_path, args, run_id, connect))
         rec = [*service_argv("recorder", mission_path, args, run_id, connect),
                "--out", str(out / "run.mcap")]
         if args.live is not None:
             rec += ["--live", str(args.live)]
-        group.start("recorder", rec)
-        agents = [f"agent:{v.id}" for v in mission.vehicles]
+        group.start(RECORDER, rec)
+        agents = [RunProcess.agent(v.id) for v in mission.vehicles]
         for v in mission.vehicles:
             argv = [*service_argv("agent", mission_path, args, run_id, connect), "--id", v.id]
-            group.start(f"agent:{v.id}", argv)
-        if "ros2" in group.procs:
-            wait_subscribed(group.procs["ros2"])  # before the mission service starts the run
+            group.start(RunProcess.agent(v.id), argv)
+        if ROS2 in group.procs:
+            wait_subscribed(group.procs[ROS2])  # before the mission service starts the run
         mission_argv = service_argv("mission", mission_path, args, run_id, connect)
-        mission_proc = group.start("mission", mission_argv + ([] if args.quiet else ["--progress"]))
+        mission_proc = group.start(MISSION, mission_argv + ([] if args.quiet else ["--progress"]))
         _supervise(group, mission_proc, router, notices)
         if mission_proc.returncode != 0:
             _stop_in_order(group)
-            raise group.failure("mission")
-        services = [*agents, "recorder", *(["ros2"] if "ros2" in group.procs else [])]
+            raise group.failure(MISSION)
+        services = [*agents, RECORDER, *([ROS2] if ROS2 in group.procs else [])]
         group.wait(services, SHUTDOWN_TIMEOUT_S)
         # An error of an agent, the recorder or the gateway at the very end (after the mission
         # service's) is the run's error too: the log may lack what it was to write.
@@ -247,7 +256,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             signal.signal(s, h)
     if interrupted:
         raise KeyboardInterrupt
-    killed = [n for n, p in group.procs.items() if n.startswith("agent:") and p.returncode not in (0, None)]
+    killed = [n.label for n, p in group.procs.items() if n.is_agent and p.returncode not in (0, None)]
     if killed:
         print(f"auvsim run: warning: {', '.join(killed)} ended abnormally (see the mission events)",
               file=sys.stderr)

@@ -39,7 +39,7 @@ from typing import Any
 
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
-from auvform.processes.common import new_run_id, service_argv
+from auvform.processes.common import MISSION, RECORDER, ROUTER, RunProcess, new_run_id, service_argv
 from auvform.records import write_json_atomic
 from auvform.subprocesses import forwarded_env
 
@@ -137,17 +137,17 @@ class ProcessHost:
         return self.proc.poll()
 
 
-def placement(vehicles: list[str], nodes: list[str], here: str) -> dict[str, str]:
-    """Process name -> node id: router, recorder and mission on `here`, agents round-robin over
-    `nodes` (the others first, in the order given)."""
+def placement(vehicles: list[str], nodes: list[str], here: str) -> dict[RunProcess, str]:
+    """Process -> node id: router, recorder and mission on `here`, agents round-robin over `nodes`
+    (the others first, in the order given)."""
     order = [n for n in nodes if n != here] + [here]
-    plan = {"router": here, "recorder": here, "mission": here}
+    plan = {ROUTER: here, RECORDER: here, MISSION: here}
     for i, v in enumerate(vehicles):
-        plan[f"agent:{v}"] = order[i % len(order)]
+        plan[RunProcess.agent(v)] = order[i % len(order)]
     return plan
 
 
-def _wait(hosts: dict[str, Any], names: list[str], timeout: float) -> bool:
+def _wait(hosts: dict[RunProcess, Any], names: list[RunProcess], timeout: float) -> bool:
     import ray
 
     deadline = time.monotonic() + timeout
@@ -160,7 +160,7 @@ def _wait(hosts: dict[str, Any], names: list[str], timeout: float) -> bool:
     return not waiting
 
 
-def _signal(hosts: dict[str, Any], names: list[str], sig: int) -> None:
+def _signal(hosts: dict[RunProcess, Any], names: list[RunProcess], sig: int) -> None:
     import ray
 
     ray.get([hosts[n].signal.remote(sig) for n in names if n in hosts])
@@ -186,12 +186,12 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
         plan = placement([v.id for v in mission.vehicles], nodes, here)
         actor = ray.remote(num_cpus=0, max_restarts=0)(ProcessHost)
         env = dict(forwarded_env())
-        hosts: dict[str, Any] = {}
+        hosts: dict[RunProcess, Any] = {}
         for name, node in plan.items():
             hosts[name] = actor.options(
                 scheduling_strategy=NodeAffinitySchedulingStrategy(node, soft=False)).remote(env)
         interrupted = False
-        codes: dict[str, int | None] = {}
+        codes: dict[RunProcess, int | None] = {}
         try:
             try:
                 codes = _supervise(mission, mission_path, out, args, run_id, plan, hosts, here)
@@ -200,11 +200,11 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
                 previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
                 try:
                     # Agents and the mission first, then the recorder, so that it finishes the file last.
-                    workers = [n for n in hosts if n not in ("recorder", "router")]
+                    workers = [n for n in hosts if n not in (RECORDER, ROUTER)]
                     _signal(hosts, workers, signal.SIGINT)
                     _wait(hosts, workers, KILL_TIMEOUT_S)
-                    _signal(hosts, ["recorder"], signal.SIGTERM)
-                    _wait(hosts, ["recorder"], KILL_TIMEOUT_S)
+                    _signal(hosts, [RECORDER], signal.SIGTERM)
+                    _wait(hosts, [RECORDER], KILL_TIMEOUT_S)
                 finally:
                     signal.signal(signal.SIGINT, previous)
         finally:
@@ -216,14 +216,15 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
                     ray.kill(h)
     if interrupted:
         raise KeyboardInterrupt
-    failed = [n for n, c in codes.items() if n.startswith("agent:") and c not in (0, None)]
+    failed = [n.label for n, c in codes.items() if n.is_agent and c not in (0, None)]
     if failed:
         print(f"auvsim run: warning: {', '.join(failed)} ended abnormally (see the mission events)",
               file=sys.stderr)
 
 
 def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace, run_id: str,
-               plan: dict[str, str], hosts: dict[str, Any], here: str) -> dict[str, int | None]:
+               plan: dict[RunProcess, str], hosts: dict[RunProcess, Any],
+               here: str) -> dict[RunProcess, int | None]:
     """Start every process where `plan` says, wait for the mission to end; returns the exit codes."""
     import ray
 
@@ -232,33 +233,36 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     paths = {n: str(mission_path.resolve()) for n in hosts}
     paths.update(zip(remote, ray.get([hosts[n].write_mission.remote(text) for n in remote]), strict=True))
     models = sorted({v.model for v in mission.vehicles if isinstance(v.model, str)})
-    agent_nodes = {plan[f"agent:{v.id}"] for v in mission.vehicles} - {here}
-    builders = {plan[n]: h for n, h in hosts.items() if n.startswith("agent:") and plan[n] in agent_nodes}
+    agent_nodes = {plan[RunProcess.agent(v.id)] for v in mission.vehicles} - {here}
+    builders = {plan[n]: h for n, h in hosts.items() if n.is_agent and plan[n] in agent_nodes}
     ray.get([h.build_fmus.remote(models) for h in builders.values()])
 
-    router = hosts["router"]
+    router = hosts[ROUTER]
     ip = ray.get(router.node_ip.remote())
     port = ray.get(router.free_port.remote(ip))
     connect = f"tcp/{ip}:{port}"
     ray.get(router.start.remote([sys.executable, "-m", "auvform.cli", "router", "--listen", connect]))
     ray.get(router.wait_listening.remote(ip, port, ROUTER_START_TIMEOUT_S))
 
-    def argv(verb: str, name: str) -> list[str]:
-        return service_argv(verb, Path(paths[name]), args, run_id, connect)
+    def argv(name: RunProcess) -> list[str]:
+        # The kind of a process is its `auvsim` verb.
+        own = [] if name.vehicle is None else ["--id", name.vehicle]
+        return [*service_argv(name.kind, Path(paths[name]), args, run_id, connect), *own]
 
-    rec = [*argv("recorder", "recorder"), "--out", str(out.resolve() / "run.mcap")]
+    rec = [*argv(RECORDER), "--out", str(out.resolve() / "run.mcap")]
     if args.live is not None:
         rec += ["--live", str(args.live)]
-    starts = [hosts["recorder"].start.remote(rec)]
-    agents = {f"agent:{v.id}": v.id for v in mission.vehicles}  # process name -> vehicle id
-    starts += [hosts[a].start.remote([*argv("agent", a), "--id", vid]) for a, vid in agents.items()]
+    starts = [hosts[RECORDER].start.remote(rec)]
+    agents = [RunProcess.agent(v.id) for v in mission.vehicles]
+    starts += [hosts[a].start.remote(argv(a)) for a in agents]
     ray.get(starts)
-    ray.get(hosts["mission"].start.remote(argv("mission", "mission")))
-    where = dict(zip(hosts, ray.get([h.node_id.remote() for h in hosts.values()]), strict=True))
+    ray.get(hosts[MISSION].start.remote(argv(MISSION)))
+    where = dict(zip((p.label for p in hosts), ray.get([h.node_id.remote() for h in hosts.values()]),
+                     strict=True))
     write_json_atomic(out / PLACEMENT_FILE, {"router": connect, "nodes": where})
-    while (rc := ray.get(hosts["mission"].poll.remote())) is None:
+    while (rc := ray.get(hosts[MISSION].poll.remote())) is None:
         time.sleep(POLL_S)
     if rc != 0:
         raise AuvsimError(f"the mission service failed (exit code {rc})")
-    _wait(hosts, [*agents, "recorder"], SHUTDOWN_TIMEOUT_S)
+    _wait(hosts, [*agents, RECORDER], SHUTDOWN_TIMEOUT_S)
     return dict(zip(hosts, ray.get([h.stop.remote() for h in hosts.values()]), strict=True))
