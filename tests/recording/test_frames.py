@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from auvform.recording.frames import ned_euler_to_enu_quaternion, ned_euler_to_quaternion, ned_to_enu
+from auvform.recording.frames import ned_euler_to_enu_quaternion, ned_to_enu
+from auvform.ros.conventions import quaternion_from_rpy
 
 NED_TO_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 FLU_TO_FRD = np.diag([1.0, -1.0, -1.0])
@@ -39,7 +40,7 @@ def test_position_swaps_north_east_and_flips_down() -> None:
 def test_ned_quaternion_matches_the_zyx_rotation_matrix() -> None:
     rng = np.random.default_rng(4)
     for phi, theta, psi in rng.uniform(-3.0, 3.0, size=(20, 3)):
-        assert _matrix(ned_euler_to_quaternion(phi, theta, psi)) == pytest.approx(
+        assert _matrix(quaternion_from_rpy(phi, theta, psi)) == pytest.approx(
             _ned_rotation(phi, theta, psi), abs=1e-12)
 
 

@@ -1,18 +1,23 @@
 """What every service process shares: loading the mission, signals, logging to stderr, its run id
-and command line."""
+and command line, and the ready line a launcher waits for."""
 
 from __future__ import annotations
 
 import argparse
+import os
+import selectors
 import signal
+import subprocess
 import sys
 import threading
+import time
 import uuid
 from pathlib import Path
 from types import FrameType
 
 from auvform.config.loader import load_mission
 from auvform.config.schema import Mission
+from auvform.errors import AuvsimError
 from auvform.transport.keys import RunKeys
 
 
@@ -72,3 +77,57 @@ def service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_id
     if args.realtime:
         argv += ["--realtime", "--rtf", str(args.rtf)]
     return argv
+
+
+def announce_ready(lines: list[str]) -> None:
+    """Print the lines the launcher waits for (`read_ready_line`), then send stdout to /dev/null.
+
+    One write per line: a reader must never see part of one (print writes the line and its newline
+    apart when Python's output is unbuffered, PYTHONUNBUFFERED). Nothing else goes to stdout: the
+    launcher reads it only up to here and then closes its end, and a later write (Zenoh's own, say)
+    would fail on the broken pipe.
+    """
+    for line in lines:
+        os.write(sys.stdout.fileno(), f"{line}\n".encode())
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+
+
+def read_ready_line(proc: subprocess.Popen, prefix: str, *, name: str, ready: str, timeout_s: float) -> str:
+    """Read the stdout of `proc`, a service just started, up to the first complete line that starts
+    with `prefix` (`announce_ready`), and return the rest of that line; the pipe is closed then (the
+    service writes nothing else there).
+
+    AuvsimError, and the service killed, if it exits first or stays silent: "NAME exited at start-up
+    (code N)", "NAME did not READY within N s".
+    """
+    assert proc.stdout is not None
+    try:
+        deadline = time.monotonic() + timeout_s
+        buffered = b""
+        with selectors.DefaultSelector() as sel:
+            sel.register(proc.stdout, selectors.EVENT_READ)
+            while True:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise AuvsimError(f"{name} did not {ready} within {timeout_s:.0f} s")
+                if not sel.select(timeout=min(remaining, 0.5)):
+                    if proc.poll() is not None:
+                        raise AuvsimError(f"{name} exited at start-up (code {proc.returncode})")
+                    continue
+                chunk = proc.stdout.read1(4096)  # type: ignore[attr-defined]
+                if not chunk:
+                    code = proc.wait()
+                    raise AuvsimError(f"{name} exited at start-up (code {code})")
+                buffered += chunk
+                *lines, _ = buffered.decode(errors="replace").split("\n")  # complete lines only
+                for line in lines:
+                    if line.startswith(prefix):
+                        return line[len(prefix):].strip()
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    finally:
+        proc.stdout.close()

@@ -19,8 +19,10 @@ import zenoh
 from auvform.messages import (
     BatchKind,
     EventKind,
+    Grant,
     MessageError,
     MissionEvent,
+    WindowReport,
     decode_batch,
     decode_formation_command,
     decode_grant,
@@ -71,6 +73,17 @@ class RunEnd:
     def on_stop(self) -> None:
         if self.stopped_at is None:
             self.stopped_at = time.monotonic()
+
+    def on_grant(self, grant: Grant) -> None:
+        if grant.stop:
+            self.on_stop()
+
+    def on_report(self, rep: WindowReport) -> bool:
+        """Take an agent's window report into account; True if it is the agent's final one."""
+        if rep.window != -1:
+            return False
+        self.finals.add(rep.vehicle)
+        return True
 
     def on_event(self, ev: MissionEvent) -> None:
         if ev.kind is EventKind.VEHICLE_LOST:
@@ -261,12 +274,9 @@ def main(args: argparse.Namespace) -> int:
                 recording.add_event(ev)
                 end.on_event(ev)
             elif topic == "grant":
-                if decode_grant(data).stop:
-                    end.on_stop()
+                end.on_grant(decode_grant(data))
             elif topic == "report":
-                rep = decode_report(data)
-                if rep.window == -1:
-                    end.finals.add(rep.vehicle)
+                end.on_report(decode_report(data))
         except MessageError:
             recording.rejected += 1
 

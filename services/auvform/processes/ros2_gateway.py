@@ -16,14 +16,11 @@ subscribed (`start_gateway`, `wait_subscribed`), so a lockstep run is seen from 
 from __future__ import annotations
 
 import argparse
-import os
-import selectors
 import subprocess
-import sys
 import time
 
 from auvform.config.schema import Mission
-from auvform.errors import AuvsimError, ConfigError
+from auvform.errors import ConfigError
 from auvform.messages import (
     EventKind,
     MessageError,
@@ -32,7 +29,7 @@ from auvform.messages import (
     decode_report,
 )
 from auvform.onboard.factory import ros2_namespace
-from auvform.processes.common import StopFlag, log, service_mission
+from auvform.processes.common import StopFlag, announce_ready, log, read_ready_line, service_mission
 from auvform.processes.recorder_process import (
     QUIET_S,
     Inbox,
@@ -122,11 +119,7 @@ def main(args: argparse.Namespace) -> int:
     stream = make_stream(mission)
     end = RunEnd(set(mission.ids), mission.timing.rejoin_grace_s)
     rejected = 0
-    os.write(sys.stdout.fileno(), f"{READY_LINE}\n".encode())
-    # Nothing else goes to stdout: the launcher stops reading it here (router_process does the same).
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, sys.stdout.fileno())
-    os.close(devnull)
+    announce_ready([READY_LINE])
     background_priority()
 
     def handle(topic: str, key: str, data: bytes) -> None:
@@ -138,12 +131,10 @@ def main(args: argparse.Namespace) -> int:
             if ev.kind is EventKind.VEHICLE_LOST:
                 stream.lost(ev.vehicle, ev.t)
         elif topic == "grant":
-            if decode_grant(data).stop:
-                end.on_stop()
+            end.on_grant(decode_grant(data))
         elif topic == "report":
             rep = decode_report(data)
-            if rep.window == -1:
-                end.finals.add(rep.vehicle)
+            if end.on_report(rep):
                 stream.finished(rep.vehicle)
 
     quiet_since = time.monotonic()
@@ -193,26 +184,4 @@ def start_gateway(argv: list[str], *, stderr=None) -> subprocess.Popen:
 def wait_subscribed(proc: subprocess.Popen, *, timeout_s: float = START_TIMEOUT_S) -> None:
     """Wait until a gateway from `start_gateway` is subscribed. AuvsimError (and the gateway killed)
     if it exits or stays silent at start-up."""
-    assert proc.stdout is not None
-    try:
-        deadline = time.monotonic() + timeout_s
-        buffered = b""
-        with selectors.DefaultSelector() as sel:
-            sel.register(proc.stdout, selectors.EVENT_READ)
-            while f"{READY_LINE}\n".encode() not in buffered:
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
-                    raise AuvsimError(f"the ROS 2 gateway did not subscribe within {timeout_s:.0f} s")
-                if not sel.select(timeout=min(remaining, 0.5)):
-                    continue
-                chunk = proc.stdout.read1(4096)  # type: ignore[attr-defined]
-                if not chunk:
-                    code = proc.wait()
-                    raise AuvsimError(f"the ROS 2 gateway exited at start-up (code {code})")
-                buffered += chunk
-    except BaseException:
-        proc.kill()
-        proc.wait()
-        raise
-    finally:
-        proc.stdout.close()
+    read_ready_line(proc, READY_LINE, name="the ROS 2 gateway", ready="subscribe", timeout_s=timeout_s)

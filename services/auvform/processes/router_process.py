@@ -11,18 +11,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import selectors
 import subprocess
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import zenoh
 
 from auvform.errors import AuvsimError
-from auvform.processes.common import StopFlag, log
+from auvform.processes.common import StopFlag, announce_ready, log, read_ready_line
 from auvform.subprocesses import CHILD_PREEXEC
 from auvform.transport.zenoh_session import make_config
 
@@ -65,15 +62,7 @@ def main(args: argparse.Namespace) -> int:
         raise AuvsimError(f"cannot open a Zenoh router session on {', '.join(listen)}: {exc}") from None
     try:
         endpoints = listening_endpoints(session) if any(_asks_for_any_port(e) for e in listen) else listen
-        # One write per line: a reader must never see part of one (print writes the line and its
-        # newline apart when Python's output is unbuffered, PYTHONUNBUFFERED).
-        for endpoint in endpoints:
-            os.write(sys.stdout.fileno(), f"{READY_PREFIX}{endpoint}\n".encode())
-        # Nothing else goes to stdout: a launcher reads it only up to here and then closes its end, and
-        # a later write (Zenoh's own, say) would fail on the broken pipe.
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        os.close(devnull)
+        announce_ready([f"{READY_PREFIX}{endpoint}" for endpoint in endpoints])
         log("router", f"listening on {', '.join(endpoints)}")
         while not stop.event.wait(0.5):
             pass
@@ -98,37 +87,9 @@ def spawn_router(listen: Sequence[str] = (LOOPBACK_ANY_PORT,), *, config_file: P
         argv += ["--zenoh-config", str(config_file)]
     proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=stderr,
                             start_new_session=True, preexec_fn=CHILD_PREEXEC)
-    try:
-        return proc, _read_endpoint(proc, timeout_s)
-    except BaseException:
-        proc.kill()
-        proc.wait()
-        raise
-    finally:
-        assert proc.stdout is not None
-        proc.stdout.close()  # the router writes nothing else there
+    return proc, _read_endpoint(proc, timeout_s)
 
 
 def _read_endpoint(proc: subprocess.Popen, timeout_s: float) -> str:
-    assert proc.stdout is not None
-    deadline = time.monotonic() + timeout_s
-    buffered = b""
-    with selectors.DefaultSelector() as sel:
-        sel.register(proc.stdout, selectors.EVENT_READ)
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise AuvsimError(f"the Zenoh router did not start listening within {timeout_s:.0f} s")
-            if not sel.select(timeout=min(remaining, 0.5)):
-                if proc.poll() is not None:
-                    raise AuvsimError(f"the Zenoh router exited at start-up (code {proc.returncode})")
-                continue
-            chunk = proc.stdout.read1(4096)  # type: ignore[attr-defined]
-            if not chunk:
-                code = proc.wait()
-                raise AuvsimError(f"the Zenoh router exited at start-up (code {code})")
-            buffered += chunk
-            *lines, _ = buffered.decode(errors="replace").split("\n")  # complete lines only
-            for line in lines:
-                if line.startswith(READY_PREFIX):
-                    return line[len(READY_PREFIX):].strip()
+    return read_ready_line(proc, READY_PREFIX, name="the Zenoh router", ready="start listening",
+                           timeout_s=timeout_s)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from auvform.ros.conventions import quaternion_from_rpy
+
 _H = math.sqrt(0.5)
 # Both frame changes are half turns: NED->ENU about the axis (1, 1, 0)/sqrt(2), FLU->FRD about x.
 _Q_NED_TO_ENU = (_H, _H, 0.0, 0.0)
@@ -35,22 +37,10 @@ def quaternion_multiply(a: Quaternion, b: Quaternion) -> Quaternion:
     )
 
 
-def ned_euler_to_quaternion(phi: float, theta: float, psi: float) -> Quaternion:
-    """Body (FRD) to NED rotation of roll phi, pitch theta, yaw psi (ZYX convention, radians)."""
-    cr, sr = math.cos(phi / 2), math.sin(phi / 2)
-    cp, sp = math.cos(theta / 2), math.sin(theta / 2)
-    cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
-
-
 def ned_euler_to_enu_quaternion(phi: float, theta: float, psi: float) -> Quaternion:
     """Orientation of a vehicle with NED Euler angles as an ENU/FLU quaternion (x, y, z, w), w >= 0."""
-    q = quaternion_multiply(quaternion_multiply(_Q_NED_TO_ENU, ned_euler_to_quaternion(phi, theta, psi)),
+    # quaternion_from_rpy(phi, theta, psi): the body (FRD) to NED rotation (ZYX, tf2's order too).
+    q = quaternion_multiply(quaternion_multiply(_Q_NED_TO_ENU, quaternion_from_rpy(phi, theta, psi)),
                             _Q_FLU_TO_FRD)
     # q and -q are the same rotation: one sign keeps the output reproducible (and + 0.0 drops -0.0).
     sign = 1.0 if q[3] >= 0.0 else -1.0
