@@ -1,4 +1,5 @@
-"""Shared fixtures: an isolated FMU cache per test session, paths of the shipped missions, the real
+"""Shared fixtures: an isolated FMU cache per test session, paths of the shipped missions, the
+third-party FMUs of tests/data/byo built with PythonFMU, mission files in a test's own folder, the real
 `auvsim` command in a subprocess and an orphan finder, the reference hearing policy, the log
 comparer, an in-process run that returns the agents' telemetry."""
 
@@ -9,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from unittest import mock
 
@@ -28,6 +30,7 @@ from auvform.transport.inproc_medium import FrameStore
 from auvform.vehicle import FmuVehicle, fmu_path
 
 ROOT = Path(__file__).resolve().parents[1]
+BYO = ROOT / "tests" / "data" / "byo"
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -53,6 +56,42 @@ def pytest_configure(config: pytest.Config) -> None:
 @pytest.fixture(scope="session")
 def missions_dir() -> Path:
     return ROOT / "mission"
+
+
+@pytest.fixture(scope="session")
+def byo_fmu(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str], Path]:
+    """`byo_fmu(NAME)`: tests/data/byo/NAME.py built with PythonFMU (an exporter independent of this
+    project), once a session, as NAME.fmu alone in a folder `models` (a mission names it
+    `models/NAME.fmu`); returns the FMU's path."""
+    built: dict[str, Path] = {}
+
+    def build(name: str) -> Path:
+        if name not in built:
+            out = tmp_path_factory.mktemp(f"byo-{name}") / "models"
+            out.mkdir()
+            argv = [sys.executable, "-m", "pythonfmu", "build", "-f", str(BYO / f"{name}.py"), "-d", str(out)]
+            result = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+            assert result.returncode == 0, result.stderr
+            built[name] = out / f"{name}.fmu"
+        return built[name]
+
+    return build
+
+
+@pytest.fixture
+def mission_file(tmp_path: Path) -> Callable[..., Path]:
+    """`mission_file(TEXT, models=None)`: TEXT written as this test's mission, in its own folder and
+    named after it (the path marks the test's processes, `processes_with`); `models`: a folder of
+    FMUs linked beside it as `models`."""
+
+    def write(text: str, models: Path | None = None) -> Path:
+        if models is not None:
+            (tmp_path / "models").symlink_to(models)
+        path = tmp_path / f"mission-{tmp_path.name}.yaml"
+        path.write_text(text)
+        return path
+
+    return write
 
 
 def auvsim(*args: str, timeout: float = 300, env: dict[str, str] | None = None,

@@ -7,8 +7,6 @@ parameters, in a mission that gives no `model.limits`: only the vehicle's own st
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import textwrap
 import time
 from pathlib import Path
@@ -48,22 +46,10 @@ channel: perfect
 """
 
 
-@pytest.fixture(scope="module")
-def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("byo-models")
-    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / "KinAuv.py"),
-                             "-d", str(folder)], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    return folder
-
-
 @pytest.fixture
-def no_limits(models: Path, tmp_path: Path) -> Path:
+def no_limits(byo_fmu, mission_file) -> Path:
     """The mission, in a folder of this test's own (its path marks the test's processes)."""
-    (tmp_path / "models").symlink_to(models)
-    path = tmp_path / f"mission-{tmp_path.name}.yaml"
-    path.write_text(MISSION)
-    return path
+    return mission_file(MISSION, models=byo_fmu("KinAuv").parent)
 
 
 def test_validate_refuses_the_vehicle_naming_model_limits(no_limits: Path, auvsim) -> None:

@@ -3,8 +3,6 @@ leader and as a follower, mixed with REMUS 100 followers; and the built-in FMUs 
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
@@ -56,11 +54,9 @@ channel: perfect
 
 
 @pytest.fixture(scope="module")
-def byo_mission(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def byo_mission(tmp_path_factory: pytest.TempPathFactory, byo_fmu) -> Path:
     folder = tmp_path_factory.mktemp("byo-mission")
-    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / "KinAuv.py"),
-                             "-d", str(folder / "models")], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
+    (folder / "models").symlink_to(byo_fmu("KinAuv").parent)
     path = folder / "mission.yaml"
     path.write_text(MISSION)
     return path

@@ -13,13 +13,12 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from auvform.analysis.load import load_run
-
-DATA = Path(__file__).parents[1] / "data" / "byo"
 
 MISSION = """
 name: failing-fmu
@@ -48,20 +47,14 @@ channel: perfect
 """
 
 
-@pytest.fixture(scope="module")
-def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("failing-models")
-    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / "Failing.py"),
-                             "-d", str(folder)], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    return folder
+@pytest.fixture
+def failing_mission(byo_fmu, mission_file) -> Callable[..., Path]:
+    """`failing_mission(fail_at=…, duration=60)`: the mission, in this test's own folder."""
+    def write(*, fail_at: float, duration: float = 60.0) -> Path:
+        return mission_file(MISSION.format(fail_at=fail_at, duration=duration),
+                            models=byo_fmu("Failing").parent)
 
-
-def _mission(models: Path, tmp_path: Path, *, fail_at: float, duration: float = 60.0) -> Path:
-    (tmp_path / "models").symlink_to(models)
-    path = tmp_path / f"mission-{tmp_path.name}.yaml"
-    path.write_text(MISSION.format(fail_at=fail_at, duration=duration))
-    return path
+    return write
 
 
 def _last_line(stderr: str) -> str:
@@ -69,9 +62,9 @@ def _last_line(stderr: str) -> str:
 
 
 @pytest.mark.parametrize("fail_at", [5.0, -1.0], ids=["mid-run", "before-joining"])
-def test_an_agent_that_fails_ends_the_run_with_its_own_error(fail_at: float, models: Path, tmp_path: Path,
+def test_an_agent_that_fails_ends_the_run_with_its_own_error(fail_at: float, failing_mission, tmp_path: Path,
                                                              auvsim, processes_with) -> None:
-    mission = _mission(models, tmp_path, fail_at=fail_at)
+    mission = failing_mission(fail_at=fail_at)
     inproc = auvsim("run", str(mission), "--out", str(tmp_path / "inproc"), "--quiet",
                     "--transport", "inproc")
     started = time.monotonic()
@@ -90,9 +83,9 @@ def test_an_agent_that_fails_ends_the_run_with_its_own_error(fail_at: float, mod
 
 
 def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
-        models: Path, tmp_path: Path, processes_with) -> None:
+        failing_mission, tmp_path: Path, processes_with) -> None:
     # A liveliness timeout far longer than the run: only the launcher's notice can make the loss fast.
-    mission = _mission(models, tmp_path, fail_at=1.0e9, duration=3000.0)
+    mission = failing_mission(fail_at=1.0e9, duration=3000.0)
     out = tmp_path / "run"
     argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet",
             "--set", "timing.liveliness_timeout_s=1000", "--set", "timing.rejoin_grace_s=1000"]

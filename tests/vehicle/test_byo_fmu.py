@@ -32,17 +32,9 @@ DATA = Path(__file__).parents[1] / "data" / "byo"
 KIN_MAPPING = "\n" + textwrap.indent((DATA / "KinAuv.model.yaml").read_text(), " " * 6)
 
 
-def _pythonfmu_build(script: Path, out: Path) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(out)],
-                            capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    return out / f"{script.stem}.fmu"
-
-
 @pytest.fixture(scope="session")
-def kin_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _pythonfmu_build(DATA / "KinAuv.py", tmp_path_factory.mktemp("byo") / "models")
+def kin_fmu(byo_fmu) -> Path:
+    return byo_fmu("KinAuv")
 
 
 def _build_me_fmu(name: str, out: Path) -> Path:
@@ -71,8 +63,8 @@ def me_fmu(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFact
 
 
 @pytest.fixture(scope="session")
-def anchored_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return _pythonfmu_build(DATA / "Anchored.py", tmp_path_factory.mktemp("byo-anchored"))
+def anchored_fmu(byo_fmu) -> Path:
+    return byo_fmu("Anchored")
 
 
 def _mission(kin_fmu: Path, model_yaml: str = KIN_MAPPING, parameters: str = "") -> Path:

@@ -5,8 +5,6 @@ and a third-party FMU through the mapping's current roles."""
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,7 +15,6 @@ from auvform.vehicle import FmuVehicle, fmu_path
 from auvform.vehicle.mapped import MappedVehicle
 from auvform.vehicle.mapping import resolve_model
 
-DATA = Path(__file__).parents[1] / "data" / "byo"
 DT = 0.1
 
 
@@ -99,12 +96,8 @@ def test_a_current_out_of_the_fmus_range_is_refused_with_its_variable(model, cur
 
 
 @pytest.fixture(scope="module")
-def drift_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("drift")
-    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(DATA / "DriftAuv.py"),
-                             "-d", str(out)], capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    return out / "DriftAuv.fmu"
+def drift_fmu(byo_fmu) -> Path:
+    return byo_fmu("DriftAuv")
 
 
 def _drift_mapping(fmu: Path, **current: str) -> ModelMapping:
