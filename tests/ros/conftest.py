@@ -1,4 +1,5 @@
-"""ROS 2 test fixtures: a DDS domain of its own per test (on this host only), and a listener node.
+"""ROS 2 test fixtures: a DDS domain of its own per test (on this host only), a listener node, and a
+run flown with a node the test started (to the end, or until the node is killed).
 
 The listener is written here, against the ROS 2 interface alone (topic names, message types, QoS),
 not with the product's ROS 2 code: it is what any ROS 2 user's node would do. It asks for
@@ -11,13 +12,18 @@ import itertools
 import os
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
+
+from auvform.analysis.load import Run, load_run
+from auvform.messages import EventKind
 
 # Domain ids 1..100: valid for Fast DDS's default port mapping on Linux, and kept apart per test.
 _DOMAINS = itertools.count((os.getpid() * 7) % 100)
@@ -140,3 +146,60 @@ def fleet_listener(ros_domain: int) -> Iterator[type[FleetListener]]:
     yield make  # type: ignore[misc]
     for listener in made:
         listener.close()
+
+
+@pytest.fixture
+def fly_with_node(auvsim) -> Callable[..., Run]:
+    """`fly_with_node(MISSION, NODE, OUT, timeout=…)`: `auvsim run` of the mission into OUT while the
+    node the test started serves it, the node stopped after; asserts the run succeeded and returns
+    its log."""
+
+    def fly(mission: Path, node: subprocess.Popen, out: Path, *, timeout: float) -> Run:
+        try:
+            res = auvsim("run", str(mission), "--out", str(out), "--quiet", timeout=timeout)
+        finally:
+            _stop_node(node)
+        assert res.returncode == 0, res.stderr
+        return load_run(out / "run.mcap")
+
+    return fly
+
+
+@pytest.fixture
+def kill_node_mid_run(fleet_listener) -> Callable[..., str]:
+    """`kill_node_mid_run(MISSION, START_NODE, CMD_TOPIC, VEHICLE)`: `auvsim run` of the mission (into
+    `run` beside it) with the node START_NODE() starts; once the node has sent 50 commands on
+    CMD_TOPIC, it is killed. Asserts that the run still ended well, with VEHICLE (alone) lost and the
+    leader flying on; returns the run's stderr."""
+
+    def run(mission: Path, start_node: Callable[[], subprocess.Popen], cmd_topic: str, vehicle: str) -> str:
+        from geometry_msgs.msg import TwistStamped
+
+        listener = fleet_listener([])
+        listener.listen(TwistStamped, cmd_topic)
+        node = start_node()
+        out = mission.parent / "run"
+        argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet"]
+        run_proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True)
+        try:
+            deadline = time.monotonic() + 120
+            while len(listener.messages[cmd_topic]) < 50 and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert len(listener.messages[cmd_topic]) >= 50  # the run is under way
+            node.kill()
+            node.wait()
+            _, err = run_proc.communicate(timeout=240)
+        finally:
+            _stop_node(node)
+            if run_proc.poll() is None:
+                run_proc.kill()
+                run_proc.wait()
+        assert run_proc.returncode == 0, err
+        log = load_run(out / "run.mcap")
+        lost = [ev for ev in log.mission_events if ev.kind is EventKind.VEHICLE_LOST]
+        assert [ev.vehicle for ev in lost] == [vehicle]
+        assert log.truth["leader"]["t"][-1] > lost[0].t  # the leader flew on
+        return err
+
+    return run

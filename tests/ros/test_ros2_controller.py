@@ -7,14 +7,12 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-from auvform.analysis.load import load_run
 from auvform.analysis.metrics import formation_errors
-from auvform.messages import EventKind, ModemEventKind
+from auvform.messages import ModemEventKind
 
 NODE = Path(__file__).parent / "nodes" / "pursuit_controller.py"
 
@@ -45,18 +43,11 @@ def _start_node(*heard: str) -> subprocess.Popen:
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
-def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auvsim, ros_domain,
-                                                             processes_with, stop_node) -> None:
-    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
-    mission.write_text(MISSION.format(duration=150, rtf=3))
+def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, ros_domain, mission_file,
+                                                             fly_with_node, processes_with) -> None:
+    mission = mission_file(MISSION.format(duration=150, rtf=3))
     heard = tmp_path / "heard.txt"  # what the node was told: it writes it when stopped
-    node = _start_node(str(heard))
-    try:
-        res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=300)
-    finally:
-        stop_node(node)
-    assert res.returncode == 0, res.stderr
-    run = load_run(tmp_path / "run" / "run.mcap")
+    run = fly_with_node(mission, _start_node(str(heard)), tmp_path / "run", timeout=300)
     truth = run.truth["f1"]
     errors = formation_errors(truth, run.schedule().segments("f1"), run.truth)
     t, err = errors.t, errors.position
@@ -76,34 +67,9 @@ def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, auv
     assert processes_with(str(mission)) == []
 
 
-def test_killing_the_controller_node_drops_the_follower(tmp_path: Path, fleet_listener,
-                                                        processes_with, stop_node) -> None:
-    from geometry_msgs.msg import TwistStamped
-
-    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
-    mission.write_text(MISSION.format(duration=60, rtf=4))
-    listener = fleet_listener([])
-    listener.listen(TwistStamped, "/team/f1/cmd")
-    node = _start_node()
-    run_proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out",
-                                 str(tmp_path / "run"), "--quiet"], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while len(listener.messages["/team/f1/cmd"]) < 50 and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert len(listener.messages["/team/f1/cmd"]) >= 50  # it has been commanding for a while
-        node.kill()
-        _, err = run_proc.communicate(timeout=240)
-    finally:
-        stop_node(node)
-        if run_proc.poll() is None:
-            run_proc.kill()
-            run_proc.wait()
-    assert run_proc.returncode == 0, err
+def test_killing_the_controller_node_drops_the_follower(mission_file, kill_node_mid_run,
+                                                        processes_with) -> None:
+    mission = mission_file(MISSION.format(duration=60, rtf=4))
+    err = kill_node_mid_run(mission, _start_node, "/team/f1/cmd", "f1")
     assert "no references on /team/f1/cmd for 2 s: the formation controller is gone" in err
-    run = load_run(tmp_path / "run" / "run.mcap")
-    lost = [ev for ev in run.mission_events if ev.kind is EventKind.VEHICLE_LOST]
-    assert [ev.vehicle for ev in lost] == ["f1"]
-    assert run.truth["leader"]["t"][-1] > lost[0].t
     assert processes_with(str(mission)) == []

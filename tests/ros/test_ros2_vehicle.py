@@ -7,17 +7,14 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from auvform.analysis.load import load_run
 from auvform.analysis.metrics import formation_errors
 from auvform.config.loader import load_mission
 from auvform.errors import ConfigError
-from auvform.messages import EventKind
 
 NODE = Path(__file__).parent / "nodes" / "kinematic_vehicle.py"
 
@@ -48,17 +45,11 @@ def _start_node() -> subprocess.Popen:
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
-def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path: Path, auvsim, ros_domain,
-                                                                       processes_with, stop_node) -> None:
-    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
-    mission.write_text(MISSION.format(duration=90, rtf=3))
-    node = _start_node()
-    try:
-        res = auvsim("run", str(mission), "--out", str(tmp_path / "run"), "--quiet", timeout=240)
-    finally:
-        stop_node(node)
-    assert res.returncode == 0, res.stderr
-    run = load_run(tmp_path / "run" / "run.mcap")
+def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path: Path, ros_domain,
+                                                                       mission_file, fly_with_node,
+                                                                       processes_with) -> None:
+    mission = mission_file(MISSION.format(duration=90, rtf=3))
+    run = fly_with_node(mission, _start_node(), tmp_path / "run", timeout=240)
     truth = run.truth["auv1"]
     assert run.vehicles[run.ids.index("auv1")].model == "ros2:/auv1"
     errors = formation_errors(truth, run.schedule().segments("auv1"), run.truth)
@@ -74,37 +65,10 @@ def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path:
     assert processes_with(str(mission)) == []
 
 
-def test_killing_the_vehicle_node_drops_the_vehicle(tmp_path: Path, fleet_listener, processes_with,
-                                                    stop_node) -> None:
-    from geometry_msgs.msg import TwistStamped
-
-    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
-    mission.write_text(MISSION.format(duration=60, rtf=4))
-    listener = fleet_listener([])
-    listener.listen(TwistStamped, "/auv1/cmd")
-    node = _start_node()
-    run_proc = subprocess.Popen([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out",
-                                 str(tmp_path / "run"), "--quiet"], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while len(listener.messages["/auv1/cmd"]) < 50 and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert len(listener.messages["/auv1/cmd"]) >= 50  # the run is under way
-        node.kill()
-        node.wait()
-        _, err = run_proc.communicate(timeout=240)
-    finally:
-        stop_node(node)
-        if run_proc.poll() is None:
-            run_proc.kill()
-            run_proc.wait()
-    assert run_proc.returncode == 0, err
+def test_killing_the_vehicle_node_drops_the_vehicle(mission_file, kill_node_mid_run, processes_with) -> None:
+    mission = mission_file(MISSION.format(duration=60, rtf=4))
+    err = kill_node_mid_run(mission, _start_node, "/auv1/cmd", "auv1")
     assert "no odometry on /auv1/odom" in err
-    run = load_run(tmp_path / "run" / "run.mcap")
-    lost = [ev for ev in run.mission_events if ev.kind is EventKind.VEHICLE_LOST]
-    assert [ev.vehicle for ev in lost] == ["auv1"]
-    assert run.truth["leader"]["t"][-1] > lost[0].t  # the leader flew on
     assert processes_with(str(mission)) == []
 
 
