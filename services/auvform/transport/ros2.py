@@ -225,11 +225,17 @@ class FleetPublisher:
         return MarkerArray(markers=markers)
 
     def wait_for_subscribers(self, timeout_s: float) -> bool:
-        """Wait until every vehicle's odometry has a subscriber (False if not within `timeout_s`). A
-        lockstep run can end before discovery has matched a subscriber that was there from the start;
-        once matched, it gets the transient-local history."""
+        """Wait until every vehicle's odometry has a subscriber, and every subscriber the graph knows
+        of is matched to its publisher (False if not within `timeout_s`). A lockstep run can end
+        before discovery has matched a subscriber that was there from the start, or one of a
+        publisher created late in the run (a follower's first delivered pose); once matched, it gets
+        the transient-local history."""
         deadline = time.monotonic() + timeout_s
-        while any(p.get_subscription_count() == 0 for p in self._odom.values()):
+        publishers = [*self._odom.values(), *self._believed.values(), *self._leader_pose.values(),
+                      self._markers]
+        while (any(p.get_subscription_count() == 0 for p in self._odom.values())
+               or any(p.get_subscription_count() < self.node.count_subscribers(p.topic_name)
+                      for p in publishers)):
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.05)
