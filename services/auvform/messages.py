@@ -21,7 +21,7 @@ import struct
 import types
 import typing
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum, IntEnum, StrEnum, nonmember
 from typing import Any, TypeVar
@@ -126,6 +126,38 @@ class AcousticFrame:
     def pose(self) -> Pose:
         """The pose the frame carries, stamped with its time of transmission."""
         return Pose(t=self.t_tx, x=self.x, y=self.y, z=self.z, psi=self.psi)
+
+
+# Several frames in one message: a lockstep sender's frames held to the end of a window
+# (`transport.zenoh_medium`), and a replay's answer (`transport.frame_replay`). A marker byte that no
+# frame starts with (a frame starts with its version), then each frame as its length in one byte and
+# its bytes. A lone frame travels as itself.
+FRAME_BATCH_MARKER = 0xFB
+
+
+def encode_frames(frames: Sequence[bytes]) -> bytes:
+    """One message carrying `frames` (wire-format frames, in send order): a lone frame is itself."""
+    if len(frames) == 1:
+        return frames[0]
+    return bytes([FRAME_BATCH_MARKER]) + b"".join(bytes([len(f)]) + f for f in frames)
+
+
+def split_frames(data: bytes) -> list[bytes]:
+    """The frames a message carries (`encode_frames`), undecoded: a batch's frames, or the message
+    itself. A batch whose lengths run past its end gives its frames up to there and the rest as one
+    payload, which no frame decoder accepts: it is counted as malformed, like any other."""
+    if not data or data[0] != FRAME_BATCH_MARKER:
+        return [data]
+    out: list[bytes] = []
+    i, n = 1, len(data)
+    while i < n:
+        end = i + 1 + data[i]
+        if end > n:
+            out.append(data[i:])
+            break
+        out.append(data[i + 1:end])
+        i = end
+    return out
 
 
 # --------------------------------------------------------------------------------------------------

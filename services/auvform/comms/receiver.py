@@ -110,6 +110,7 @@ class Hearing(Protocol):
     """A frame-taking policy of a `Receiver` (see the module docstring)."""
 
     tracks_leader_frames: bool  # whether the receiver must note when taken leader frames fall due
+    takes_inside_windows: bool  # whether it takes frames at ticks inside a window, not only at its start
 
     def begin_window(self, rx: Receiver, tick_start: int, frames_sent: Mapping[int, int],
                      medium: Medium) -> bool: ...
@@ -151,6 +152,19 @@ class Receiver:
             self.leader_due = self.modem.pending_from(address)
             if self.also_heard >= 0 and self.also_heard != address:
                 self.leader_due += self.modem.pending_from(self.also_heard)
+
+    def takes_inside_window(self, sender: int, leader: int, also_heard: int = -1) -> bool:
+        """Whether a lockstep receiver of this run that follows `leader` and hears `also_heard` like
+        it (-1: none) may take frames of `sender` at a tick inside a window, not only as a window
+        begins (every receiver of a run has this one's policy and channel).
+
+        `ScheduledHearing` takes its leader's and the also-heard sender's frames at every tick and,
+        when frames take airtime, everyone's at a tick where one of those is due (collisions), and
+        nothing inside a window without either; `GrantedHearing` takes frames only as a window begins.
+        """
+        if not self.hearing.takes_inside_windows or (leader < 0 and also_heard < 0):
+            return False
+        return self._note_leader or sender in (leader, also_heard)
 
     def observe(self, observer: FrameObserver, also_heard: int = -1) -> None:
         """From now on `observer` sees every frame taken and every delivery; `also_heard` (-1: none)
@@ -243,6 +257,7 @@ class ScheduledHearing:
     """
 
     tracks_leader_frames = True
+    takes_inside_windows = True
 
     def __init__(self, senders: Sequence[int], dt: float, tdma: TdmaSchedule | None) -> None:
         self.dt = dt
@@ -314,6 +329,7 @@ class GrantedHearing:
     counted as sent before it, and the windows are short enough that nothing else is needed."""
 
     tracks_leader_frames = False
+    takes_inside_windows = False
 
     def __init__(self, dt: float) -> None:
         self.dt = dt
@@ -338,6 +354,7 @@ class ArrivalHearing:
     """Realtime: whatever has reached the process, at every tick (the modem judges late frames)."""
 
     tracks_leader_frames = False
+    takes_inside_windows = True  # every tick, whatever has come
 
     def __init__(self, dt: float) -> None:
         self.dt = dt

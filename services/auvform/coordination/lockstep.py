@@ -15,9 +15,10 @@ the lookahead itself.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from auvform.comms.lookahead import WINDOW_LAG, schedule_predictable, window_end_tick
+from auvform.comms.receiver import Receiver
 from auvform.config.schema import Mission
 from auvform.coordination.plan import MissionPlan
 from auvform.messages import FormationCommand, Grant, WindowReport
@@ -115,3 +116,59 @@ class LockstepCoordinator:
         commands = self.plan.on_vehicle_lost(vehicle_id, self.loss_time)
         self._commands_pending.extend(commands)
         return commands
+
+
+class FrameHolding:
+    """Whether one lockstep agent holds the frames it sends in a window to the window's end.
+
+    Holding is always safe (`transport.zenoh_medium`: a medium publishes what it holds before its
+    agent blocks); this decides when it is also fast. A window's frames are held when no other
+    receiver can take them inside the window (`Receiver.takes_inside_window`, with who follows whom
+    as the grants' commands say and the mission's USBL sources): they are then taken only as a later
+    window begins, and they are out by then, since every agent publishes what it holds before it
+    reports a window done. With `when_not_waiting`, they are also held when the agent's own receiver
+    takes nothing inside the window (a leader under `ScheduledHearing`): such an agent runs its
+    window through without waiting for anyone, and its frames come at the window's end, one window
+    before its followers would otherwise have had to be in step with it.
+
+    What an agent knows of the others' leaders is as of its own window; one that is a window ahead
+    may already follow someone else. That costs at most a wait for the end of a window, never a
+    result.
+    """
+
+    def __init__(self, mission: Mission, vehicle_id: str, receiver: Receiver, *,
+                 when_not_waiting: bool = True) -> None:
+        self.address = mission.address(vehicle_id)
+        self.receiver = receiver
+        self.when_not_waiting = when_not_waiting
+        self._addresses = {v: mission.address(v) for v in mission.ids}
+        self._others = [v for v in mission.ids if v != vehicle_id]
+        self._leader = {v.id: self._addresses.get(v.leader or "", -1) for v in mission.vehicles}
+        self._also_heard = {v.id: _usbl_source(mission, v.id) for v in mission.vehicles}
+        self._gone: set[str] = set()
+
+    def apply(self, commands: Sequence[FormationCommand], dropped: Sequence[str]) -> None:
+        """A grant's commands (for every follower) and the vehicles it says are gone."""
+        for cmd in commands:
+            if cmd.leader is not None and cmd.follower in self._leader:
+                self._leader[cmd.follower] = self._addresses.get(cmd.leader, -1)
+        self._gone.update(dropped)
+
+    def hold(self) -> bool:
+        """Whether to hold the frames of the window about to start."""
+        rx = self.receiver
+        me = self.address
+        if not any(rx.takes_inside_window(me, self._leader[v], self._also_heard[v])
+                   for v in self._others if v not in self._gone):
+            return True
+        return self.when_not_waiting and not any(
+            rx.takes_inside_window(a, rx.leader, rx.also_heard) for a in rx.senders)
+
+
+def _usbl_source(mission: Mission, vehicle_id: str) -> int:
+    """The address of the vehicle whose frames give `vehicle_id` USBL fixes (-1: none), heard like
+    its leader (`Receiver.observe`)."""
+    usbl = mission.vehicle(vehicle_id).navigation.fixes.usbl
+    if usbl is None or usbl.from_station:
+        return -1
+    return mission.address(usbl.source)

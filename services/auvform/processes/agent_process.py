@@ -21,6 +21,7 @@ import zenoh
 
 from auvform.analysis.replay import make_vehicle
 from auvform.config.schema import Mission
+from auvform.coordination.lockstep import FrameHolding
 from auvform.errors import AuvsimError
 from auvform.messages import (
     DropReason,
@@ -185,6 +186,7 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
     """
     agent = link.agent
     batch = agent.mission.timing.telemetry_batch_ticks
+    holding = FrameHolding(agent.mission, agent.id, agent.receiver)
     expected = 0
     early: dict[int, Grant] = {}
     last_report: bytes | None = None
@@ -212,9 +214,12 @@ def run_lockstep(link: AgentLink, stop: StopFlag) -> None:
             agent.apply(cmd)
         for vid in grant.dropped:
             link.medium.mark_dead(agent.mission.address(vid))
+        holding.apply(grant.commands, grant.dropped)
+        link.medium.hold = holding.hold()
         if not (agent.begin_window(grant.tick_start, sent, link.medium)
                 and agent.advance(grant.tick_end, link.medium.send_frame, link.medium)):
             break  # the medium gave up waiting for frames: we are stopping (ZenohMedium.frames)
+        link.medium.flush()  # before we report and wait for a grant (transport.zenoh_medium)
         if agent.pending_telemetry() >= batch:
             link.flush_telemetry()
         last_report = encode_json(agent.report(grant.window))

@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import zenoh
 
-from auvform.messages import FRAME_BYTES, AcousticFrame
+from auvform.messages import AcousticFrame, encode_frames, split_frames
 
 # How long a receiver waits without progress before asking a sender for the frames it lacks.
 REPLAY_AFTER_S = 0.5
@@ -74,7 +74,7 @@ class SentFrames:
         self._queryable = session.declare_queryable(replay_key, self._on_query)
 
     def add(self, data: bytes) -> None:
-        """Keep a frame just sent."""
+        """Keep a frame just sent (or held to be sent: it may be replayed before it goes out)."""
         self._frames.append(data)
 
     def _on_query(self, query: zenoh.Query) -> None:
@@ -84,7 +84,7 @@ class SentFrames:
         except ValueError:
             return  # not one of ours: nothing to answer
         if 0 <= start < min(stop, len(self._frames)):
-            query.reply(query.key_expr, b"".join(self._frames[start:stop]))
+            query.reply(query.key_expr, encode_frames(self._frames[start:stop]))
 
     def close(self) -> None:
         self._queryable.undeclare()
@@ -98,9 +98,8 @@ def request_replay(session: zenoh.Session, replay_key: str, start: int,
     def on_reply(reply: zenoh.Reply) -> None:
         if reply.ok is None:
             return
-        data = reply.ok.payload.to_bytes()
-        for i in range(0, len(data) - FRAME_BYTES + 1, FRAME_BYTES):
-            on_frame(data[i:i + FRAME_BYTES])
+        for data in split_frames(reply.ok.payload.to_bytes()):
+            on_frame(data)
 
     selector = f"{replay_key}?from={start}" + ("" if stop is None else f";to={stop}")
     session.get(selector, on_reply, timeout=REPLAY_TIMEOUT_S)

@@ -13,6 +13,22 @@ Lockstep counts every sender's frames: they are taken once each, in send order, 
 asked for again (`transport.frame_replay`). A lockstep receiver waits for a sender's frames however
 long it takes, until it is told the sender is lost (`mark_dead`) or it is stopping. Realtime takes
 frames as they come.
+
+Lockstep may also hold the frames it sends and publish them together, in one message
+(`messages.encode_frames`), instead of one message per frame: with 16 vehicles and one frame per
+tick, Zenoh's per-message work, not the ticks, was what a run's CPU went to. Holding never changes
+a result (a receiver cannot tell a held frame from one slow on the network; frames are ingested by
+their send time, not when they arrive), only who waits how long. It cannot deadlock, whatever is
+held and for how long, because a medium publishes what it holds (`flush`) before its agent blocks:
+before it waits for a frame here (`frames`), and before it reports a window done and waits for the
+next grant (the agent's loop). So an agent that holds frames is one that is running; it runs at
+most to the end of its window, and then it flushes. If agents were ever all blocked, none would hold
+anything, every frame sent would be out, and the agents would be in a state the protocol without
+holding reaches when the network is slow, from which it is live (it waits for frames and grants
+however late they come). What to hold is then only a question of speed: the agent holds a window's
+frames when no other receiver can take them inside the window (`Receiver.takes_inside_window`),
+or when its own receiver never waits inside the window (the leader, under `ScheduledHearing`). A
+held frame is kept for replays from the moment it is sent (`SentFrames`), as any other.
 """
 
 from __future__ import annotations
@@ -23,7 +39,7 @@ from collections.abc import Callable, Mapping
 
 import zenoh
 
-from auvform.messages import AcousticFrame, MessageError
+from auvform.messages import FRAME_BATCH_MARKER, AcousticFrame, MessageError, encode_frames, split_frames
 from auvform.transport.frame_replay import REPLAY_AFTER_S, InOrder, SentFrames, request_replay
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import reliable_publisher
@@ -62,14 +78,29 @@ class ZenohMedium:
         self._in_order = {a: InOrder() for a in self._others} if lockstep else None
         self.sent = SentFrames(session, keys.medium_replay(vehicle_id)) if lockstep else None
         self._dead: set[int] = set()
+        # Lockstep: while set, frames sent are held until `flush` (module docstring); the agent sets
+        # it window by window.
+        self.hold = False
+        self._held: list[bytes] = []
         self.pub = reliable_publisher(session, keys.medium(vehicle_id), express=True)
-        self._sub = session.declare_subscriber(keys.medium_all(), self._on_frame)
+        # Not our own frames back: a session delivers what it publishes to its own matching subscribers.
+        self._sub = session.declare_subscriber(keys.medium_all(), self._on_frame,
+                                               allowed_origin=zenoh.Locality.REMOTE)
 
     def send_frame(self, data: bytes) -> None:
-        """Put one of our modem's frames on the medium (and keep it for replays)."""
+        """Put one of our modem's frames on the medium, or hold it (`hold`); kept for replays."""
         if self.sent is not None:
             self.sent.add(data)
+            if self.hold:
+                self._held.append(data)
+                return
         self.pub.put(data)
+
+    def flush(self) -> None:
+        """Publish the frames held, in one message (before the agent blocks: module docstring)."""
+        if self._held:
+            self.pub.put(encode_frames(self._held))
+            self._held = []
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
         address = self._addresses.get(str(sample.key_expr).rsplit("/", 1)[-1])
@@ -77,10 +108,18 @@ class ZenohMedium:
             if address is None:
                 self.rejected += 1
             return
-        self._arrive(address, sample.payload.to_bytes())
+        data = sample.payload.to_bytes()
+        if data and data[0] == FRAME_BATCH_MARKER:
+            self._arrived[address].extend(split_frames(data))
+            self._notify(address)
+        else:
+            self._arrive(address, data)
 
     def _arrive(self, address: int, data: bytes) -> None:
         self._arrived[address].append(data)
+        self._notify(address)
+
+    def _notify(self, address: int) -> None:
         if self._waiting_for == address:
             with self._lock:
                 self._frames_arrived.notify()
@@ -142,6 +181,7 @@ class ZenohMedium:
         frames = self._frames[address]
         base = self._base[address]
         if base + len(frames) < stop and not self._gone(address):
+            self.flush()  # before blocking (module docstring)
             started = progress_at = noted_at = time.monotonic()
             with self._lock:
                 self._waiting_for = address
@@ -187,6 +227,7 @@ class ZenohMedium:
 
     def close(self) -> None:
         """Stop answering replays and hearing frames."""
+        self.flush()
         if self.sent is not None:
             self.sent.close()
         self._sub.undeclare()
