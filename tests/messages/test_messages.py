@@ -67,3 +67,20 @@ def test_grant_round_trip_with_commands() -> None:
 def test_garbage_reports_are_rejected(payload: bytes) -> None:
     with pytest.raises(MessageError):
         decode_report(payload)
+
+
+def test_a_batch_of_frames_splits_into_its_frames_and_a_lone_frame_is_itself() -> None:
+    from auvform.messages import encode_frames, split_frames
+
+    plain = AcousticFrame(1, 7, 1.0, 2.0, 3.0, 4.0, 0.5).encode()
+    with_origin = AcousticFrame(2, 8, 1.5, 2.0, 3.0, 4.0, 0.5, origin=(1.0, 2.0, 3.0)).encode()
+    assert encode_frames([plain]) == plain
+    assert split_frames(plain) == [plain]
+    batch = encode_frames([plain, with_origin, plain])
+    assert split_frames(batch) == [plain, with_origin, plain]
+    # Lengths that run past the end: the frames before, then the rest as one payload that fails.
+    cut = split_frames(batch[:-3])
+    assert cut[:2] == [plain, with_origin]
+    with pytest.raises(MessageError):
+        AcousticFrame.decode(cut[2])
+    assert split_frames(b"") == [b""]
