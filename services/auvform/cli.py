@@ -270,6 +270,12 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _bench_cases(text: str) -> list[tuple[int, str]]:
+    from auvform.experiments.bench import parse_cases
+
+    return parse_cases(text)
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from auvform.experiments.bench import bench_command
 
@@ -486,6 +492,16 @@ def build_parser() -> argparse.ArgumentParser:
                         "between runs on a loaded machine)")
     p.add_argument("--ros2", action="store_true",
                    help="also run each zenoh case with --ros2 (alternating) and print the ratio of RTFs")
+    p.add_argument("--cases", type=_bench_cases, default=None, metavar="N:CHANNEL,...",
+                   help="the cases to run, e.g. 3:tdma4s,64:tdma4s (channels: perfect, tdma4s, physical; "
+                        "default: 3 and 16 vehicles on each, 64 on tdma4s)")
+    p.add_argument("--python", type=Path, default=None, metavar="PATH",
+                   help="run the missions with this interpreter (another checkout's venv), measured by "
+                        "this one's harness")
+    p.add_argument("--no-inproc", action="store_true", help="skip the in-process runs")
+    p.add_argument("--json", action="store_true",
+                   help="print a list with one object per case (vehicles, channel, stepping_s, rtf, "
+                        "cpu_us_per_vehicle_tick, rss_max_mb, startup_s, pdr, ...)")
     p.set_defaults(func=_cmd_bench)
     return parser
 

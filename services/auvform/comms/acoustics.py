@@ -149,12 +149,82 @@ def four_component_noise_psd_db(frequency_hz: ArrayLike, shipping: float, wind_m
     return float(out) if np.ndim(out) == 0 else out
 
 
+# QUADPACK's 21-point Gauss-Kronrod rule (dqk21): abscissae, Kronrod weights, and the weights of the
+# 10-point Gauss rule at the even-numbered abscissae.
+_XGK = (0.995657163025808080735527280689003, 0.973906528517171720077964012084452,
+        0.930157491355708226001207180059508, 0.865063366688984510732096688423493,
+        0.780817726586416897063717578345042, 0.679409568299024406234327365114874,
+        0.562757134668604683339000099272694, 0.433395394129247190799265943165784,
+        0.294392862701460198131126603103866, 0.148874338981631210884826001129720, 0.0)
+_WGK = (0.011694638867371874278064396062192, 0.032558162307964727478818972459390,
+        0.054755896574351996031381300244580, 0.075039674810919952767043140916190,
+        0.093125454583697605535065465083366, 0.109387158802297641899210590325805,
+        0.123491976262065851077958109831074, 0.134709217311473325928054001771707,
+        0.142775938577060080797094273138717, 0.147739104901338491374841515972068,
+        0.149445554002916905664936468389821)
+_WG = (0.066671344308688137593568809893332, 0.149451349150580593145776339657697,
+       0.219086362515982043995534934228163, 0.269266719309996355091226921569469,
+       0.295524224714752870173892994651338)
+_EPMACH = 2.220446049250313e-16
+_UFLOW = 2.2250738585072014e-308
+_QUAD_EPS = 1.49e-8  # scipy.integrate.quad's default epsabs and epsrel
+
+
+def _gauss_kronrod_21(f: Callable[[float], float], a: float, b: float) -> tuple[float, float, float]:
+    """QUADPACK's dqk21 on [a, b], operation for operation: (result, abserr, resasc)."""
+    centr, hlgth = 0.5 * (a + b), 0.5 * (b - a)
+    dhlgth = abs(hlgth)
+    fc = f(centr)
+    resg, resk = 0.0, _WGK[10] * fc
+    resabs = abs(resk)
+    fv1, fv2 = [0.0] * 10, [0.0] * 10
+    for j in (1, 3, 5, 7, 9):  # the Gauss abscissae (QUADPACK's jtw = 2, 4, ..., 10)
+        absc = hlgth * _XGK[j]
+        fval1, fval2 = f(centr - absc), f(centr + absc)
+        fv1[j], fv2[j] = fval1, fval2
+        fsum = fval1 + fval2
+        resg = resg + _WG[j // 2] * fsum
+        resk = resk + _WGK[j] * fsum
+        resabs = resabs + _WGK[j] * (abs(fval1) + abs(fval2))
+    for j in (0, 2, 4, 6, 8):  # the Kronrod-only abscissae (jtwm1 = 1, 3, ..., 9)
+        absc = hlgth * _XGK[j]
+        fval1, fval2 = f(centr - absc), f(centr + absc)
+        fv1[j], fv2[j] = fval1, fval2
+        fsum = fval1 + fval2
+        resk = resk + _WGK[j] * fsum
+        resabs = resabs + _WGK[j] * (abs(fval1) + abs(fval2))
+    reskh = resk * 0.5
+    resasc = _WGK[10] * abs(fc - reskh)
+    for j in range(10):
+        resasc = resasc + _WGK[j] * (abs(fv1[j] - reskh) + abs(fv2[j] - reskh))
+    result = resk * hlgth
+    resabs = resabs * dhlgth
+    resasc = resasc * dhlgth
+    abserr = abs((resk - resg) * hlgth)
+    if resasc != 0.0 and abserr != 0.0:
+        abserr = resasc * min(1.0, (200.0 * abserr / resasc) ** 1.5)
+    if resabs > _UFLOW / (50.0 * _EPMACH):
+        abserr = max((_EPMACH * 50.0) * resabs, abserr)
+    return result, abserr, resasc
+
+
 def band_noise_db(psd_db: Callable[[float], float], low_hz: float, high_hz: float) -> float:
     """Noise level (dB re 1 uPa) in the band [low_hz, high_hz]: the integral of the linear spectral
-    density (scipy.integrate.quad; the spectrum is smooth over a modem's band)."""
-    from scipy.integrate import quad  # only physical channels need SciPy
+    density, as `scipy.integrate.quad` computes it (QUADPACK's dqagse, default tolerances).
 
-    power, _err = quad(lambda f: 10.0 ** (0.1 * psd_db(f)), low_hz, high_hz, limit=100)
+    The spectrum is smooth over a modem's band, so dqagse's first 21-point Gauss-Kronrod estimate
+    meets the tolerance and is its answer: that step is done here, bit for bit, without SciPy (some
+    40 MB of an agent's memory); a band where it does not converge goes to SciPy.
+    """
+    def density(f: float) -> float:
+        return float(10.0 ** (0.1 * psd_db(f)))
+
+    result, abserr, resasc = _gauss_kronrod_21(density, low_hz, high_hz)
+    if (abserr <= max(_QUAD_EPS, _QUAD_EPS * abs(result)) and abserr != resasc) or abserr == 0.0:
+        return 10.0 * math.log10(result)
+    from scipy.integrate import quad  # a band too wide or too rough for one rule
+
+    power, _err = quad(density, low_hz, high_hz, limit=100)
     return 10.0 * math.log10(power)
 
 

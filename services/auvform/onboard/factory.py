@@ -11,6 +11,8 @@ whether a vehicle can start.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 from auvform.config.schema import Mission, TrajectorySpec, VehicleSpec
 from auvform.control import FormationParams, Gains, VehicleLimits, make_follower_controller
@@ -65,12 +67,39 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
     raise ConfigError("leader_trajectory.type", f"unknown trajectory type {spec.type!r}")
 
 
+# Resolutions made in this process, by model and parameters: a fleet of one model reads its FMU's
+# description and hashes the built-in sources once, not once per vehicle and per use.
+_RESOLVED: dict[tuple[Any, ...], ResolvedModel] = {}
+_STARTS: dict[tuple[str, int, int], dict[str, float]] = {}
+
+
+def _fmu_stamp(path: Path) -> tuple[int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_mtime_ns, st.st_size
+
+
 def resolved_model(spec: VehicleSpec) -> ResolvedModel:
-    """The vehicle's FMU with its roles resolved (a built-in name: the FMI 2 build, roles by name)."""
+    """The vehicle's FMU with its roles resolved (a built-in name: the FMI 2 build, roles by name).
+    Resolved once per distinct model and parameters in a process (again if its FMU file changed)."""
     model = spec_model(spec)
     if isinstance(model, Ros2Model):
         raise ConfigError(f"vehicles[{spec.id}].model", "a ROS 2 vehicle has no FMU")
-    return resolve_model(model, parameters=spec.parameters, where=f"vehicles[{spec.id}].model")
+    # A mapping's own FMU file may change between calls (its stamp is in the key); a built-in one is
+    # named by the hash of its sources, so it is checked to be still there.
+    own = None
+    if model.builtin is None:
+        path = Path(model.fmu or "").expanduser().absolute()
+        own = (str(path), _fmu_stamp(path))
+    key = (repr(model), tuple(sorted(spec.parameters.items())), own)  # a mapping holds dicts
+    hit = _RESOLVED.get(key)
+    if hit is not None and (own is not None or hit.path.is_file()):
+        return hit
+    resolved = resolve_model(model, parameters=spec.parameters, where=f"vehicles[{spec.id}].model")
+    _RESOLVED[key] = resolved
+    return resolved
 
 
 def fmu_parameters(spec: VehicleSpec) -> dict[str, float]:
@@ -178,12 +207,18 @@ def vehicle_limits(spec: VehicleSpec) -> VehicleLimits:
 
 
 def _parameter_starts(model: ResolvedModel) -> dict[str, float]:
-    """The FMU's real parameters with their start values."""
+    """The FMU's real parameters with their start values (read once per FMU file in a process)."""
+    stamp = _fmu_stamp(model.path)
+    key = (str(model.path), *stamp) if stamp is not None else None
+    if key is not None and key in _STARTS:
+        return _STARTS[key]
     md = read_description(model.path, validate=model.builtin is None)
     starts = {}
     for v in md.modelVariables:
         if v.causality == "parameter" and v.start is not None and v.type in ("Real", "Float64"):
             starts[v.name] = float(v.start)
+    if key is not None:
+        _STARTS[key] = starts
     return starts
 
 
