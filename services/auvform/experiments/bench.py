@@ -257,16 +257,16 @@ def run_zenoh_case(raw: dict, workdir: Path, python: str, extra: tuple[str, ...]
     """One `auvsim run` of a case (Zenoh lockstep), sampled from outside."""
     mission_path = workdir / f"{raw['name']}.yaml"
     mission_path.write_text(yaml.safe_dump(raw))
-    out = workdir / f"{raw['name']}-zenoh{''.join(extra)}"
-    out.mkdir(parents=True, exist_ok=True)
+    # A new folder for every run: --repeat reruns a case, and older versions of `auvsim run` have no
+    # --force to replace a log.
+    out = Path(tempfile.mkdtemp(prefix=f"{raw['name']}-zenoh{''.join(extra)}-", dir=workdir))
     n, duration = len(raw["vehicles"]), raw["timing"]["duration_s"]
     children_before = resource.getrusage(resource.RUSAGE_CHILDREN)
     self_before = resource.getrusage(resource.RUSAGE_SELF)
     epoch, started = time.time(), time.monotonic()
-    # --force: --repeat reruns a case in the same folder.
-    with (out / "run.log").open("w+") as log:
+    with (workdir / f"{out.name}.log").open("w+") as log:
         proc = subprocess.Popen([python, "-m", "auvform.cli", "run", str(mission_path), "--out", str(out),
-                                 "--quiet", "--force", *extra], stdout=subprocess.DEVNULL, stderr=log)
+                                 "--quiet", *extra], stdout=subprocess.DEVNULL, stderr=log)
         sampler = _Sampler.of(proc.pid)
         deadline = started + timeout_s
         k = 0
