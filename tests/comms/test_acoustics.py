@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -81,3 +83,34 @@ def test_band_noise_integrates_the_spectrum() -> None:
     nl = acoustics.band_noise_db(lambda f: acoustics.four_component_noise_psd_db(f, 0.5, 0.0),
                                  22500.0, 27500.0)
     assert nl == pytest.approx(22.306 + 10 * math.log10(5000.0), abs=0.3)
+
+
+@pytest.mark.parametrize("carrier, bandwidth, shipping, wind", [
+    (25000.0, 5000.0, 0.5, 0.0),  # desert_bpsk
+    (25000.0, 5000.0, 0.5, 5.0),  # micromodem_phy
+    (12000.0, 4096.0, 1.0, 10.0),
+    (9000.0, 8000.0, 0.0, 2.0),
+])
+def test_band_noise_is_scipy_quad_to_the_last_bit(carrier: float, bandwidth: float, shipping: float,
+                                                  wind: float) -> None:
+    """The band noise is a constant of the mission that goes into every reception's SNR: it must be
+    the float scipy.integrate.quad gives (the logs' digests), though the agent does not import SciPy."""
+    from scipy.integrate import quad
+
+    def psd(f: float) -> float:
+        return float(acoustics.four_component_noise_psd_db(f, shipping, wind))
+
+    low, high = carrier - 0.5 * bandwidth, carrier + 0.5 * bandwidth
+    power, _err = quad(lambda f: 10.0 ** (0.1 * psd(f)), low, high, limit=100)
+    assert acoustics.band_noise_db(psd, low, high) == 10.0 * math.log10(power)
+
+
+def test_a_physical_link_does_not_import_scipy() -> None:
+    """An agent on desert_bpsk (no fading) builds its link without SciPy (some 40 MB of memory)."""
+    code = ("import sys\n"
+            "from auvform.comms.link import PhysicalLink\n"
+            "from auvform.comms.params import preset\n"
+            "PhysicalLink(preset('desert_bpsk'))\n"
+            "print(any(m.split('.')[0] == 'scipy' for m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "False"

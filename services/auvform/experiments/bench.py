@@ -48,7 +48,7 @@ DEFAULT_CASES: tuple[tuple[int, str], ...] = (
 # A fleet this large flies a shorter mission by default: stepping 64 vehicles is the slow part.
 LARGE_FLEET = 32
 LARGE_FLEET_DURATION_S = 300.0
-SAMPLE_S = 0.1
+SAMPLE_S = 0.05
 SOUND_SPEED = 1500.0  # m/s: the benchmark channels' (micromodem_psk's and desert_bpsk's)
 BIT_RATE = 5000.0  # bit/s: both benchmark channels'
 TDMA_MARGIN_S = 0.01
