@@ -42,6 +42,10 @@ for arm in base work; do
 done
 "$tmp/venv-base/bin/python" -m pip install --quiet -e "$tmp/base"
 "$tmp/venv-work/bin/python" -m pip install --quiet -e "$repo"
+# An editable install compiles nothing, and where PYTHONDONTWRITEBYTECODE is set every process of a
+# run would compile the package again (some 80 ms of CPU per agent): compile both arms once.
+"$tmp/venv-base/bin/python" -m compileall -q "$tmp/base/services" >/dev/null
+"$tmp/venv-work/bin/python" -m compileall -q "$repo/services" >/dev/null
 base_commit=$(git -C "$tmp/base" rev-parse --short HEAD)
 work_commit=$(git -C "$repo" rev-parse --short HEAD)$(git -C "$repo" diff --quiet || echo "+changes")
 echo "base $base_commit, working tree $work_commit, $rounds rounds; results in $out"
