@@ -201,7 +201,8 @@ class _Sampler:
         return c_i + rate * (t - t_i)
 
     def cpu_by_role(self, t: float) -> dict[str, float]:
-        """CPU s of each role's processes (summed) at the last sample before wall time `t`."""
+        """CPU s of each role's processes (summed) at the last sample before wall time `t` (to the
+        sampling interval: coarser than `cpu_at`)."""
         i = self._index(t)
         out: dict[str, float] = {}
         for pid, cpu in (self.per_pid[i] if i >= 0 else {}).items():
@@ -219,6 +220,10 @@ def _log_times(mcap: Path) -> tuple[float | None, float | None]:
     joined = [ev.wall_time for ev in events if ev.kind is EventKind.JOINED and ev.wall_time]
     ends = [ev for ev in events if ev.kind is EventKind.MISSION_END]
     return (max(joined) if joined else None), (ends[-1].stepping_s if ends else None)
+
+
+def _difference(after: dict[str, float], before: dict[str, float]) -> dict[str, float]:
+    return {k: v - before.get(k, 0.0) for k, v in after.items()}
 
 
 def formation_pdr(mcap: Path) -> float | None:
@@ -300,6 +305,8 @@ def run_zenoh_case(raw: dict, workdir: Path, python: str, extra: tuple[str, ...]
         "startup_s": first_grant - epoch,
         "cpu_startup_s": sampler.cpu_at(first_grant),
         "cpu_startup_by_role_s": sampler.cpu_by_role(first_grant),
+        "cpu_stepping_by_role_s": _difference(sampler.cpu_by_role(first_grant + stepping),
+                                              sampler.cpu_by_role(first_grant)),
         "cpu_stepping_s": cpu_step,
         "cpu_total_s": (children_after.ru_utime + children_after.ru_stime
                         - children_before.ru_utime - children_before.ru_stime),
@@ -364,7 +371,8 @@ def bench_case(n_followers: int, channel: str, duration: float, workdir: Path, p
     case["rtf"] = duration / case["stepping_s"]
     if a is not None:
         case["inproc"] = {k: a[k] for k in ("wall_s", "stepping_s", "rtf", "cpu_us_per_vehicle_tick")}
-    case["cpu_startup_by_role_s"] = runs[len(runs) // 2]["cpu_startup_by_role_s"]
+    for key in ("cpu_startup_by_role_s", "cpu_stepping_by_role_s"):  # the median run's, by stepping time
+        case[key] = sorted(runs, key=lambda r: r["stepping_s"])[len(runs) // 2][key]
     if ros2_runs:
         case["ros2"] = {"stepping_s": _median(ros2_runs, "stepping_s"),
                         "rtf": duration / _median(ros2_runs, "stepping_s")}
