@@ -10,14 +10,19 @@ import threading
 import uuid
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
-from auvform.config.loader import load_mission
-from auvform.config.schema import Mission
 from auvform.transport.keys import RunKeys
+
+if TYPE_CHECKING:
+    from auvform.config.schema import Mission
 
 
 def service_mission(args: argparse.Namespace) -> tuple[Mission, RunKeys]:
     """The mission (with the same overrides and seed as the launcher) and the run's keys."""
+    # Imported here: the router, which needs no mission, starts first and everything waits for it.
+    from auvform.config.loader import load_mission
+
     mission = load_mission(args.mission, args.overrides, args.seed)
     if args.realtime:
         import dataclasses
