@@ -44,19 +44,36 @@ RECORDER_AWAITING_VIEWER = "awaiting-viewer"
 
 
 class StopFlag:
-    """Set by SIGINT/SIGTERM so that loops end cleanly (and files get finished)."""
+    """Set by SIGINT/SIGTERM so that loops end cleanly (and files get finished).
 
-    def __init__(self) -> None:
+    With `exit_after_s`, a process that has not ended that long after the signal exits at once
+    (`os._exit`): for a service with no file to finish, so that a Zenoh call that does not return
+    once its router is gone cannot leave it running after its launcher died.
+    """
+
+    def __init__(self, exit_after_s: float | None = None, role: str = "") -> None:
         self.event = threading.Event()
+        self._exit_after_s = exit_after_s
+        self._role = role
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self._exit_after_s is not None and not self.event.is_set():
+            timer = threading.Timer(self._exit_after_s, _exit_now,
+                                    args=(self._role, 128 + signum, self._exit_after_s))
+            timer.daemon = True
+            timer.start()
         self.event.set()
 
     @property
     def is_set(self) -> bool:
         return self.event.is_set()
+
+
+def _exit_now(role: str, code: int, after_s: float) -> None:
+    log(role, f"still running {after_s:g} s after the signal to stop: exiting")
+    os._exit(code)
 
 
 def log(role: str, message: str) -> None:

@@ -63,6 +63,9 @@ AWAY_NOTE_S = 2.0
 # After an interrupt: how long to wait for the stopping agents' final reports, which say how far the
 # run got (the launcher interrupts them together with this service, and waits 10 s for both).
 FINALS_ON_STOP_S = 5.0
+# How long the mission service may take to end after SIGINT/SIGTERM (it has no file to finish):
+# the finals above and the closing linger, with room for a loaded machine.
+STOP_DEADLINE_S = 30.0
 
 
 class MissionLink:
@@ -416,7 +419,7 @@ def _stop_grant_at(mission: Mission) -> Grant:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim mission`."""
-    stop = StopFlag()
+    stop = StopFlag(exit_after_s=STOP_DEADLINE_S, role="mission")
     mission, keys = service_mission(args)
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
     link = MissionLink(session, keys, mission)
