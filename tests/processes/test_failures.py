@@ -85,7 +85,10 @@ def test_an_agent_that_fails_ends_the_run_with_its_own_error(fail_at: float, fai
 def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
         failing_mission, tmp_path: Path, processes_with) -> None:
     # A liveliness timeout far longer than the run: only the launcher's notice can make the loss fast.
-    mission = failing_mission(fail_at=1.0e9, duration=3000.0)
+    # Long enough that the kill comes while the run still goes: with frames batched per window, a
+    # 3000 s mission could be over before its log showed every vehicle's truth.
+    duration = 10000.0
+    mission = failing_mission(fail_at=1.0e9, duration=duration)
     out = tmp_path / "run"
     argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet",
             "--set", "timing.liveliness_timeout_s=1000", "--set", "timing.rejoin_grace_s=1000"]
@@ -123,5 +126,5 @@ def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
     lost = [e for e in rec.mission_events if e.kind == "vehicle_lost"]
     assert [(e.vehicle, e.detail) for e in lost] == [("faulty", "process exited: killed by SIGKILL")]
     for vid in ("leader", "f2"):
-        assert rec.truth[vid]["t"][-1] == pytest.approx(2999.9, abs=0.01)
+        assert rec.truth[vid]["t"][-1] == pytest.approx(duration - 0.1, abs=0.01)
     assert processes_with(str(mission)) == []
