@@ -537,5 +537,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
 
+def _in_process_run(argv: Sequence[str]) -> bool:
+    return bool(argv) and argv[0] == "run" and "inproc" in argv
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    if _in_process_run(sys.argv[1:]):
+        # Everything is written and closed: skip the interpreter's teardown, in which a PythonFMU's
+        # embedded code has aborted an in-process run at exit ("corrupted double-linked list",
+        # intermittently, after the log and the summary were complete).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
