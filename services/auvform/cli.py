@@ -538,7 +538,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _in_process_run(argv: Sequence[str]) -> bool:
-    return bool(argv) and argv[0] == "run" and "inproc" in argv
+    return bool(argv) and argv[0] == "run" and ("inproc" in argv or "--transport=inproc" in argv)
 
 
 if __name__ == "__main__":
