@@ -38,7 +38,7 @@ from auvform.messages import (
 )
 from auvform.onboard import factory
 from auvform.onboard.agent import Agent
-from auvform.processes.common import StopFlag, log, service_mission
+from auvform.processes.common import STOP_DEADLINE_S, StopFlag, log, service_mission
 from auvform.transport.keys import RunKeys
 from auvform.transport.presence import Presence
 from auvform.transport.zenoh_medium import ZenohMedium
@@ -276,7 +276,7 @@ def run_realtime(link: AgentLink, stop: StopFlag, rtf: float) -> None:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim agent`."""
-    stop = StopFlag()
+    stop = StopFlag(exit_after_s=STOP_DEADLINE_S, role=args.vehicle_id)
     mission, keys = service_mission(args)
     spec = mission.vehicle(args.vehicle_id)
     start = factory.vehicle_start(mission, spec.id)  # the check `validate` and `run` make too

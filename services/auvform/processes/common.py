@@ -43,6 +43,13 @@ def service_mission(args: argparse.Namespace) -> tuple[Mission, RunKeys]:
 RECORDER_AWAITING_VIEWER = "awaiting-viewer"
 
 
+# How long a process with no file to finish (agent, mission service, router, ROS 2 gateway) may take
+# to end after SIGINT/SIGTERM: the mission service's wait for the agents' final reports (5 s) and
+# the closing linger, with room for a loaded machine. Well inside the 120 s in which the tests want
+# a killed launcher's processes gone.
+STOP_DEADLINE_S = 30.0
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM so that loops end cleanly (and files get finished).
 

@@ -38,7 +38,13 @@ from auvform.messages import (
     decode_report,
     encode_json,
 )
-from auvform.processes.common import RECORDER_AWAITING_VIEWER, StopFlag, log, service_mission
+from auvform.processes.common import (
+    RECORDER_AWAITING_VIEWER,
+    STOP_DEADLINE_S,
+    StopFlag,
+    log,
+    service_mission,
+)
 from auvform.subprocesses import describe_exit
 from auvform.transport.keys import RunKeys
 from auvform.transport.presence import Presence
@@ -63,9 +69,6 @@ AWAY_NOTE_S = 2.0
 # After an interrupt: how long to wait for the stopping agents' final reports, which say how far the
 # run got (the launcher interrupts them together with this service, and waits 10 s for both).
 FINALS_ON_STOP_S = 5.0
-# How long the mission service may take to end after SIGINT/SIGTERM (it has no file to finish):
-# the finals above and the closing linger, with room for a loaded machine.
-STOP_DEADLINE_S = 30.0
 
 
 class MissionLink:

@@ -29,7 +29,14 @@ from auvform.messages import (
     decode_report,
 )
 from auvform.onboard.factory import ros2_namespace
-from auvform.processes.common import StopFlag, announce_ready, log, read_ready_line, service_mission
+from auvform.processes.common import (
+    STOP_DEADLINE_S,
+    StopFlag,
+    announce_ready,
+    log,
+    read_ready_line,
+    service_mission,
+)
 from auvform.processes.recorder_process import (
     QUIET_S,
     Inbox,
@@ -90,7 +97,7 @@ def make_stream(mission: Mission) -> FleetStream:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim ros2`."""
-    stop = StopFlag()
+    stop = StopFlag(exit_after_s=STOP_DEADLINE_S, role="ros2")
     mission, keys = service_mission(args)
     require_rclpy("auvsim ros2")
     from auvform.recording.display import BODY_DIAMETER_M, BODY_LENGTH_M, SLOT_DIAMETER_M

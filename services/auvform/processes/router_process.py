@@ -19,7 +19,7 @@ from pathlib import Path
 import zenoh
 
 from auvform.errors import AuvsimError
-from auvform.processes.common import StopFlag, announce_ready, log, read_ready_line
+from auvform.processes.common import STOP_DEADLINE_S, StopFlag, announce_ready, log, read_ready_line
 from auvform.subprocesses import CHILD_PREEXEC
 from auvform.transport.zenoh_session import make_config
 
@@ -50,7 +50,7 @@ def listening_endpoints(session: zenoh.Session) -> list[str]:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of `auvsim router`: print the endpoints, then serve until SIGINT/SIGTERM."""
-    stop = StopFlag()
+    stop = StopFlag(exit_after_s=STOP_DEADLINE_S, role="router")
     listen = args.listen or [DEFAULT_LISTEN]
     conf = make_config("router", listen=listen, config_file=args.zenoh_config)
     if any(_asks_for_any_port(e) for e in listen):
