@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import time
 
 HANGS_AFTER_SIGTERM = """
 import os, signal, time
@@ -13,6 +14,18 @@ stop = StopFlag(exit_after_s=0.5, role="svc")
 os.kill(os.getpid(), signal.SIGTERM)
 assert stop.is_set
 time.sleep(60)  # a call that never returns
+"""
+
+# The main thread blocked in a native call that signals do not interrupt (as a Zenoh call can be once
+# its router is gone): Python's own handler never runs, only the interpreter's C-level one.
+BLOCKED_IN_NATIVE_CODE = """
+import ctypes
+from auvform.processes.common import StopFlag
+stop = StopFlag(exit_after_s=0.5, role="svc")
+libc, mutex = ctypes.CDLL(None), ctypes.create_string_buffer(64)  # zeroed: a default mutex
+libc.pthread_mutex_lock(mutex)
+print("blocking", flush=True)
+libc.pthread_mutex_lock(mutex)  # locked already: waits for ever, and no signal interrupts it
 """
 
 ENDS_IN_TIME = """
@@ -30,6 +43,22 @@ def test_a_hung_service_exits_at_its_stop_deadline() -> None:
                          timeout=30)
     assert res.returncode == 128 + signal.SIGTERM, res.stderr
     assert "[svc] still running 0.5 s after the signal to stop: exiting" in res.stderr
+    assert "time.sleep(60)" not in res.stderr and "line 7 in <module>" in res.stderr
+
+
+def test_a_service_blocked_in_native_code_exits_at_its_stop_deadline_and_says_where() -> None:
+    proc = subprocess.Popen([sys.executable, "-c", BLOCKED_IN_NATIVE_CODE], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline() == "blocking\n"
+        time.sleep(0.2)  # inside the second lock
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM, stderr
+    assert "[svc] still running 0.5 s after the signal to stop: exiting; where it was:" in stderr
+    assert "line 8 in <module>" in stderr  # the second lock, in faulthandler's stack dump
 
 
 def test_a_service_that_ends_in_time_keeps_its_own_exit() -> None:

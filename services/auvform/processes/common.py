@@ -4,6 +4,7 @@ and command line, and the ready line a launcher waits for."""
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import os
 import selectors
 import signal
@@ -54,33 +55,42 @@ class StopFlag:
     """Set by SIGINT/SIGTERM so that loops end cleanly (and files get finished).
 
     With `exit_after_s`, a process that has not ended that long after the signal exits at once
-    (`os._exit`): for a service with no file to finish, so that a Zenoh call that does not return
-    once its router is gone cannot leave it running after its launcher died.
+    (`os._exit`, after printing every thread's stack): for a process with no file to finish, so that
+    a Zenoh call that does not return once its router is gone cannot leave it running after its
+    launcher died. Python runs a signal handler only when the main thread is back in Python, which a
+    thread blocked in such a call never is; the interpreter's C-level handler writes every signal to
+    its wakeup fd at once, though, so a thread reading that fd starts the deadline.
     """
 
     def __init__(self, exit_after_s: float | None = None, role: str = "") -> None:
         self.event = threading.Event()
-        self._exit_after_s = exit_after_s
         self._role = role
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
+        if exit_after_s is not None:
+            read_fd, write_fd = os.pipe()
+            os.set_blocking(write_fd, False)
+            signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+            threading.Thread(target=self._deadline, args=(read_fd, exit_after_s), daemon=True,
+                             name="stop-deadline").start()
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self._exit_after_s is not None and not self.event.is_set():
-            timer = threading.Timer(self._exit_after_s, _exit_now,
-                                    args=(self._role, 128 + signum, self._exit_after_s))
-            timer.daemon = True
-            timer.start()
         self.event.set()
+
+    def _deadline(self, read_fd: int, after_s: float) -> None:
+        stops = {int(signal.SIGINT), int(signal.SIGTERM)}
+        signum = 0
+        while signum not in stops:  # the fd carries every signal's number, one byte each
+            signum = os.read(read_fd, 1)[0]
+        self.event.set()
+        time.sleep(after_s)
+        log(self._role, f"still running {after_s:g} s after the signal to stop: exiting; where it was:")
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        os._exit(128 + signum)
 
     @property
     def is_set(self) -> bool:
         return self.event.is_set()
-
-
-def _exit_now(role: str, code: int, after_s: float) -> None:
-    log(role, f"still running {after_s:g} s after the signal to stop: exiting")
-    os._exit(code)
 
 
 def log(role: str, message: str) -> None:
