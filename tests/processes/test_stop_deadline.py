@@ -12,7 +12,7 @@ import os, signal, time
 from auvform.processes.common import StopFlag
 stop = StopFlag(exit_after_s=0.5, role="svc")
 os.kill(os.getpid(), signal.SIGTERM)
-assert stop.is_set
+assert stop.event.wait(10)
 time.sleep(60)  # a call that never returns
 """
 
@@ -26,6 +26,17 @@ libc, mutex = ctypes.CDLL(None), ctypes.create_string_buffer(64)  # zeroed: a de
 libc.pthread_mutex_lock(mutex)
 print("blocking", flush=True)
 libc.pthread_mutex_lock(mutex)  # locked already: waits for ever, and no signal interrupts it
+"""
+
+# A main thread that waits on the flag's event (it holds the event's lock at times), and a burst of
+# signals (a launcher's death sends one, a Ctrl-C in the terminal another, ...).
+WAITS_ON_THE_FLAG = """
+from auvform.processes.common import StopFlag
+stop = StopFlag()
+print("waiting", flush=True)
+while not stop.event.wait(0.0001):
+    pass
+print("stopped", flush=True)
 """
 
 ENDS_IN_TIME = """
@@ -59,6 +70,20 @@ def test_a_service_blocked_in_native_code_exits_at_its_stop_deadline_and_says_wh
     assert proc.returncode == 128 + signal.SIGTERM, stderr
     assert "[svc] still running 0.5 s after the signal to stop: exiting; where it was:" in stderr
     assert "line 8 in <module>" in stderr  # the second lock, in faulthandler's stack dump
+
+
+def test_a_burst_of_signals_while_the_main_thread_waits_on_the_flag_stops_it() -> None:
+    for _ in range(5):
+        proc = subprocess.Popen([sys.executable, "-c", WAITS_ON_THE_FLAG], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        try:
+            assert proc.stdout is not None and proc.stdout.readline() == "waiting\n"
+            for _ in range(200):
+                proc.send_signal(signal.SIGTERM)
+            stdout, stderr = proc.communicate(timeout=20)
+        finally:
+            proc.kill()
+        assert (proc.returncode, stdout) == (0, "stopped\n"), stderr
 
 
 def test_a_service_that_ends_in_time_keeps_its_own_exit() -> None:

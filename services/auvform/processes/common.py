@@ -51,46 +51,70 @@ RECORDER_AWAITING_VIEWER = "awaiting-viewer"
 STOP_DEADLINE_S = 30.0
 
 
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 class StopFlag:
     """Set by SIGINT/SIGTERM so that loops end cleanly (and files get finished).
+
+    The event is set by a thread of its own, never by a Python signal handler: a handler runs in the
+    main thread wherever it happens to be, and `Event.set` there deadlocks when the main thread holds
+    the event's lock (inside `event.wait`) or is already inside a handler's `Event.set` when a second
+    signal comes (seen: a recorder and an agent of a kill -9'd launcher, hung for ever). The
+    interpreter's C-level handler writes every signal's number to its wakeup fd; the thread reads it.
 
     With `exit_after_s`, a process that has not ended that long after the signal exits at once
     (`os._exit`, after printing every thread's stack): for a process with no file to finish, so that
     a Zenoh call that does not return once its router is gone cannot leave it running after its
-    launcher died. Python runs a signal handler only when the main thread is back in Python, which a
-    thread blocked in such a call never is; the interpreter's C-level handler writes every signal to
-    its wakeup fd at once, though, so a thread reading that fd starts the deadline.
+    launcher died. A main thread blocked in such a call never runs a Python handler; the thread
+    reading the fd still sees the signal.
     """
 
     def __init__(self, exit_after_s: float | None = None, role: str = "") -> None:
         self.event = threading.Event()
         self._role = role
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handle)
-        if exit_after_s is not None:
-            read_fd, write_fd = os.pipe()
-            os.set_blocking(write_fd, False)
-            signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
-            threading.Thread(target=self._deadline, args=(read_fd, exit_after_s), daemon=True,
-                             name="stop-deadline").start()
+        self._exit_after_s = exit_after_s
+        self._previous = {sig: signal.getsignal(sig) for sig in _STOP_SIGNALS}
+        for sig in _STOP_SIGNALS:
+            signal.signal(sig, _noted_by_the_wakeup_fd)
+        read_fd, self._write_fd = os.pipe()
+        os.set_blocking(self._write_fd, False)
+        self._previous_wakeup_fd = signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, args=(read_fd,), daemon=True, name="stop-flag").start()
 
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        self.event.set()
-
-    def _deadline(self, read_fd: int, after_s: float) -> None:
-        stops = {int(signal.SIGINT), int(signal.SIGTERM)}
+    def _watch(self, read_fd: int) -> None:
+        stops = {int(sig) for sig in _STOP_SIGNALS}
         signum = 0
         while signum not in stops:  # the fd carries every signal's number, one byte each
-            signum = os.read(read_fd, 1)[0]
+            byte = os.read(read_fd, 1)
+            if not byte:  # restore() closed it
+                os.close(read_fd)
+                return
+            signum = byte[0]
         self.event.set()
-        time.sleep(after_s)
-        log(self._role, f"still running {after_s:g} s after the signal to stop: exiting; where it was:")
+        if self._exit_after_s is None:
+            return
+        time.sleep(self._exit_after_s)
+        log(self._role, f"still running {self._exit_after_s:g} s after the signal to stop: exiting; "
+                        "where it was:")
         faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
         os._exit(128 + signum)
 
     @property
     def is_set(self) -> bool:
         return self.event.is_set()
+
+    def restore(self) -> None:
+        """Give SIGINT and SIGTERM back to the handlers before this flag (for a process that goes on)."""
+        signal.set_wakeup_fd(self._previous_wakeup_fd)
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        os.close(self._write_fd)
+
+
+def _noted_by_the_wakeup_fd(signum: int, frame: FrameType | None) -> None:
+    """A Python handler does nothing here (see StopFlag); it only keeps the default action (the end
+    of the process) from happening."""
 
 
 def log(role: str, message: str) -> None:

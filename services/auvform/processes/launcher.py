@@ -359,7 +359,6 @@ def _run_in(out: Path, args: argparse.Namespace) -> int:
         # Ctrl-C and SIGTERM only ask the run to stop at its next window, where run_inproc finishes
         # the log. A KeyboardInterrupt raised wherever the signal lands can cut the MCAP writer's
         # chunk finalisation short and lose the last chunk from a file that still looks finished.
-        previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
         stop = StopFlag()
         bar = ProgressBar("run", mission.timing.duration_s, unit="sim s", enabled=not args.quiet)
         try:
@@ -367,8 +366,7 @@ def _run_in(out: Path, args: argparse.Namespace) -> int:
                        progress=bar.update, stop=lambda: stop.is_set)
         finally:
             bar.close()
-            for s, h in previous.items():
-                signal.signal(s, h)
+            stop.restore()
         if stop.is_set:
             raise KeyboardInterrupt
     elif getattr(args, "ray_address", None):
