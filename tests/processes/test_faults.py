@@ -438,10 +438,10 @@ def test_sigterm_to_a_realtime_agent_waiting_for_the_start_ends_it(
 CHAIN = ["--set", "vehicles.3.leader=f1", *NO_CHANGES]
 # Longer than Zenoh's session lease (10 s): the router closes the stopped agent's session and its
 # liveliness token goes, as if it had died.
-STOPPED_S = 30.0
+STOPPED_S = 20.0
 
 
-def test_sigstop_of_a_followed_follower_for_30_s_leaves_the_log_of_an_undisturbed_run(
+def test_sigstop_of_a_followed_follower_beyond_its_lease_leaves_the_log_of_an_undisturbed_run(
         missions_dir: Path, tmp_path: Path, runs, watch, processes_with, payloads) -> None:
     mission = _copy_mission(missions_dir, tmp_path)
     args = [*CHAIN, "--set", "timing.duration_s=900"]

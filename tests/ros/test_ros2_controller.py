@@ -45,7 +45,7 @@ def _start_node(*heard: str) -> subprocess.Popen:
 
 def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, ros_domain, mission_file,
                                                              fly_with_node, processes_with) -> None:
-    mission = mission_file(MISSION.format(duration=150, rtf=3))
+    mission = mission_file(MISSION.format(duration=150, rtf=5))
     heard = tmp_path / "heard.txt"  # what the node was told: it writes it when stopped
     run = fly_with_node(mission, _start_node(str(heard)), tmp_path / "run", timeout=300)
     truth = run.truth["f1"]
@@ -69,7 +69,7 @@ def test_a_pursuit_node_flies_a_remus_follower_and_converges(tmp_path: Path, ros
 
 def test_killing_the_controller_node_drops_the_follower(mission_file, kill_node_mid_run,
                                                         processes_with) -> None:
-    mission = mission_file(MISSION.format(duration=60, rtf=4))
+    mission = mission_file(MISSION.format(duration=30, rtf=4))
     err = kill_node_mid_run(mission, _start_node, "/team/f1/cmd", "f1")
     assert "no references on /team/f1/cmd for 2 s: the formation controller is gone" in err
     assert processes_with(str(mission)) == []

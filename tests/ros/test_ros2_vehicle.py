@@ -48,7 +48,7 @@ def _start_node() -> subprocess.Popen:
 def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path: Path, ros_domain,
                                                                        mission_file, fly_with_node,
                                                                        processes_with) -> None:
-    mission = mission_file(MISSION.format(duration=90, rtf=3))
+    mission = mission_file(MISSION.format(duration=90, rtf=5))
     run = fly_with_node(mission, _start_node(), tmp_path / "run", timeout=240)
     truth = run.truth["auv1"]
     assert run.vehicles[run.ids.index("auv1")].model == "ros2:/auv1"
@@ -66,7 +66,7 @@ def test_a_kinematic_ros2_vehicle_follows_a_remus_leader_and_converges(tmp_path:
 
 
 def test_killing_the_vehicle_node_drops_the_vehicle(mission_file, kill_node_mid_run, processes_with) -> None:
-    mission = mission_file(MISSION.format(duration=60, rtf=4))
+    mission = mission_file(MISSION.format(duration=30, rtf=4))
     err = kill_node_mid_run(mission, _start_node, "/auv1/cmd", "auv1")
     assert "no odometry on /auv1/odom" in err
     assert processes_with(str(mission)) == []
