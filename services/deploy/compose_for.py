@@ -172,7 +172,7 @@ def router_acl(vehicle_ids: Sequence[str], prefix: str = DEFAULT_PREFIX) -> Doc:
     for vid in vehicle_ids:
         check_segment(vid, "vehicle id")
         rules.append(_allow(f"agent-{vid}", ["put"], [k(keys.medium(vid)), k(keys.telemetry(vid)),
-                                                      k(keys.report(vid))]))
+                                                      k(keys.report(vid)), k(keys.final(vid))]))
         rules.append(_allow(f"agent-{vid}-recovery", ["put", "declare_queryable", "reply"],
                             [*adv(keys.telemetry(vid)), k(keys.medium_replay(vid))]))
         rules.append(_allow(f"agent-{vid}-alive", ["liveliness_token"], [k(keys.alive("agent", vid))]))

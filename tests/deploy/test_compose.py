@@ -170,6 +170,7 @@ def test_compose_for_writes_one_service_per_vehicle_of_a_bigger_fleet(tmp_path: 
     for vid in ids:
         assert f'"cert_common_names": [\n          "{vid}"\n        ]' in acl
         assert f'"auvsim/*/medium/{vid}"' in acl and f'"auvsim/*/clock/report/{vid}"' in acl
+        assert f'"auvsim/*/clock/final/{vid}"' in acl
 
 
 def test_the_dockerfile_builds_the_fmus_into_the_cache_and_copies_what_compose_uses() -> None:

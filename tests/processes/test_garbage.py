@@ -91,6 +91,9 @@ def test_garbage_everywhere_is_dropped_and_counted_and_changes_nothing(
         **{f"clock/report/{vid}": _typed_garbage(WindowReport(window=1, vehicle=vid, tick=100, frames_sent=3,
                                                               x=1.0, y=1.0, z=0.0, psi=0.0), decode_report)
            for vid in ids},
+        **{f"clock/final/{vid}": _typed_garbage(WindowReport(window=1, vehicle=vid, tick=100, frames_sent=3,
+                                                             x=1.0, y=1.0, z=0.0, psi=0.0), decode_report)
+           for vid in ids},
     }
     raw_keys = [f"medium/{vid}" for vid in (*ids, "nobody")] + [f"telemetry/{ids[-1]}", *typed]
 

@@ -1,13 +1,16 @@
 """`auvsim run --ros2` seen by a ROS 2 node written here: every vehicle's odometry is the log's truth at
 the same stamps (ENU, FLU twist), the believed odometry is the log's navigation, the delivered
 leader poses are the frames the follower's modem delivered, `/clock` is monotone, markers are there;
-and the log is the one a run without --ros2 writes."""
+and the log is the one a run without --ros2 writes. A realtime run is published while it flies."""
 
 from __future__ import annotations
 
 import itertools
 import math
 import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -119,4 +122,39 @@ def test_a_run_seen_from_ros2(missions_dir: Path, tmp_path: Path, auvsim, fleet_
     res = auvsim("run", str(mission), "--out", str(tmp_path / "plain"), "--quiet", *ARGS)
     assert res.returncode == 0, res.stderr
     assert payloads(tmp_path / "ros" / "run.mcap") == payloads(tmp_path / "plain" / "run.mcap")
+    assert processes_with(str(mission)) == []
+
+
+def test_a_realtime_run_is_published_as_it_flies(missions_dir: Path, tmp_path: Path, fleet_listener,
+                                                 processes_with) -> None:
+    # A lockstep run is published once its stepping pauses or ends; a realtime one as it goes, so a
+    # viewer follows it: /clock passes 10 s of the 40 s run long before the run is over (at rtf 2,
+    # some 15 s of wall time; all at the end, it would be less than one).
+    mission = tmp_path / f"mission-{tmp_path.name}.yaml"
+    shutil.copy(missions_dir / "formation_change.yaml", mission)
+    listener = fleet_listener(IDS)
+    argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(tmp_path / "run"),
+            "--ros2", "--quiet", "--realtime", "--rtf", "2", "--set", "timing.duration_s=40",
+            "--set", "timing.telemetry_batch_ticks=5", "--set", "inflection_points=[]"]
+    run = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                           text=True)
+    try:
+        clock_at_10_s = None
+        deadline = time.monotonic() + 300
+        while run.poll() is None and time.monotonic() < deadline:
+            clock = listener.messages["/clock"]
+            if clock_at_10_s is None and clock and ns(clock[-1].clock) >= 10e9:
+                clock_at_10_s = time.monotonic()
+            time.sleep(0.1)
+        over = time.monotonic()
+        _, err = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert run.returncode == 0, err
+    assert clock_at_10_s is not None and over - clock_at_10_s > 5.0
+    listener.wait_quiet()
+    last_tick = load_run(tmp_path / "run" / "run.mcap").truth["leader"]["t"][-1]
+    assert ns(listener.messages["/clock"][-1].clock) == round(last_tick * 1e9)
     assert processes_with(str(mission)) == []

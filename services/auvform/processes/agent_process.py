@@ -84,6 +84,7 @@ class AgentLink:
         self.epoch: queue.Queue[float] = queue.Queue()
         self.pub_telemetry = recoverable_publisher(session, keys.telemetry(agent.id))
         self.pub_report = reliable_publisher(session, keys.report(agent.id), express=True)
+        self.pub_final = reliable_publisher(session, keys.final(agent.id))
         self._subs = [
             session.declare_subscriber(keys.grant(), lambda s: self.grants.put(s.payload.to_bytes())),
             session.declare_subscriber(keys.formation(agent.id), self._on_command),
@@ -296,7 +297,9 @@ def main(args: argparse.Namespace) -> int:
             log(spec.id, "dropped from the run by the mission service (unreachable beyond "
                          "timing.rejoin_grace_s): stopping")
         link.flush_telemetry()
-        link.pub_report.put(encode_json(agent.report(-1)))  # "done": the recorder may finish
+        final = encode_json(agent.report(-1))  # "done": the mission service may end, the recorder finish
+        link.pub_report.put(final)
+        link.pub_final.put(final)
         time.sleep(CLOSE_LINGER_S)
         rejected = link.rejected + link.medium.rejected + agent.rejected_frames
         if rejected:

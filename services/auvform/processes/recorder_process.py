@@ -257,7 +257,7 @@ def main(args: argparse.Namespace) -> int:
         raise
     background_priority()
     inbox = Inbox(session, {"telemetry": keys.telemetry_all(), "formation": keys.formation_all(),
-                             "events": keys.events(), "grant": keys.grant(), "report": keys.report_all()},
+                             "events": keys.events(), "grant": keys.grant(), "final": keys.final_all()},
                    recovering=frozenset({"telemetry", "formation", "events"}))
     token = None
     ids_by_address = dict(enumerate(mission.ids))
@@ -275,7 +275,7 @@ def main(args: argparse.Namespace) -> int:
                 end.on_event(ev)
             elif topic == "grant":
                 end.on_grant(decode_grant(data))
-            elif topic == "report":
+            elif topic == "final":
                 end.on_report(decode_report(data))
         except MessageError:
             recording.rejected += 1

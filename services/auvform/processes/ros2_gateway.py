@@ -1,13 +1,14 @@
 """`auvsim ros2`: a run seen from ROS 2. Joins a running fleet from any host, as the recorder does.
 
-It subscribes to what the recorder reads (telemetry, mission events, grants and reports; never the
+It subscribes to what the recorder reads (telemetry, mission events, grants and final reports; never the
 acoustic medium, so a lockstep run waits for it no more than for the recorder) and publishes, with
 `auvform.transport.ros2`, every vehicle's true and believed odometry, the leader poses each
 follower's modem delivered, `/clock` and the formation markers, in simulation-time order
 (`auvform.ros.fleet_stream`). Odometry goes out at the control rate (every truth row), markers at the
-mission's `recording.display_rate_hz`. Like the recorder, its work runs at background priority,
-and it ends on its own once the run has ended, after its subscribers have acknowledged everything
-(up to ACK_TIMEOUT_S).
+mission's `recording.display_rate_hz`. Like the recorder, its work runs at background priority; in
+a lockstep run it publishes only while the stepping pauses and after it has ended. It ends on its
+own once the run has ended, after its subscribers have acknowledged everything (up to
+ACK_TIMEOUT_S).
 
 `auvsim run --ros2` starts one first, and the mission service (which starts the run) only once it is
 subscribed (`start_gateway`, `wait_subscribed`), so a lockstep run is seen from its first tick.
@@ -62,6 +63,10 @@ ACK_TIMEOUT_S = 5.0
 # matched yet (Fast DDS matches participants on one host within a second or so, but a loaded machine
 # can take longer than a whole lockstep run).
 DISCOVERY_LINGER_S = 5.0
+# The most (payload bytes, undecoded) a lockstep run's gateway holds while the stepping goes: about
+# 20 simulated minutes of 16 vehicles (10 Hz truth and controller rows, some 3 kB per vehicle-second);
+# a longer run is published in bursts of that much.
+HOLD_LIMIT_BYTES = 64 * 1024 * 1024
 
 
 def ros2_sides(mission: Mission) -> list[str]:
@@ -120,50 +125,67 @@ def main(args: argparse.Namespace) -> int:
         raise ConfigError("vehicles", str(exc)) from None
     session = open_session("client", connect=args.connect, config_file=args.zenoh_config)
     inbox = Inbox(session, {"telemetry": keys.telemetry_all(), "events": keys.events(), "grant": keys.grant(),
-                            "report": keys.report_all()},
+                            "final": keys.final_all()},
                   recovering=frozenset({"telemetry", "events"}))
     ids_by_address = dict(enumerate(mission.ids))
     stream = make_stream(mission)
     end = RunEnd(set(mission.ids), mission.timing.rejoin_grace_s)
     rejected = 0
+    # While a lockstep run steps (grants keep coming), what arrives is held as it came, undecoded, and
+    # nothing is published: on a machine with no core to spare, every CPU second the gateway takes
+    # is one the agents lack. It is taken in order once the stepping pauses for QUIET_S, once it
+    # has ended, or once HOLD_LIMIT_BYTES are held. A realtime run is taken and published as it goes.
+    lockstep = mission.timing.mode == "lockstep"
+    held: list[tuple[str, str, bytes]] = []
+    held_bytes = 0
+    last_grant = time.monotonic()
     announce_ready([READY_LINE])
     background_priority()
 
     def handle(topic: str, key: str, data: bytes) -> None:
-        if topic == "telemetry":
-            stream.add(*decode_telemetry(data, key, ids_by_address))
-        elif topic == "events":
-            ev = decode_mission_event(data)
-            end.on_event(ev)
-            if ev.kind is EventKind.VEHICLE_LOST:
-                stream.lost(ev.vehicle, ev.t)
-        elif topic == "grant":
-            end.on_grant(decode_grant(data))
-        elif topic == "report":
-            rep = decode_report(data)
-            if end.on_report(rep):
-                stream.finished(rep.vehicle)
+        nonlocal rejected
+        try:
+            if topic == "telemetry":
+                stream.add(*decode_telemetry(data, key, ids_by_address))
+            elif topic == "events":
+                ev = decode_mission_event(data)
+                end.on_event(ev)
+                if ev.kind is EventKind.VEHICLE_LOST:
+                    stream.lost(ev.vehicle, ev.t)
+            elif topic == "grant":
+                end.on_grant(decode_grant(data))
+            elif topic == "final":
+                rep = decode_report(data)
+                if end.on_report(rep):
+                    stream.finished(rep.vehicle)
+        except MessageError:
+            rejected += 1
 
     quiet_since = time.monotonic()
     try:
         while not stop.is_set and not end.done():
             item = inbox.get(timeout=0.05)
-            if item is None:
-                if time.monotonic() - quiet_since >= QUIET_S:
-                    stream.settle()
-            else:
-                quiet_since = time.monotonic()
-                try:
-                    handle(*item)
-                except MessageError:
-                    rejected += 1
+            now = time.monotonic()
+            if item is not None:
+                quiet_since = now
+                if item[0] == "grant":
+                    last_grant = now
+                held.append(item)
+                held_bytes += len(item[2])
+            if lockstep and now - last_grant < QUIET_S and held_bytes < HOLD_LIMIT_BYTES:
+                continue
+            for taken in held:
+                handle(*taken)
+            held.clear()
+            held_bytes = 0
+            if item is None and now - quiet_since >= QUIET_S:
+                stream.settle()
             publisher.publish(stream.release())
         normal_priority()
+        for taken in held:
+            handle(*taken)
         while (item := inbox.get(timeout=0.0 if stop.is_set else QUIET_S)) is not None:
-            try:
-                handle(*item)
-            except MessageError:
-                rejected += 1
+            handle(*item)
         stream.settle()
         publisher.publish(stream.release(everything=True))
         publisher.wait_for_subscribers(DISCOVERY_LINGER_S)

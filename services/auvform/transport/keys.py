@@ -68,6 +68,15 @@ class RunKeys:
     def report_all(self) -> str:
         return f"{self.root}/clock/report/*"
 
+    # an agent's final report (window -1) once more, on a key of its own: the recorder and the ROS 2
+    # gateway wait for it, and subscribing to every window's reports would double the router's
+    # traffic of reports on the run's critical path
+    def final(self, vehicle_id: str) -> str:
+        return f"{self.root}/clock/final/{vehicle_id}"
+
+    def final_all(self) -> str:
+        return f"{self.root}/clock/final/*"
+
     # realtime time: the mission service publishes the wall-clock epoch of t = 0
     def start(self) -> str:
         return f"{self.root}/clock/start"
