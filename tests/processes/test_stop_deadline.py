@@ -83,7 +83,10 @@ def test_a_burst_of_signals_while_the_main_thread_waits_on_the_flag_stops_it() -
             stdout, stderr = proc.communicate(timeout=20)
         finally:
             proc.kill()
-        assert (proc.returncode, stdout) == (0, "stopped\n"), stderr
+        # The loop ended (no deadlock). Signals of the burst still on their way once the interpreter
+        # has given SIGTERM back to its default action at exit end it by that signal instead of 0.
+        assert stdout == "stopped\n", stderr
+        assert proc.returncode in (0, -signal.SIGTERM), stderr
 
 
 def test_a_service_that_ends_in_time_keeps_its_own_exit() -> None:
