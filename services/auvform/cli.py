@@ -538,12 +538,23 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _in_process_run(argv: Sequence[str]) -> bool:
-    return bool(argv) and argv[0] == "run" and ("inproc" in argv or "--transport=inproc" in argv)
+    """Whether `argv` (already accepted by `main`) is `run ... --transport inproc`."""
+    if not argv or argv[0] != "run":
+        return False
+    transport = argparse.ArgumentParser(add_help=False, exit_on_error=False)
+    transport.add_argument("--transport")
+    try:
+        known, _ = transport.parse_known_args(argv[1:])
+    except argparse.ArgumentError:
+        return False
+    return known.transport == "inproc"
 
 
-if __name__ == "__main__":
-    code = main()
-    if _in_process_run(sys.argv[1:]):
+def entry() -> None:
+    """The `auvsim` command, and `python -m auvform.cli`."""
+    argv = sys.argv[1:]
+    code = main(argv)
+    if _in_process_run(argv):
         # Everything is written and closed: skip the interpreter's teardown, in which a PythonFMU's
         # embedded code has aborted an in-process run at exit ("corrupted double-linked list",
         # intermittently, after the log and the summary were complete).
@@ -551,3 +562,7 @@ if __name__ == "__main__":
         sys.stderr.flush()
         os._exit(code)
     sys.exit(code)
+
+
+if __name__ == "__main__":
+    entry()

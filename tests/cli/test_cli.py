@@ -170,3 +170,13 @@ def test_star_on_a_follower_field_names_the_leader_and_the_role_selector() -> No
     ok = _auvsim("validate", "mission/paper/straight_1m.yaml",
                  "--set", "vehicles.role=follower.estimator.kind=hold")
     assert ok.returncode == 0, ok.stderr
+
+
+def test_only_an_in_process_run_skips_the_interpreters_teardown() -> None:
+    from auvform.cli import _in_process_run
+
+    assert _in_process_run(["run", "m.yaml", "--transport", "inproc"])
+    assert _in_process_run(["run", "m.yaml", "--transport=inproc", "--quiet"])
+    assert not _in_process_run(["run", "m.yaml"])  # zenoh, the default
+    assert not _in_process_run(["run", "inproc.yaml", "--out", "inproc"])
+    assert not _in_process_run(["validate", "m.yaml", "--transport", "inproc"])
