@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -168,7 +169,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return run_command(args)
 
 
+def prepare_agent_interpreter() -> None:
+    """Make this interpreter an agent's, before the agent imports anything: without OpenSSL.
+
+    numpy.random imports `secrets`, hence `hmac` and `hashlib`, which map OpenSSL's libcrypto: 3.3 MB
+    of every agent's resident memory (/proc/PID/smaps), and an agent needs no cryptography in Python
+    (Zenoh's TLS is its own). With `_hashlib` unimportable, `hashlib` and `hmac` fall back to
+    CPython's built-in implementations, which give the same digests.
+    """
+    sys.modules.setdefault("_hashlib", None)  # type: ignore[arg-type]  # None: the import fails
+
+
 def _cmd_agent(args: argparse.Namespace) -> int:
+    prepare_agent_interpreter()
     from auvform.processes.agent_process import main as agent_main
 
     return agent_main(args)
@@ -517,7 +530,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             import cProfile
 
             name = f"{args.verb}-{getattr(args, 'vehicle_id', '') or os.getpid()}.prof"
-            with cProfile.Profile() as prof:
+            # The main thread's CPU time, not wall time: with a fleet sharing the cores, a wall-clock
+            # profile shows every function stretched by the time its process waited for a core.
+            with cProfile.Profile(time.thread_time) as prof:
                 try:
                     return int(args.func(args) or 0)
                 finally:

@@ -13,13 +13,14 @@ import yaml
 from auvform.experiments.bench import bench_mission
 
 # Each is megabytes of resident memory and tens of milliseconds of start-up per agent.
-HEAVY = ("scipy", "xarray", "rclpy", "foxglove", "foxglove_websocket", "matplotlib", "ray", "pandas",
-         "mcap", "zstandard")
+HEAVY = ("_hashlib", "lxml", "scipy", "xarray", "rclpy", "foxglove", "foxglove_websocket", "matplotlib",
+         "ray", "pandas", "mcap", "zstandard")
 
 # The agent's own start-up path (auvsim agent's main up to its Zenoh session), in a fresh interpreter.
 _AGENT_START = """
 import json, sys
 import auvform.cli
+auvform.cli.prepare_agent_interpreter()
 from auvform.processes import agent_process
 from auvform.config.loader import load_mission
 from auvform.onboard import factory
@@ -30,7 +31,7 @@ for spec in mission.vehicles:
     vehicle = agent_process.make_vehicle(spec)
     Agent(mission, spec.id, vehicle, start=start)
     vehicle.close()
-print(json.dumps(sorted({m.split(".")[0] for m in sys.modules})))
+print(json.dumps(sorted({m.split(".")[0] for m, module in sys.modules.items() if module is not None})))
 """
 
 

@@ -212,7 +212,7 @@ def _parameter_starts(model: ResolvedModel) -> dict[str, float]:
     key = (str(model.path), *stamp) if stamp is not None else None
     if key is not None and key in _STARTS:
         return _STARTS[key]
-    md = read_description(model.path, validate=model.builtin is None)
+    md = read_description(model.path, validate=model.builtin is None, builtin=model.builtin is not None)
     starts = {}
     for v in md.modelVariables:
         if v.causality == "parameter" and v.start is not None and v.type in ("Real", "Float64"):

@@ -20,6 +20,7 @@ from typing import Any
 
 from auvform.errors import FmuError
 from auvform.state import BodyVelocity, Pose
+from auvform.vehicle.description import read_builtin_description
 
 POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
@@ -60,7 +61,8 @@ def _check_archive(path: Path) -> None:
 
 
 class FmuVehicle:
-    """One FMI 2.0 co-simulation vehicle FMU (Remus100, Unicycle, ...) stepped from Python.
+    """One of the built-in FMI 2.0 co-simulation vehicle FMUs (Remus100, Unicycle) stepped from Python
+    (a foreign FMU is a `MappedVehicle`).
 
     ``parameters`` maps variable names to values and is applied at initialization;
     ``input_names`` fixes the order of the values passed to ``set_inputs``.
@@ -75,7 +77,7 @@ class FmuVehicle:
         start_time: float = 0.0,
         input_names: Sequence[str] = ("u_ref", "r_ref", "z_ref"),
     ) -> None:
-        from fmpy import extract, read_model_description
+        from fmpy import extract
         from fmpy.fmi2 import FMU2Slave
 
         self.path = Path(path)
@@ -88,7 +90,7 @@ class FmuVehicle:
 
         with _LOAD_LOCK:
             try:
-                self.model_description = read_model_description(str(self.path))
+                self.model_description = read_builtin_description(self.path)
             except Exception as exc:
                 raise FmuError(f"{self.path}: cannot read modelDescription.xml: {exc}") from exc
             if self.model_description.coSimulation is None:

@@ -23,6 +23,7 @@ from typing import Any
 
 from auvform.errors import ConfigError
 from auvform.geometry import wrap_angle
+from auvform.vehicle.description import read_builtin_description
 from auvform.vehicle.model_spec import (
     CURRENT_ROLES,
     INITIAL_ROLES,
@@ -76,17 +77,22 @@ class ResolvedModel:
 
 
 @functools.lru_cache(maxsize=32)
-def _read_description(path: str, mtime_ns: int, validate: bool) -> Any:
+def _read_description(path: str, mtime_ns: int, validate: bool, builtin: bool) -> Any:
+    if builtin:
+        return read_builtin_description(Path(path))
     from fmpy import read_model_description
 
     return read_model_description(path, validate=validate)
 
 
-def read_description(path: Path, field: str = "model.fmu", validate: bool = True) -> Any:
-    """The FMU's model description (fmpy's), or ConfigError naming `field` when it is not an FMU.
+def read_description(path: Path, field: str = "model.fmu", validate: bool = True,
+                     builtin: bool = False) -> Any:
+    """The FMU's model description, or ConfigError naming `field` when it is not an FMU.
 
     `validate` checks the XML against the FMI schema (some 50 ms for Remus100): worth it for an FMU
-    from elsewhere, not for one this project built and validated.
+    from elsewhere, not for one this project built and validated. `builtin`: an FMU this project
+    built, read with the standard library (`auvform.vehicle.description`); otherwise fmpy's
+    description, which fmpy's own loading needs.
     """
     if not path.is_file():
         raise ConfigError(field, f"no FMU at {path}")
@@ -96,7 +102,7 @@ def read_description(path: Path, field: str = "model.fmu", validate: bool = True
         if "modelDescription.xml" not in archive.namelist():
             raise ConfigError(field, f"{path} is not an FMU (no modelDescription.xml in the archive)")
     try:
-        return _read_description(str(path), path.stat().st_mtime_ns, validate)
+        return _read_description(str(path), path.stat().st_mtime_ns, validate, builtin)
     except Exception as exc:  # fmpy raises plain exceptions for every kind of bad XML
         raise ConfigError(field, f"{path}: cannot read modelDescription.xml: {exc}") from None
 
@@ -128,7 +134,8 @@ def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters:
                   where: str = "model") -> ResolvedModel:
     """Check a mapping against its FMU and resolve it; ConfigError names `where.<field>` and the variable."""
     path = fmu_file(model, base_dir)
-    md = read_description(path, f"{where}.fmu", validate=model.builtin is None)
+    md = read_description(path, f"{where}.fmu", validate=model.builtin is None,
+                          builtin=model.builtin is not None)
     variables = {v.name: v for v in md.modelVariables}
     if md.coSimulation is not None:
         interface, identifier = "CoSimulation", md.coSimulation.modelIdentifier
