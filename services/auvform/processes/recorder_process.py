@@ -112,7 +112,10 @@ class Inbox:
     instead of filling memory.
     """
 
+    # Polled, not woken: after POLL_S, idle polls back off to IDLE_POLL_S, so that a recorder
+    # waiting through a run's stepping takes no CPU worth the name from the agents.
     POLL_S = 0.002
+    IDLE_POLL_S = 0.02
 
     def __init__(self, session: zenoh.Session, keys_by_topic: dict[str, str],
                  recovering: frozenset[str] = frozenset()) -> None:
@@ -125,11 +128,13 @@ class Inbox:
                    else session.declare_subscriber(key, channel))
             self._subs.append((topic, sub))
         self._next = 0
+        self._idle_since: float | None = None  # monotonic time of the first empty poll since a sample
 
     def get(self, timeout: float) -> tuple[str, str, bytes] | None:
         """The next sample as (topic, key, payload), taking the subscriptions in turn; None if none
         came within `timeout` seconds."""
-        deadline = time.monotonic() + timeout
+        now = time.monotonic()
+        deadline = now + timeout
         n = len(self._subs)
         while True:
             for i in range(n):
@@ -137,10 +142,15 @@ class Inbox:
                 sample = sub.try_recv()
                 if sample is not None:
                     self._next = (self._next + i + 1) % n
+                    self._idle_since = None
                     return topic, str(sample.key_expr), sample.payload.to_bytes()
-            if time.monotonic() >= deadline:
+            now = time.monotonic()
+            if now >= deadline:
                 return None
-            time.sleep(self.POLL_S)
+            if self._idle_since is None:
+                self._idle_since = now
+            idle = now - self._idle_since > self.IDLE_POLL_S
+            time.sleep(min(self.IDLE_POLL_S if idle else self.POLL_S, max(deadline - now, 0.0)))
 
     def close(self) -> None:
         for _, sub in self._subs:
