@@ -55,6 +55,18 @@ def test_batch_round_trip_and_size_check() -> None:
         decode_batch(b"nonsense-bytes")
 
 
+def test_compressed_batch_round_trip_and_checks() -> None:
+    rows = np.zeros(500, dtype=TRUTH_DTYPE)
+    rows["t"] = np.arange(500) * 0.1
+    data = encode_batch(BatchKind.TRUTH, 2, rows, compress=True)
+    assert len(data) < len(encode_batch(BatchKind.TRUTH, 2, rows))
+    kind, vehicle, back = decode_batch(data)
+    assert kind == BatchKind.TRUTH and vehicle == 2 and back.tobytes() == rows.tobytes()
+    for bad in (data[:-1], data + b"x", data[:12] + bytes(len(data) - 12)):
+        with pytest.raises(MessageError):
+            decode_batch(bad)
+
+
 def test_grant_round_trip_with_commands() -> None:
     g = Grant(window=4, tick_start=10, tick_end=20, frames_sent={0: 3},
               commands=[FormationCommand(t=1.0, follower="f1", l_d=2.0, alpha_d=1.5, leader="leader")])

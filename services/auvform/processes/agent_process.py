@@ -24,6 +24,7 @@ from auvform.config.schema import Mission
 from auvform.coordination.lockstep import FrameHolding
 from auvform.errors import AuvsimError
 from auvform.messages import (
+    BatchKind,
     DropReason,
     EventKind,
     FormationCommand,
@@ -57,6 +58,11 @@ GRANT_TIMEOUT_S = 60.0
 # close ahead of data still queued (control priority), so a loaded agent that closed at once lost the
 # tail of its telemetry: seen with 32 agents on 2 cores, where most logs missed their last batch.
 CLOSE_LINGER_S = 0.5
+# Telemetry with a row per frame received is compressed on the wire (modem events about 12 times):
+# 16 vehicles on a perfect channel log 15 receptions a tick, and the telemetry publisher's recovery
+# cache (`recoverable_publisher`, 256 samples: every batch of a run up to about 1500 s) kept them
+# raw, 2 MB more per agent every 300 s. Per-tick kinds compress too little to be worth the CPU.
+PER_RECEPTION_KINDS = frozenset({BatchKind.MODEM, BatchKind.LINK})
 
 
 class AgentLink:
@@ -144,7 +150,8 @@ class AgentLink:
 
     def flush_telemetry(self) -> None:
         for kind, rows in self.agent.take_telemetry():
-            self.pub_telemetry.put(encode_batch(kind, self.agent.address, rows))
+            self.pub_telemetry.put(encode_batch(kind, self.agent.address, rows,
+                                                compress=kind in PER_RECEPTION_KINDS))
 
     def close(self) -> None:
         self.token.undeclare()

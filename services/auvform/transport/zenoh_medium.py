@@ -124,12 +124,19 @@ class ZenohMedium:
             with self._lock:
                 self._frames_arrived.notify()
 
-    def _check_arrivals(self, address: int) -> None:
-        """Move the new arrivals of `address` that are well-formed frames of it to its frames."""
+    def _check_arrivals(self, address: int, until: int | None = None) -> None:
+        """Move the new arrivals of `address` that are well-formed frames of it to its frames, up to
+        frame number `until` (exclusive; None: all). The rest stay undecoded: with 16 vehicles on a
+        perfect channel a window's frames of every sender arrive well before they are taken, and
+        their bytes take a quarter of the memory their decoded frames would."""
         arrived, frames = self._arrived[address], self._frames[address]
         in_order = None if self._in_order is None else self._in_order[address]
+        base = self._base[address]
         n = len(arrived)  # the callback may append more meanwhile: those stay for the next call
-        for data in arrived[:n]:
+        i = 0
+        while i < n and (until is None or base + len(frames) < until):
+            data = arrived[i]
+            i += 1
             try:
                 frame = AcousticFrame.decode(data)
             except MessageError:
@@ -141,8 +148,8 @@ class ZenohMedium:
             if in_order is None:
                 frames.append(frame)
             else:
-                in_order.take(frame, self._base[address] + len(frames), frames)
-        del arrived[:n]
+                in_order.take(frame, base + len(frames), frames)
+        del arrived[:i]
 
     def _forget_before(self, address: int, count: int) -> None:
         """Drop the stored frames of `address` before number `count`: they have been taken."""
@@ -177,7 +184,7 @@ class ZenohMedium:
         FRAME_NOTE_S). None once stopping: the sender may be stopped too, or the router gone, and a
         stopped agent must end (the tick that needed the frames is not stepped).
         """
-        self._check_arrivals(address)
+        self._check_arrivals(address, stop)
         frames = self._frames[address]
         base = self._base[address]
         if base + len(frames) < stop and not self._gone(address):
@@ -199,13 +206,14 @@ class ZenohMedium:
                         if not self._arrived[address]:
                             self._frames_arrived.wait(timeout=0.05)
                         have = len(frames)
-                        self._check_arrivals(address)
+                        self._check_arrivals(address, stop)
                         if len(frames) > have:
                             progress_at = time.monotonic()
                 finally:
                     self._waiting_for = -1
         out = frames[start - base:stop - base]
-        self._forget_before(address, start)
+        # The receiver takes each frame once, in order (`Receiver.take`): those returned are done with.
+        self._forget_before(address, start + len(out))
         return out
 
     def _request_replay(self, address: int, start: int) -> None:
