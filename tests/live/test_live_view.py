@@ -191,8 +191,11 @@ def test_ctrl_c_while_a_lockstep_live_run_waits_for_a_viewer_ends_it_cleanly(tmp
     finally:
         run.kill()
     assert run.stderr[-1] == "auvsim run: interrupted", run.stderr
-    assert "auvsim mission: error: interrupted while waiting for a first viewer of the live view" \
-        in run.stderr
+    # The mission service names the viewer once the recorder's token has reached it through the
+    # router; a SIGINT right after the recorder's line may come first (seen in a loaded CI run).
+    interrupted = re.compile(r"auvsim mission: error: interrupted while waiting for "
+                             r"(a first viewer of the live view|agents)$")
+    assert any(interrupted.match(line) for line in run.stderr), run.stderr
     log = load_run(out / "run.mcap")
     assert log.summary["interrupted"] is True and not log.truncated
     assert all(len(rows) == 0 for rows in log.truth.values())

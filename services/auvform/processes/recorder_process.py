@@ -238,9 +238,10 @@ def _await_viewer(live: LiveSink, session: zenoh.Session, keys: RunKeys, stop: S
     look); False if stopped first. Meanwhile a token tells the mission service to wait for us."""
     if live.wait_for_viewer(0.0):
         return True
+    # The token before the line: whoever reads the line may count on the token being declared.
+    waiting = session.liveliness().declare_token(keys.alive("recorder", RECORDER_AWAITING_VIEWER))
     log("recorder", "lockstep run: waiting for a first viewer before it starts (or watch a run as it "
         "flies: --realtime --rtf N)")
-    waiting = session.liveliness().declare_token(keys.alive("recorder", RECORDER_AWAITING_VIEWER))
     try:
         while not stop.is_set:
             if live.wait_for_viewer(0.1):
