@@ -62,7 +62,9 @@ def _variable(element: ET.Element, fmi3: bool) -> Variable:
         type_name = element.tag
         continuous = type_name in _FMI3_CONTINUOUS
     else:
-        typed = next(child for child in element if child.tag in _FMI2_TYPES)
+        typed = next((child for child in element if child.tag in _FMI2_TYPES), None)
+        if typed is None:
+            raise ValueError(f"variable {element.get('name')!r} has no type element")
         type_name = typed.tag
         continuous = type_name in _FMI2_CONTINUOUS
     variability = element.get("variability", "continuous" if continuous else "discrete")
