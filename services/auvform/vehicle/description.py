@@ -55,18 +55,19 @@ class Description:
     modelVariables: tuple[Variable, ...]
 
 
+def _fmi2_type_element(variable: ET.Element) -> ET.Element:
+    """The child of an FMI 2 ScalarVariable that gives its type, start and unit."""
+    for child in variable:
+        if child.tag in _FMI2_TYPES:
+            return child
+    raise ValueError(f"variable {variable.get('name')!r} has no type element")
+
+
 def _variable(element: ET.Element, fmi3: bool) -> Variable:
     causality = element.get("causality", "local")
-    if fmi3:
-        typed = element
-        type_name = element.tag
-        continuous = type_name in _FMI3_CONTINUOUS
-    else:
-        typed = next((child for child in element if child.tag in _FMI2_TYPES), None)
-        if typed is None:
-            raise ValueError(f"variable {element.get('name')!r} has no type element")
-        type_name = typed.tag
-        continuous = type_name in _FMI2_CONTINUOUS
+    typed = element if fmi3 else _fmi2_type_element(element)
+    type_name = typed.tag
+    continuous = type_name in (_FMI3_CONTINUOUS if fmi3 else _FMI2_CONTINUOUS)
     variability = element.get("variability", "continuous" if continuous else "discrete")
     return Variable(
         name=element.get("name", ""),
