@@ -369,16 +369,25 @@ class Modem:
             for start, end in self._own_tx:
                 if _overlap(a, d, start, end):
                     return DropReason.HALF_DUPLEX
-            sender = rec.frame.sender
-            for other in chain(self._recent, ready, self._pending):
-                if (other.heard and other.frame.sender != sender
-                        and _overlap(a, d, other.arrival, other.delivery)):
-                    return DropReason.COLLISION
+            if self._interferers(rec, ready):
+                return DropReason.COLLISION
         if rec.loss != DropReason.NONE:
             return rec.loss
         if rec.late_drop:
             return DropReason.LATE
         return DropReason.NONE
+
+    def _interferers(self, rec: _Reception, ready: list[_Reception]) -> list[_Reception]:
+        """The heard receptions of other senders that overlap `rec` in time (`_overlap`)."""
+        a, d = rec.arrival, rec.delivery
+        if not a < d:
+            return []
+        sender = rec.frame.sender
+        # `_overlap(a, d, o.arrival, o.delivery)` written out, given a < d: every reception resolved is
+        # compared with every one held, and with 16 vehicles on TDMA the calls took a tenth of a tick.
+        return [o for o in chain(self._recent, ready, self._pending)
+                if o.arrival < d and a < o.delivery and o.arrival < o.delivery and o.heard
+                and o.frame.sender != sender]
 
     def _physical_outcome(self, rec: _Reception, ready: list[_Reception]) -> int:
         """`_outcome` on a physical channel (module docstring), logging the reception's link row."""
@@ -399,10 +408,8 @@ class Modem:
             for start, end in self._own_tx:
                 if _overlap(a, d, start, end):
                     return DropReason.HALF_DUPLEX, math.nan
-            sender = rec.frame.sender
             overlaps = [(max(a, o.arrival), min(d, o.delivery), cast(_PhysReception, o).power)
-                        for o in chain(self._recent, ready, self._pending)
-                        if o.heard and o.frame.sender != sender and _overlap(a, d, o.arrival, o.delivery)]
+                        for o in self._interferers(rec, ready)]
             if overlaps:
                 chunks = _chunks(a, d, overlaps)
         clean, _ = phys.frame_survival(rec.power, ((1.0, 0.0),))

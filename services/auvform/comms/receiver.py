@@ -306,6 +306,8 @@ class ScheduledHearing:
         out = rx.resolve_due(t, rx.heard_all_tick * self.dt)
         if rx.leader_due:
             rx.leader_due = [d for d in rx.leader_due if d > t + TIME_EPS_S]
+        if not out:  # most ticks
+            return out
         leader = rx.leader
         # A frame resolved lazily, after its own tick (a sender that was not the leader then, before a
         # leader change), must not reach the controller: only what taking every frame at every tick
