@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from auvform.comms.lookahead import SentCounter, frames_sent_before
 from auvform.comms.tdma import TdmaSchedule
@@ -128,5 +130,19 @@ def test_sent_counter_matches_frames_sent_before(address: int) -> None:
     assert [counter.before(k) for k in range(400)] == [frames_sent_before(k, address, 0.1, tdma)
                                                       for k in range(400)]
     assert counter.before(5) == frames_sent_before(5, address, 0.1, tdma)  # going back works too
+    jumping = SentCounter(address, 0.1, tdma)  # asked once a cycle, as for a collision check
+    assert [jumping.before(k) for k in range(0, 4000, 37)] == [frames_sent_before(k, address, 0.1, tdma)
+                                                               for k in range(0, 4000, 37)]
     everyone = SentCounter(address, 0.1, None)
     assert [everyone.before(k) for k in range(5)] == [0, 1, 2, 3, 4]
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(1, 20), address=st.integers(0, 19), dt=st.sampled_from([0.05, 0.1, 0.2, 0.25]),
+       offset=st.floats(0.0, 10.0), slot=st.floats(0.05, 3.0),
+       ticks=st.lists(st.integers(-5, 3000), min_size=1, max_size=60))
+def test_sent_counter_agrees_with_the_schedule_whatever_it_is_asked(
+        n: int, address: int, dt: float, offset: float, slot: float, ticks: list[int]) -> None:
+    tdma = TdmaSchedule(list(range(n)), slot, min(0.01, slot / 2), offset_s=offset)
+    counter = SentCounter(address, dt, tdma)
+    assert [counter.before(k) for k in ticks] == [frames_sent_before(k, address, dt, tdma) for k in ticks]

@@ -93,28 +93,32 @@ def frames_sent_before(tick: int, address: int, dt: float, tdma: TdmaSchedule | 
 
 
 class SentCounter:
-    """`frames_sent_before` for one sender, cached between its transmissions (asked every tick)."""
+    """`frames_sent_before` for one sender, asked at ticks that mostly go forward (every tick for a
+    leader, once a TDMA cycle for the others): the count is carried from one question to the next,
+    slot by slot, instead of being worked out again (a tick may ask it of every sender)."""
 
     def __init__(self, address: int, dt: float, tdma: TdmaSchedule | None) -> None:
         self.address = address
         self.dt = dt
         self.tdma = tdma
-        self._count = 0
-        self._from = 0       # the cached count holds for ticks in [_from, _until]
-        self._until = -1
+        self._base = None if tdma is None else tdma.tx_offset_s(address)
+        self._tick = 0       # the last tick asked about
+        self._count = 0      # frames sent before it: slots 0 .. _count - 1
+        self._next_tick = 0 if self._base is None else tick_at_or_after(self._base, dt)  # slot _count's
 
     def before(self, tick: int) -> int:
         """How many frames the sender has sent at ticks < `tick`."""
-        if self._from <= tick <= self._until:
-            return self._count
-        self._count = frames_sent_before(tick, self.address, self.dt, self.tdma)
-        self._from = tick
         if self.tdma is None:
-            self._until = tick
-        elif self.tdma.tx_offset_s(self.address) is None:
-            self._until = 1 << 62
-        else:
-            # Unchanged up to and including its next transmission tick at or after `tick`.
-            self._until = tick_at_or_after(self.tdma.next_tx_time_after(self.address, (tick - 1) * self.dt),
-                                           self.dt)
+            return frames_sent_before(tick, self.address, self.dt, None)
+        base = self._base
+        if base is None or tick <= 0:
+            return 0
+        if tick < self._tick:  # back in time (rare): from the schedule
+            self._count = frames_sent_before(tick, self.address, self.dt, self.tdma)
+            self._next_tick = tick_at_or_after(base + self._count * self.tdma.cycle_s, self.dt)
+        self._tick = tick
+        # Slot n is sent at tick_at_or_after(base + n * cycle), the expression frames_sent_before uses.
+        while self._next_tick < tick:
+            self._count += 1
+            self._next_tick = tick_at_or_after(base + self._count * self.tdma.cycle_s, self.dt)
         return self._count
