@@ -7,6 +7,8 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from auvform.comms.modem import Modem
 from auvform.comms.params import ChannelParams, LossParams
@@ -313,3 +315,24 @@ def test_constructor_validation() -> None:
     with pytest.raises(ConfigError) as err:
         Modem(0, [0, 1], ChannelParams.perfect(), seed=-1, tdma=None)
     assert err.value.field == "seed"
+
+
+# `ingest` is stateless: sharing it between examples is safe.
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.tuples(st.integers(1, 4), st.integers(0, 16)), min_size=1, max_size=12, unique=True))
+def test_a_frame_collides_exactly_when_another_senders_reception_overlaps_it(
+        ingest: Ingest, sends: list[tuple[int, int]]) -> None:
+    m = Modem(0, [0, 1, 2, 3, 4], HALF_SECOND, seed=1, tdma=None)
+    seqs: dict[int, int] = {}
+    intervals = {}
+    for sender, quarters in sorted(sends, key=lambda s: s[1]):
+        t = quarters / 4.0  # exact, as are the intervals' ends: receptions that only touch do not collide
+        seq = seqs[sender] = seqs.get(sender, -1) + 1
+        ingest(m, frame(sender, seq, t), t, 0.0, 0.0, 0.0)
+        intervals[sender, seq] = (t, t + 0.5)
+    run_ticks(m, 0.0, 5.0)
+    got = reasons(m)
+    for key, (a, d) in intervals.items():
+        overlapped = any(max(a, b0) < min(d, b1)
+                         for other, (b0, b1) in intervals.items() if other[0] != key[0])
+        assert (got[key] == DropReason.COLLISION) == overlapped, (key, intervals)
