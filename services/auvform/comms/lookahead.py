@@ -102,23 +102,30 @@ class SentCounter:
         self.dt = dt
         self.tdma = tdma
         self._base = None if tdma is None else tdma.tx_offset_s(address)
-        self._tick = 0       # the last tick asked about
-        self._count = 0      # frames sent before it: slots 0 .. _count - 1
-        self._next_tick = 0 if self._base is None else tick_at_or_after(self._base, dt)  # slot _count's
+        # The answer is _count for every tick in [_from, _next_tick]; _next_tick is slot _count's tick.
+        self._count = 0
+        self._from = 1
+        if tdma is None:
+            self._next_tick = -1  # one frame per tick: nothing to carry
+        elif self._base is None:
+            self._next_tick = 1 << 62  # no slot: never sends
+        else:
+            self._next_tick = tick_at_or_after(self._base, dt)
 
     def before(self, tick: int) -> int:
         """How many frames the sender has sent at ticks < `tick`."""
-        if self.tdma is None:
-            return frames_sent_before(tick, self.address, self.dt, None)
-        base = self._base
-        if base is None or tick <= 0:
-            return 0
-        if tick < self._tick:  # back in time (rare): from the schedule
-            self._count = frames_sent_before(tick, self.address, self.dt, self.tdma)
-            self._next_tick = tick_at_or_after(base + self._count * self.tdma.cycle_s, self.dt)
-        self._tick = tick
+        if self._from <= tick <= self._next_tick:
+            return self._count
+        base, tdma = self._base, self.tdma
+        if tdma is None or base is None or tick <= 0:
+            return frames_sent_before(tick, self.address, self.dt, tdma)
+        if tick < self._from:  # back in time (rare): from the schedule
+            self._count = frames_sent_before(tick, self.address, self.dt, tdma)
+            self._from = tick
+            self._next_tick = tick_at_or_after(base + self._count * tdma.cycle_s, self.dt)
         # Slot n is sent at tick_at_or_after(base + n * cycle), the expression frames_sent_before uses.
         while self._next_tick < tick:
+            self._from = self._next_tick + 1
             self._count += 1
-            self._next_tick = tick_at_or_after(base + self._count * self.tdma.cycle_s, self.dt)
+            self._next_tick = tick_at_or_after(base + self._count * tdma.cycle_s, self.dt)
         return self._count
