@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import zipfile
 
@@ -33,8 +34,6 @@ def test_every_variable_reads_as_fmpy_reads_it(model, fmi):
 
 def test_a_vehicle_loads_without_lxml():
     """What the reader is for: an agent's FMU vehicle maps no lxml (3.8 MB of every agent's memory)."""
-    import subprocess
-
     code = ("import sys\nfrom auvform.vehicle.fmu_build import fmu_path\n"
             "from auvform.vehicle.fmu_vehicle import FmuVehicle\n"
             "with FmuVehicle(fmu_path('Remus100')) as v:\n    v.step(0.1)\n"

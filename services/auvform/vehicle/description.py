@@ -87,9 +87,9 @@ def read_builtin_description(path: Path) -> Description:
         root = ET.fromstring(archive.read("modelDescription.xml"))
     version = root.get("fmiVersion", "")
     fmi3 = version.startswith("3.")
-    guid = root.get("instantiationToken" if fmi3 else "guid")
+    token = "instantiationToken" if fmi3 else "guid"
+    guid = root.get(token)
     if guid is None:
-        token = "instantiationToken" if fmi3 else "guid"
         raise ValueError(f"{path.name}: modelDescription.xml has no {token}")
 
     def interface(tag: str) -> Interface | None:
@@ -97,11 +97,8 @@ def read_builtin_description(path: Path) -> Description:
         return None if element is None else Interface(element.get("modelIdentifier", ""))
 
     variables_element = root.find("ModelVariables")
-    elements = [] if variables_element is None else list(variables_element)
-    if not fmi3:
-        elements = [e for e in elements if e.tag == "ScalarVariable"]
-    else:
-        elements = [e for e in elements if e.tag in _FMI3_TYPES]
+    elements = [] if variables_element is None else [
+        e for e in variables_element if (e.tag in _FMI3_TYPES if fmi3 else e.tag == "ScalarVariable")]
     return Description(
         fmiVersion=version,
         guid=guid,
