@@ -381,6 +381,9 @@ def batch_kind(code: int) -> BatchKind:
     return kind
 
 _BATCH_HEADER = struct.Struct("<4sBBHI")  # magic, kind, version, vehicle address, row count
+# A batch ends with the CRC-32 of everything before it: a corrupted batch must be refused, not written
+# into a log as rows that look like data (what Zenoh was seen to deliver: `processes.recorder_process.Inbox`).
+_BATCH_CRC = struct.Struct("<I")
 _BATCH_MAGIC = b"AUVB"
 _BATCH_RAW = 1  # version 1: the rows as they are
 _BATCH_ZLIB = 2  # version 2: the rows zlib-compressed
@@ -396,19 +399,24 @@ def encode_batch(kind: int, vehicle: int, rows: np.ndarray, *, compress: bool = 
     if rows.dtype != dtype:
         raise MessageError(f"batch rows have dtype {rows.dtype}, expected {dtype}")
     if compress:
-        body = zlib.compress(rows.tobytes(), _BATCH_ZLIB_LEVEL)
-        return _BATCH_HEADER.pack(_BATCH_MAGIC, kind, _BATCH_ZLIB, vehicle, len(rows)) + body
-    return _BATCH_HEADER.pack(_BATCH_MAGIC, kind, _BATCH_RAW, vehicle, len(rows)) + rows.tobytes()
+        data = _BATCH_HEADER.pack(_BATCH_MAGIC, kind, _BATCH_ZLIB, vehicle, len(rows)) + zlib.compress(
+            rows.tobytes(), _BATCH_ZLIB_LEVEL)
+    else:
+        data = _BATCH_HEADER.pack(_BATCH_MAGIC, kind, _BATCH_RAW, vehicle, len(rows)) + rows.tobytes()
+    return data + _BATCH_CRC.pack(zlib.crc32(data))
 
 
 def decode_batch(data: bytes) -> tuple[BatchKind, int, np.ndarray]:
     """Unpack a telemetry batch into (kind, vehicle address, rows); MessageError if malformed."""
-    if len(data) < _BATCH_HEADER.size:
+    if len(data) < _BATCH_HEADER.size + _BATCH_CRC.size:
         raise MessageError("telemetry batch shorter than its header")
     magic, kind, version, vehicle, count = _BATCH_HEADER.unpack_from(data)
     batch_kind = _BATCH_KINDS.get(kind)
     if magic != _BATCH_MAGIC or version not in (_BATCH_RAW, _BATCH_ZLIB) or batch_kind is None:
         raise MessageError("not a telemetry batch")
+    end = len(data) - _BATCH_CRC.size
+    if zlib.crc32(memoryview(data)[:end]) != _BATCH_CRC.unpack_from(data, end)[0]:
+        raise MessageError("telemetry batch fails its checksum")
     dtype = batch_kind.dtype
     size = count * dtype.itemsize
     offset = _BATCH_HEADER.size
@@ -416,13 +424,13 @@ def decode_batch(data: bytes) -> tuple[BatchKind, int, np.ndarray]:
         # At most the rows' size is inflated: a corrupt or hostile payload cannot make us allocate more.
         inflate = zlib.decompressobj()
         try:
-            data = inflate.decompress(memoryview(data)[offset:], max(size, 1))  # 0 would not bound it
+            data = inflate.decompress(memoryview(data)[offset:end], max(size, 1))  # 0 would not bound it
         except zlib.error as exc:
             raise MessageError(f"telemetry batch does not decompress: {exc}") from None
         if not inflate.eof or inflate.unconsumed_tail or inflate.unused_data:
             raise MessageError(f"telemetry batch size does not match its {count} rows")
-        offset = 0
-    if len(data) != offset + size:
+        offset, end = 0, len(data)
+    if end - offset != size:
         raise MessageError(f"telemetry batch size does not match its {count} rows")
     rows = np.frombuffer(data, dtype=dtype, count=count, offset=offset)
     return batch_kind, vehicle, rows

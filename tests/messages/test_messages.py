@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from auvform.messages import (
     FRAME_BYTES,
@@ -65,6 +67,33 @@ def test_compressed_batch_round_trip_and_checks() -> None:
     for bad in (data[:-1], data + b"x", data[:12] + bytes(len(data) - 12)):
         with pytest.raises(MessageError):
             decode_batch(bad)
+
+
+def _truth_rows(n: int) -> np.ndarray:
+    rows = np.zeros(n, dtype=TRUTH_DTYPE)
+    rows["t"] = np.arange(n) * 0.1
+    rows["x"] = np.sin(np.arange(n))
+    return rows
+
+
+@given(compress=st.booleans(), where=st.floats(0.0, 1.0, exclude_max=True), flip=st.integers(1, 255))
+def test_a_batch_with_any_byte_changed_is_refused(compress: bool, where: float, flip: int) -> None:
+    # What a corrupted transport delivers must never reach a log as rows, whichever byte it changed
+    # (rows included, where no other check of the format would notice).
+    data = bytearray(encode_batch(BatchKind.TRUTH, 2, _truth_rows(40), compress=compress))
+    data[int(where * len(data))] ^= flip
+    with pytest.raises(MessageError):
+        decode_batch(bytes(data))
+
+
+def test_a_batch_whose_tail_is_another_batch_is_refused() -> None:
+    # As Zenoh delivered one: the first 30412 bytes its own, the rest the start of another vehicle's batch.
+    own = encode_batch(BatchKind.TRUTH, 9, _truth_rows(200))
+    other = encode_batch(BatchKind.TRUTH, 5, _truth_rows(200)[::-1].copy())
+    spliced = own[:-2400] + other[:2400]
+    assert len(spliced) == len(own)
+    with pytest.raises(MessageError, match="checksum"):
+        decode_batch(spliced)
 
 
 def test_grant_round_trip_with_commands() -> None:
