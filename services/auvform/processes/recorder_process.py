@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import os
+import threading
 import time
+from collections import deque
 from collections.abc import Mapping
 
 import numpy as np
@@ -35,9 +38,9 @@ from auvform.recording.run_recording import RunRecording
 from auvform.transport.keys import RunKeys
 from auvform.transport.zenoh_session import open_session, recovering_subscriber
 
-# Samples per subscription (telemetry batches of about 100 rows, mostly) the recorder may hold
-# before the run waits for it.
-INBOX_LIMIT = 2000
+# Payload bytes the recorder may hold received and not yet taken before the run waits for it (see
+# Inbox): far more than it holds in a run that it keeps up with, writing at background priority.
+INBOX_LIMIT_BYTES = 256 * 1024 * 1024
 # The most telemetry (payload bytes) the recorder holds back before writing it (see _Backlog).
 BACKLOG_LIMIT_BYTES = 64 * 1024 * 1024
 # Where SCHED_IDLE is not available: the niceness of the recording thread.
@@ -103,57 +106,64 @@ class RunEnd:
 
 
 class Inbox:
-    """The recorder's subscriptions (and the ROS 2 gateway's), each queued in a Zenoh FIFO channel of
-    INBOX_LIMIT samples.
+    """The recorder's subscriptions (and the ROS 2 gateway's), in one queue in arrival order.
 
-    Receiving a sample runs no Python: the writing thread, at background priority, never holds
-    up Zenoh's threads (a callback would have to wait for the GIL it holds). A full channel holds
-    the senders back (reliable, blocking publishers): a recorder far behind makes the run wait
-    instead of filling memory.
+    Every sample's payload is copied out of Zenoh as it arrives, so that Zenoh never holds samples
+    back for the recorder: where it did (samples waiting in Zenoh while the writing thread, at
+    background priority, wrote a burst), Zenoh 1.10.2 now and then delivered a payload whose tail
+    was bytes of another message (about one telemetry batch in each 3000 s run of 16 vehicles); the
+    batches' checksum (`messages.decode_batch`) refuses such a one. Only an inbox holding
+    INBOX_LIMIT_BYTES not yet taken holds up the callbacks, hence Zenoh's receiving and the senders
+    (reliable, blocking publishers): a recorder that far behind makes the run wait instead of
+    filling memory.
     """
-
-    # Polled, not woken: after POLL_S, idle polls back off to IDLE_POLL_S, so that a recorder
-    # waiting through a run's stepping takes no CPU worth the name from the agents.
-    POLL_S = 0.002
-    IDLE_POLL_S = 0.02
 
     def __init__(self, session: zenoh.Session, keys_by_topic: dict[str, str],
                  recovering: frozenset[str] = frozenset()) -> None:
         """`recovering`: the topics whose samples lost in a router restart are recovered
         (`zenoh_session.recovering_subscriber`)."""
+        self._items: deque[tuple[str, str, bytes]] = deque()
+        self._bytes = 0  # the payload bytes of _items
+        self._lock = threading.Lock()
+        self._not_empty = threading.Condition(self._lock)
+        self._not_full = threading.Condition(self._lock)
+        self._closed = False
         self._subs = []
         for topic, key in keys_by_topic.items():
-            channel: zenoh.handlers.FifoChannel[zenoh.Sample] = zenoh.handlers.FifoChannel(INBOX_LIMIT)
-            sub = (recovering_subscriber(session, key, channel) if topic in recovering
-                   else session.declare_subscriber(key, channel))
-            self._subs.append((topic, sub))
-        self._next = 0
-        self._idle_since: float | None = None  # monotonic time of the first empty poll since a sample
+            on_sample = functools.partial(self._on_sample, topic)
+            self._subs.append(recovering_subscriber(session, key, on_sample) if topic in recovering
+                              else session.declare_subscriber(key, on_sample))
+
+    def _on_sample(self, topic: str, sample: zenoh.Sample) -> None:
+        item = (topic, str(sample.key_expr), sample.payload.to_bytes())
+        with self._lock:
+            while self._bytes >= INBOX_LIMIT_BYTES and not self._closed:
+                self._not_full.wait()
+            if self._closed:
+                return
+            self._items.append(item)
+            self._bytes += len(item[2])
+            if len(self._items) == 1:
+                self._not_empty.notify()
 
     def get(self, timeout: float) -> tuple[str, str, bytes] | None:
-        """The next sample as (topic, key, payload), taking the subscriptions in turn; None if none
-        came within `timeout` seconds."""
-        now = time.monotonic()
-        deadline = now + timeout
-        n = len(self._subs)
-        while True:
-            for i in range(n):
-                topic, sub = self._subs[(self._next + i) % n]
-                sample = sub.try_recv()
-                if sample is not None:
-                    self._next = (self._next + i + 1) % n
-                    self._idle_since = None
-                    return topic, str(sample.key_expr), sample.payload.to_bytes()
-            now = time.monotonic()
-            if now >= deadline:
+        """The next sample as (topic, key, payload), in arrival order; None if none came within
+        `timeout` seconds."""
+        with self._lock:
+            if not self._items and not self._not_empty.wait_for(lambda: self._items, timeout):
                 return None
-            if self._idle_since is None:
-                self._idle_since = now
-            idle = now - self._idle_since > self.IDLE_POLL_S
-            time.sleep(min(self.IDLE_POLL_S if idle else self.POLL_S, max(deadline - now, 0.0)))
+            item = self._items.popleft()
+            full = self._bytes >= INBOX_LIMIT_BYTES
+            self._bytes -= len(item[2])
+            if full and self._bytes < INBOX_LIMIT_BYTES:
+                self._not_full.notify_all()  # each callback waiting looks again (one may fill it)
+            return item
 
     def close(self) -> None:
-        for _, sub in self._subs:
+        with self._lock:
+            self._closed = True  # a callback waiting for room gives up: undeclaring waits for it
+            self._not_full.notify_all()
+        for sub in self._subs:
             sub.undeclare()
 
 
