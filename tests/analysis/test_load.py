@@ -126,3 +126,16 @@ def test_every_kind_of_telemetry_round_trips_and_is_cut_by_until(tmp_path: Path)
         for name in kind.dtype.names:
             assert np.array_equal(run.rows(kind)["f1"][name], rows[name], equal_nan=True), (kind, name)
         assert len(cut.rows(kind)["f1"]) == 20, kind
+
+
+def test_a_log_whose_recorder_refused_messages_says_rows_may_be_missing(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    with RunLogWriter(path, VEHICLES, metadata={"seed": "3", "overrides": "[]", "mission_name": "m"},
+                      attachments={"mission.yaml": b"name: m\n"}) as w:
+        w.write_rows(BatchKind.TRUTH, "L", _random_rows(TRUTH_DTYPE, 10, np.random.default_rng(2)))
+        w.write_summary({"interrupted": False, "rejected_messages": 2})
+    run = load_run(path)
+    assert not run.truncated
+    assert [w for w in run.warnings if "refused 2 malformed or damaged message(s)" in w] == [
+        f"{path}: the recorder refused 2 malformed or damaged message(s): the rows of any telemetry "
+        "batch among them are missing"]

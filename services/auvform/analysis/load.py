@@ -310,6 +310,10 @@ def load_run(path: Path | str) -> Run:
             objs = _decode_objects(payloads, warnings, channel.topic)
             summary = objs[-1] if objs and isinstance(objs[-1], dict) else None
 
+    rejected = summary.get("rejected_messages") if summary is not None else None
+    if isinstance(rejected, int) and rejected > 0:
+        warnings.append(f"{path}: the recorder refused {rejected} malformed or damaged message(s): "
+                        "the rows of any telemetry batch among them are missing")
     try:
         info = RunInfo.from_metadata(contents.metadata, contents.attachments)
     except AuvsimError as exc:
