@@ -108,14 +108,14 @@ class RunEnd:
 class Inbox:
     """The recorder's subscriptions (and the ROS 2 gateway's), in one queue in arrival order.
 
-    Every sample's payload is copied out of Zenoh as it arrives, so that Zenoh never holds samples
-    back for the recorder: where it did (samples waiting in Zenoh while the writing thread, at
-    background priority, wrote a burst), Zenoh 1.10.2 now and then delivered a payload whose tail
-    was bytes of another message (about one telemetry batch in each 3000 s run of 16 vehicles); the
-    batches' checksum (`messages.decode_batch`) refuses such a one. Only an inbox holding
-    INBOX_LIMIT_BYTES not yet taken holds up the callbacks, hence Zenoh's receiving and the senders
-    (reliable, blocking publishers): a recorder that far behind makes the run wait instead of
-    filling memory.
+    Every sample's payload is copied out of Zenoh in the subscribers' callbacks (Zenoh's threads,
+    as soon as they have the GIL), so that Zenoh does not hold samples back while the writing thread,
+    at background priority, writes a burst. Where it did (2000-sample `FifoChannel`s, full during
+    such a burst), Zenoh 1.10.2 now and then delivered a payload whose tail was bytes of another
+    message (about one telemetry batch in each 3000 s run of 16 vehicles); the batches' checksum
+    (`messages.decode_batch`) refuses such a one. Only an inbox holding INBOX_LIMIT_BYTES not yet
+    taken holds up the callbacks, hence Zenoh's receiving and the senders (reliable, blocking
+    publishers): a recorder that far behind makes the run wait instead of filling memory.
     """
 
     def __init__(self, session: zenoh.Session, keys_by_topic: dict[str, str],
