@@ -27,6 +27,18 @@ def endpoint() -> Iterator[str]:
         proc.wait(timeout=10)
 
 
+@pytest.fixture
+def sessions(endpoint: str) -> Iterator[tuple[zenoh.Session, zenoh.Session, str]]:
+    """A sending and a receiving session through the router, and a key prefix of this test's own."""
+    sender = open_session("client", connect=[endpoint])
+    receiver = open_session("client", connect=[endpoint])
+    try:
+        yield sender, receiver, f"test-inbox-{uuid.uuid4().hex[:8]}"
+    finally:
+        sender.close()
+        receiver.close()
+
+
 def _routed(inbox: Inbox, pub: zenoh.Publisher) -> None:
     """Put a probe until the inbox has one: the router then routes the publisher's key to it."""
     deadline = time.monotonic() + 10
@@ -38,11 +50,9 @@ def _routed(inbox: Inbox, pub: zenoh.Publisher) -> None:
 
 
 def test_a_full_inbox_holds_its_limit_and_gives_every_payload_in_order(
-        endpoint: str, monkeypatch: pytest.MonkeyPatch) -> None:
+        sessions: tuple[zenoh.Session, zenoh.Session, str], monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(recorder_process, "INBOX_LIMIT_BYTES", 4000)
-    prefix = f"test-inbox-{uuid.uuid4().hex[:8]}"
-    sender = open_session("client", connect=[endpoint])
-    receiver = open_session("client", connect=[endpoint])
+    sender, receiver, prefix = sessions
     inbox = Inbox(receiver, {"telemetry": f"{prefix}/telemetry/*", "events": f"{prefix}/events"})
     try:
         pub = reliable_publisher(sender, f"{prefix}/telemetry/f1")
@@ -70,31 +80,23 @@ def test_a_full_inbox_holds_its_limit_and_gives_every_payload_in_order(
         assert inbox.get(timeout=0.05) is None
     finally:
         inbox.close()
-        sender.close()
-        receiver.close()
 
 
 def test_closing_a_full_inbox_while_a_sample_waits_for_room_returns(
-        endpoint: str, monkeypatch: pytest.MonkeyPatch) -> None:
+        sessions: tuple[zenoh.Session, zenoh.Session, str], monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(recorder_process, "INBOX_LIMIT_BYTES", 2)
-    prefix = f"test-inbox-{uuid.uuid4().hex[:8]}"
-    sender = open_session("client", connect=[endpoint])
-    receiver = open_session("client", connect=[endpoint])
+    sender, receiver, prefix = sessions
     inbox = Inbox(receiver, {"events": f"{prefix}/events"})
-    try:
-        pub = reliable_publisher(sender, f"{prefix}/events")
-        _routed(inbox, pub)
-        for i in range(5):
-            pub.put(bytes([i]))
-        deadline = time.monotonic() + 5
-        while len(inbox._items) < 2:
-            assert time.monotonic() < deadline, "the samples never arrived"
-            time.sleep(0.02)
-        time.sleep(0.3)  # the third sample's callback is now waiting for room
-        closer = threading.Thread(target=inbox.close, daemon=True)
-        closer.start()
-        closer.join(timeout=10)
-        assert not closer.is_alive(), "close() hung on a callback waiting for room"
-    finally:
-        sender.close()
-        receiver.close()
+    pub = reliable_publisher(sender, f"{prefix}/events")
+    _routed(inbox, pub)
+    for i in range(5):
+        pub.put(bytes([i]))
+    deadline = time.monotonic() + 5
+    while len(inbox._items) < 2:
+        assert time.monotonic() < deadline, "the samples never arrived"
+        time.sleep(0.02)
+    time.sleep(0.3)  # the third sample's callback is now waiting for room
+    closer = threading.Thread(target=inbox.close, daemon=True)
+    closer.start()
+    closer.join(timeout=10)
+    assert not closer.is_alive(), "close() hung on a callback waiting for room"
