@@ -11,6 +11,11 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
+# One cluster at a time: in a parallel run (pytest -n) this module's tests share one worker.
+pytestmark = pytest.mark.xdist_group("ray")
+
 # formation_change.yaml cut short, over an acoustic link with jitter so that seeds differ.
 SHORT = ["--set", "timing.duration_s=12", "--set", "inflection_points.0.at.t=4",
          "--set", "inflection_points.1.at.t=8", "--set", "channel=micromodem_psk",

@@ -25,14 +25,18 @@ import pytest
 from auvform.analysis.load import Run, load_run
 from auvform.messages import EventKind
 
-# Domain ids 1..100: valid for Fast DDS's default port mapping on Linux, and kept apart per test.
-_DOMAINS = itertools.count((os.getpid() * 7) % 100)
+# Domain ids 1..100: valid for Fast DDS's default port mapping on Linux (their ports stay below the
+# ephemeral range the tests' free ports come from), and kept apart per test. In a parallel run
+# (pytest -n) each worker takes its own block of them, so two tests running at once never share one.
+_WORKER = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+_BLOCK = 100 // max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+_DOMAINS = itertools.count((os.getpid() * 7) % _BLOCK)
 
 
 @pytest.fixture
 def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
     """A ROS 2 domain for this test alone, discovery on this host only (inherited by the children)."""
-    domain = 1 + next(_DOMAINS) % 100
+    domain = 1 + _WORKER * _BLOCK + next(_DOMAINS) % _BLOCK
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
