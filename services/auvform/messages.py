@@ -497,7 +497,11 @@ class Grant:
 
 @dataclass(frozen=True, slots=True)
 class WindowReport:
-    """Lockstep: an agent finished a window. Carries its pose at the window's end and frame count."""
+    """Lockstep: an agent finished a window. Carries its pose at the window's end and frame count.
+
+    An agent's final report (`window` -1) also says how many telemetry batches it published
+    (`telemetry_batches`; -1 in the others), so that the recorder can tell a log that misses some.
+    """
 
     window: int
     vehicle: str
@@ -507,6 +511,7 @@ class WindowReport:
     y: float
     z: float
     psi: float
+    telemetry_batches: int = field(default=-1, metadata=_OMITTED_IF_DEFAULT)
 
 
 @dataclass(frozen=True, slots=True)

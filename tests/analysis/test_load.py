@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvform.analysis.load import load_run
+from auvform.analysis.load import load_run, missing_batches
 from auvform.errors import AuvsimError
 from auvform.messages import (
     CONTROLLER_DTYPE,
@@ -139,3 +139,18 @@ def test_a_log_whose_recorder_refused_messages_says_rows_may_be_missing(tmp_path
     assert [w for w in run.warnings if "refused 2 malformed or damaged message(s)" in w] == [
         f"{path}: the recorder refused 2 malformed or damaged message(s): the rows of any telemetry "
         "batch among them are missing"]
+
+
+def test_a_log_whose_summary_counts_missing_batches_names_the_vehicle(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    recording_summary = {"interrupted": False, "rejected_messages": 0,
+                         "missing_telemetry_batches": {"f1": 3, "L": 0, "x": "many"}}
+    with RunLogWriter(path, VEHICLES, metadata={"seed": "3", "overrides": "[]", "mission_name": "m"},
+                      attachments={"mission.yaml": b"name: m\n"}) as w:
+        w.write_rows(BatchKind.TRUTH, "L", _random_rows(TRUTH_DTYPE, 10, np.random.default_rng(2)))
+        w.write_summary(recording_summary)
+    run = load_run(path)
+    assert run.missing_telemetry == {"f1": 3}  # counts that are not positive integers mean nothing
+    assert [w for w in run.warnings if "did not arrive" in w] == [
+        f"{path}: 3 telemetry batch(es) of f1 did not arrive: its rows are incomplete"]
+    assert missing_batches({"interrupted": False}) == {} and missing_batches(None) == {}

@@ -136,6 +136,12 @@ class Run:
         return rows
 
     @property
+    def missing_telemetry(self) -> dict[str, int]:
+        """Per vehicle, how many telemetry batches it published never reached the log (as the
+        recorder's summary says; empty for a complete log)."""
+        return missing_batches(self.summary)
+
+    @property
     def ids(self) -> list[str]:
         """Vehicle ids in mission order."""
         return [v.id for v in self.vehicles]
@@ -189,6 +195,14 @@ class Run:
         return dataclasses.replace(
             self, **telemetry,
             formation_commands=tuple(c for c in self.formation_commands if c.t <= t_end + _TIME_TOL))
+
+
+def missing_batches(summary: Mapping[str, Any] | None) -> dict[str, int]:
+    """The summary's telemetry batches that did not arrive, per vehicle (anything malformed: none)."""
+    found = summary.get(topics.SUMMARY_MISSING_BATCHES) if summary is not None else None
+    if not isinstance(found, dict):
+        return {}
+    return {str(vid): n for vid, n in found.items() if isinstance(n, int) and n > 0}
 
 
 def _decode_objects(payloads: list[bytes], warnings: list[str], topic: str) -> list[Any]:
@@ -314,6 +328,8 @@ def load_run(path: Path | str) -> Run:
     if isinstance(rejected, int) and rejected > 0:
         warnings.append(f"{path}: the recorder refused {rejected} malformed or damaged message(s): "
                         "the rows of any telemetry batch among them are missing")
+    for vid, n in missing_batches(summary).items():
+        warnings.append(f"{path}: {n} telemetry batch(es) of {vid} did not arrive: its rows are incomplete")
     try:
         info = RunInfo.from_metadata(contents.metadata, contents.attachments)
     except AuvsimError as exc:

@@ -132,6 +132,7 @@ def summarize(run: Run) -> dict[str, Any]:
         "duration_s": metrics["duration_s"],
         "packet_delivery_ratio": metrics["packet_delivery_ratio"],
         "truncated": metrics["truncated"],
+        "missing_telemetry": run.missing_telemetry,
         "settling_band": metrics["settling_band"],
         "followers": {fid: {"final_position_error_m": m["final_position_error_m"],
                             "rms_position_error_m": m["rms_position_error_m"],

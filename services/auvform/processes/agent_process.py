@@ -13,6 +13,7 @@ ends the wait.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import queue
 import threading
 import time
@@ -89,6 +90,7 @@ class AgentLink:
         self.commands: queue.Queue[FormationCommand] = queue.Queue()
         self.epoch: queue.Queue[float] = queue.Queue()
         self.pub_telemetry = recoverable_publisher(session, keys.telemetry(agent.id))
+        self.telemetry_batches = 0  # published, said in the final report (WindowReport)
         self.pub_report = reliable_publisher(session, keys.report(agent.id), express=True)
         self.pub_final = reliable_publisher(session, keys.final(agent.id))
         self._subs = [
@@ -152,6 +154,12 @@ class AgentLink:
         for kind, rows in self.agent.take_telemetry():
             self.pub_telemetry.put(encode_batch(kind, self.agent.address, rows,
                                                 compress=kind in PER_RECEPTION_KINDS))
+            self.telemetry_batches += 1
+
+    def final_report(self) -> bytes:
+        """The agent's last report ("done"), with the number of telemetry batches it published."""
+        report = dataclasses.replace(self.agent.report(-1), telemetry_batches=self.telemetry_batches)
+        return encode_json(report)
 
     def close(self) -> None:
         self.token.undeclare()
@@ -304,7 +312,7 @@ def main(args: argparse.Namespace) -> int:
             log(spec.id, "dropped from the run by the mission service (unreachable beyond "
                          "timing.rejoin_grace_s): stopping")
         link.flush_telemetry()
-        final = encode_json(agent.report(-1))  # "done": the mission service may end, the recorder finish
+        final = link.final_report()  # "done": the mission service may end, the recorder finish
         link.pub_report.put(final)
         link.pub_final.put(final)
         time.sleep(CLOSE_LINGER_S)

@@ -384,4 +384,8 @@ def _run_in(out: Path, args: argparse.Namespace) -> int:
     summary = print_run_summary(log, wall_s=wall)
     if summary["truncated"]:
         raise AuvsimError(f"{log}: the log was not finished: the run's record is incomplete")
+    if summary["missing_telemetry"]:
+        lost = ", ".join(f"{n} of {vid}" for vid, n in summary["missing_telemetry"].items())
+        raise AuvsimError(f"{log}: telemetry batches did not arrive ({lost}): the run's record is "
+                          "incomplete")
     return 0

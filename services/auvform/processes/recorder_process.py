@@ -65,6 +65,8 @@ class RunEnd:
         self.ids = ids
         self.grace_s = grace_s
         self.finals: set[str] = set()
+        # Telemetry batches each agent says (in its final report) it published.
+        self.batches_published: dict[str, int] = {}
         self.lost: set[str] = set()
         self.stopped_at: float | None = None
         self.ended_at: float | None = None
@@ -86,7 +88,15 @@ class RunEnd:
         if rep.window != -1:
             return False
         self.finals.add(rep.vehicle)
+        if rep.telemetry_batches >= 0:
+            self.batches_published[rep.vehicle] = rep.telemetry_batches
         return True
+
+    def missing_batches(self, received: Mapping[str, int]) -> dict[str, int]:
+        """Per vehicle that sent its final report and was not lost, how many of the telemetry batches
+        it published are not among those `received` (none: left out)."""
+        return {vid: n - received.get(vid, 0) for vid, n in sorted(self.batches_published.items())
+                if vid not in self.lost and n > received.get(vid, 0)}
 
     def on_event(self, ev: MissionEvent) -> None:
         if ev.kind is EventKind.VEHICLE_LOST:
@@ -284,10 +294,14 @@ def main(args: argparse.Namespace) -> int:
     ids_by_address = dict(enumerate(mission.ids))
     end = RunEnd(set(mission.ids), mission.timing.rejoin_grace_s)
 
+    received: dict[str, int] = {}  # telemetry batches written, per vehicle
+
     def handle(topic: str, key: str, data: bytes) -> None:
         try:
             if topic == "telemetry":
-                recording.add_batch(*decode_telemetry(data, key, ids_by_address))
+                kind, vid, rows = decode_telemetry(data, key, ids_by_address)
+                recording.add_batch(kind, vid, rows)
+                received[vid] = received.get(vid, 0) + 1
             elif topic == "formation":
                 recording.add_formation(decode_formation_command(data))
             elif topic == "events":
@@ -346,9 +360,13 @@ def main(args: argparse.Namespace) -> int:
             receive(item)
         write_backlog(everything=True)
         inbox.close()
-        recording.close(interrupted=stop.is_set or end.mission_interrupted)
+        missing = end.missing_batches(received)
+        recording.close(interrupted=stop.is_set or end.mission_interrupted, missing_batches=missing)
         session.close()
         if recording.rejected:
             log("recorder", f"dropped {recording.rejected} malformed message(s)")
+        for vid, n in missing.items():
+            log("recorder", f"{n} telemetry batch(es) of {vid} did not arrive: its rows in the log are "
+                "incomplete")
     return 0
 

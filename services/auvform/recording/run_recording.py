@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import json
 import subprocess
+from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from auvform import __version__
 from auvform.config.loader import resolved_config
 from auvform.config.schema import Mission
 from auvform.messages import FormationCommand, MissionEvent, batch_kind
+from auvform.recording import topics
 from auvform.recording.display import SCENE_LAG_S
 from auvform.recording.run_log import RunInfo, RunLogWriter, VehicleInfo, read_run_info
 
@@ -79,14 +81,18 @@ class RunRecording:
     def add_event(self, ev: MissionEvent) -> None:
         self.writer.write_mission_event(ev)
 
-    def close(self, *, interrupted: bool = False) -> None:
-        """Write the summary and finish the file (idempotent)."""
+    def close(self, *, interrupted: bool = False, missing_batches: Mapping[str, int] | None = None) -> None:
+        """Write the summary and finish the file (idempotent). `missing_batches`: per vehicle, telemetry
+        batches it published that did not arrive (the summary says so only where there are some)."""
         if self._closed:
             return
         self._closed = True
+        summary: dict[str, Any] = {"interrupted": interrupted, "rejected_messages": self.rejected,
+                                   "mission": self.mission.name, "seed": self.mission.seed}
+        if missing_batches:
+            summary[topics.SUMMARY_MISSING_BATCHES] = dict(missing_batches)
         try:
-            self.writer.write_summary({"interrupted": interrupted, "rejected_messages": self.rejected,
-                                       "mission": self.mission.name, "seed": self.mission.seed})
+            self.writer.write_summary(summary)
         finally:
             self.writer.close()
 

@@ -17,6 +17,9 @@ MESSAGE_ENCODING = "json"
 FORMATION_SCHEMA = "auvsim.FormationCommand"
 MISSION_EVENT_SCHEMA = "auvsim.MissionEvent"
 SUMMARY_SCHEMA = "auvsim.RunSummary"
+# The summary's key for telemetry that did not arrive: per vehicle, how many of the batches it said
+# it published (present only where some are missing).
+SUMMARY_MISSING_BATCHES = "missing_telemetry_batches"
 
 # Foxglove's well-known schemas (Foxglove recognises them by name).
 POSE_SCHEMA = "foxglove.PoseInFrame"
