@@ -344,13 +344,15 @@ def main(args: argparse.Namespace) -> int:
         normal_priority()
         # Zenoh keeps the order of messages on one key, not across keys: something published before
         # the end (a formation command, the last telemetry) can come after the end event. Take what
-        # still comes until the subscriptions have been quiet for a moment.
+        # still comes until the subscriptions have been quiet for a moment and every batch the final
+        # reports announce is in (or FINISH_GRACE_S has passed).
         deadline = time.monotonic() + FINISH_GRACE_S
         while not stop.is_set and time.monotonic() < deadline:
             item = inbox.get(timeout=QUIET_S)
-            if item is None:
+            if item is not None:
+                receive(item)
+            elif not end.missing_batches(received):
                 break
-            receive(item)
     finally:
         normal_priority()
         if token is not None:
