@@ -309,3 +309,68 @@ def test_check_fmu_without_a_mission_probes_at_the_fmus_cruise_speed_and_half_it
     by_check = {f["check"]: f for f in json.loads(result.stdout)["findings"]}
     assert by_check["speed probe"]["message"].startswith("u_ref 1.5 m/s: reached 1.500 m/s")
     assert by_check["turn probe"]["message"].startswith("r_ref 0.045 rad/s: steady yaw rate 0.0450 rad/s")
+
+
+@pytest.fixture
+def fmi_calls(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """The end-of-life FMI calls (terminate, freeInstance) made on FMI 2 co-simulation FMUs, in order."""
+    from fmpy.fmi2 import FMU2Slave
+
+    calls: list[str] = []
+    for name in ("terminate", "freeInstance"):
+        original = getattr(FMU2Slave, name)
+
+        def spy(self, *args, _original=original, _name=name):
+            calls.append(_name)
+            return _original(self, *args)
+
+        monkeypatch.setattr(FMU2Slave, name, spy)
+    return calls
+
+
+def test_a_healthy_instance_is_terminated_then_freed(byo_fmu, fmi_calls):
+    model = resolve_model(ModelMapping(fmu=str(byo_fmu("Failing"))))
+    with MappedVehicle(model, instance_name="ok") as vehicle:
+        vehicle.set_inputs(1.0, 0.0, 0.0)
+        vehicle.step(0.1)
+    assert fmi_calls == ["terminate", "freeInstance"]
+
+
+@pytest.mark.parametrize(("fail_at", "failure", "calls"), [
+    (0.25, "doStep.*status 2", ["terminate", "freeInstance"]),  # fmi2Discard: stepFailed, may terminate
+    (-1.0, "status 4 \\(fatal\\)", []),  # fmi2Fatal: no FMI call may follow, not even a free
+], ids=["discard-in-doStep", "fatal-in-initialisation"])
+def test_an_instance_whose_call_failed_gets_only_the_calls_its_state_allows(byo_fmu, fmi_calls, fail_at,
+                                                                            failure, calls):
+    """PythonFMU returns fmi2Discard where its do_step returns False and fmi2Fatal where its
+    initialisation raises; an instance called out of its state may crash the process."""
+    from auvform.errors import FmuError
+
+    model = resolve_model(ModelMapping(fmu=str(byo_fmu("Failing"))))
+    with (pytest.raises(FmuError, match=failure),
+          MappedVehicle(model, {"fail_at": fail_at}, instance_name="failing") as vehicle):
+        for _ in range(10):
+            vehicle.set_inputs(1.0, 0.0, 0.0)
+            vehicle.step(0.1)
+    assert fmi_calls == calls
+
+
+def test_failed_initialisations_leave_the_process_alive(byo_fmu):
+    """Freeing PythonFMU instances after their fmi2Fatal corrupted the process: 20 such instances
+    crashed it every time (the rare -11 of a run whose vehicle fails at initialisation)."""
+    script = textwrap.dedent(f"""
+        from auvform.config.schema import ModelMapping
+        from auvform.errors import FmuError
+        from auvform.vehicle.mapped import MappedVehicle
+        from auvform.vehicle.mapping import resolve_model
+
+        model = resolve_model(ModelMapping(fmu={str(byo_fmu("Failing"))!r}))
+        for i in range(50):
+            try:
+                MappedVehicle(model, {{"fail_at": -1.0}}, instance_name=f"failing{{i}}")
+            except FmuError:
+                pass
+        print("alive")
+    """)
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert (result.returncode, result.stdout.strip()) == (0, "alive"), result.stderr[-2000:]

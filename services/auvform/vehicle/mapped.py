@@ -35,6 +35,9 @@ from auvform.vehicle.model_spec import INPUT_ROLES, OUTPUT_ROLES
 _LOAD_LOCK = threading.Lock()  # fmpy changes the working directory while it loads a library
 _NO_ACTUATORS = (0.0, 0.0, 0.0)
 ME_RELATIVE_TOLERANCE = 1e-8
+# fmi2Status / fmi3Status values (the same in both standards).
+FMI_ERROR = 3
+FMI_FATAL = 4
 
 
 class _HeldInputs:
@@ -67,6 +70,10 @@ class MappedVehicle:
         self._me = model.interface == "ModelExchange"
         self._solver: Any = None
         self._next_event: float | None = None
+        # What `close` may still call (the FMI state machine): fmiTerminate only once initialised and
+        # before any call failed with an error; nothing at all after a fatal one.
+        self._initialized = False
+        self._worst_status = 0
         md = read_description(model.path, validate=model.builtin is None)
         self.model_description = md
         variables = {v.name: v for v in md.modelVariables}
@@ -135,6 +142,7 @@ class MappedVehicle:
 
     def _check(self, status: int, call: str) -> None:
         if status > 1:  # fmi2Warning / fmi3Warning = 1
+            self._worst_status = max(self._worst_status, status)
             raise FmuError(f"{self.model.path.name} ({self.instance_name}): {call} failed with status "
                            f"{status}")
 
@@ -164,8 +172,10 @@ class MappedVehicle:
                 self._discrete_update()
                 fmu.enterContinuousTimeMode()
         except Exception as exc:
+            self._note_failure(exc)
             raise FmuError(f"{self.model.path.name} ({self.instance_name}): initialization failed: {exc}") \
                 from exc
+        self._initialized = True
         self._time = self.start_time
         if self._me:
             self._start_solver()
@@ -273,6 +283,7 @@ class MappedVehicle:
             except FmuError:
                 raise
             except Exception as exc:
+                self._note_failure(exc)
                 raise FmuError(f"{self.model.path.name} ({self.instance_name}): integrating from "
                                f"t = {self._time} over {dt} s failed: {exc}") from exc
         else:
@@ -342,14 +353,29 @@ class MappedVehicle:
         if self._me:
             self._solver.reset(time)
 
+    def _note_failure(self, exc: Exception) -> None:
+        """Remember how badly an FMI call through fmpy failed (its FMICallException's status); any
+        other exception inside an FMI sequence leaves the instance in an unknown state: an error."""
+        status = getattr(exc, "status", None)
+        self._worst_status = max(self._worst_status, status if isinstance(status, int) and status > 1
+                                 else FMI_ERROR)
+
     def close(self) -> None:
-        """Free the instance and delete its extracted files; safe to call twice."""
+        """End and free the instance as far as its state allows, and delete its extracted files; safe
+        to call twice.
+
+        FMI 2 and 3 allow fmiTerminate only on an initialised instance, and after a call returned
+        fmiError only fmiFreeInstance (or a reset); after fmiFatal no call at all, so the instance and
+        its library are left to the process's end. A third-party FMU called out of its state may
+        crash the process (PythonFMU's do).
+        """
         fmu, self._fmu = self._fmu, None
         self._solver = None
-        if fmu is not None:
-            with contextlib.suppress(Exception):  # an FMU in its error state may refuse; free it anyway
-                fmu.terminate()
+        if fmu is not None and self._worst_status < FMI_FATAL:
             try:
+                if self._initialized and self._worst_status < FMI_ERROR:
+                    with contextlib.suppress(Exception):  # refusing to terminate does not stop the freeing
+                        fmu.terminate()
                 fmu.freeInstance()
             finally:
                 fmu.freeLibrary()
