@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import time
+
+import pytest
+
 from auvform.messages import EventKind, MissionEvent, WindowReport, decode_report, encode_json
-from auvform.processes.recorder_process import RunEnd
+from auvform.processes import recorder_process
+from auvform.processes.recorder_process import Item, RunEnd, take_the_rest
 
 
 def _final(vid: str, batches: int = -1) -> WindowReport:
@@ -30,3 +35,39 @@ def test_the_batches_a_final_report_announces_and_the_log_lacks_are_missing() ->
 def test_only_a_final_report_carries_a_batch_count_on_the_wire() -> None:
     assert b"telemetry_batches" not in encode_json(_final("L"))
     assert decode_report(encode_json(_final("L", 7))).telemetry_batches == 7
+
+
+class _Inbox:
+    """What arrives after the run's end, then silence (each `get` returns at once)."""
+
+    def __init__(self, items: list[Item]) -> None:
+        self.items = items
+        self.quiet_gets = 0
+
+    def get(self, timeout: float) -> Item | None:
+        if self.items:
+            return self.items.pop(0)
+        self.quiet_gets += 1
+        return None
+
+
+@pytest.mark.parametrize("announced", [3, 4], ids=["all-arrived", "one-never-comes"])
+def test_after_the_end_the_recorder_waits_only_for_batches_that_have_not_arrived(monkeypatch, announced):
+    """The last batches may sit in the backlog, not written yet: they have arrived, and the recorder
+    must not wait FINISH_GRACE_S for them (it did, on every run whose backlog was not empty)."""
+    monkeypatch.setattr(recorder_process, "FINISH_GRACE_S", 0.5)
+    held = [("telemetry", "run/telemetry/f1", b"1"), ("telemetry", "run/telemetry/f1", b"2")]
+    written: list[Item] = []
+    inbox = _Inbox([("telemetry", "run/telemetry/f1", b"3")])
+
+    def write_held() -> None:
+        written.extend(held)
+        held.clear()
+
+    started = time.monotonic()
+    take_the_rest(inbox, held.append, write_held, lambda: len(written) < announced, lambda: False)
+    assert len(written) == 3 and held == []
+    if announced == 3:
+        assert inbox.quiet_gets == 1  # the first quiet moment ends it
+    else:
+        assert inbox.quiet_gets > 1 and time.monotonic() - started >= 0.5

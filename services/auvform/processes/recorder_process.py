@@ -14,7 +14,7 @@ import os
 import threading
 import time
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import zenoh
@@ -51,6 +51,8 @@ VIEWER_SETTLE_S = 1.0
 FINISH_GRACE_S = 10.0
 # Once the run is over, how long the subscriptions must stay silent before the file is finished.
 QUIET_S = 0.3
+
+Item = tuple[str, str, bytes]  # a sample as (topic, key, payload)
 
 
 class RunEnd:
@@ -132,7 +134,7 @@ class Inbox:
                  recovering: frozenset[str] = frozenset()) -> None:
         """`recovering`: the topics whose samples lost in a router restart are recovered
         (`zenoh_session.recovering_subscriber`)."""
-        self._items: deque[tuple[str, str, bytes]] = deque()
+        self._items: deque[Item] = deque()
         self._bytes = 0  # the payload bytes of _items
         self._lock = threading.Lock()
         self._not_empty = threading.Condition(self._lock)
@@ -156,7 +158,7 @@ class Inbox:
             if len(self._items) == 1:
                 self._not_empty.notify()
 
-    def get(self, timeout: float) -> tuple[str, str, bytes] | None:
+    def get(self, timeout: float) -> Item | None:
         """The next sample as (topic, key, payload), in arrival order; None if none came within
         `timeout` seconds."""
         with self._lock:
@@ -188,11 +190,11 @@ class _Backlog:
 
     def __init__(self, flush_s: float) -> None:
         self.flush_s = flush_s
-        self._items: list[tuple[str, str, bytes]] = []
+        self._items: list[Item] = []
         self._bytes = 0
         self._written_at = time.monotonic()
 
-    def add(self, item: tuple[str, str, bytes]) -> None:
+    def add(self, item: Item) -> None:
         self._items.append(item)
         self._bytes += len(item[2])
 
@@ -202,7 +204,7 @@ class _Backlog:
         return (stopped or self._bytes >= BACKLOG_LIMIT_BYTES
                 or time.monotonic() - self._written_at >= self.flush_s)
 
-    def take(self) -> list[tuple[str, str, bytes]]:
+    def take(self) -> list[Item]:
         items, self._items, self._bytes = self._items, [], 0
         self._written_at = time.monotonic()
         return items
@@ -232,6 +234,26 @@ def normal_priority() -> None:
     with contextlib.suppress(AttributeError, OSError):
         if os.sched_getscheduler(0) == os.SCHED_IDLE:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
+def take_the_rest(inbox: Inbox, receive: Callable[[Item], None], write_held: Callable[[], None],
+                  missing: Callable[[], bool], stopped: Callable[[], bool]) -> None:
+    """After the run's end, take what still comes until the subscriptions have been quiet for QUIET_S
+    and no telemetry batch a final report announced is `missing`, or FINISH_GRACE_S has passed.
+
+    Zenoh keeps the order of messages on one key, not across keys: what was published before the end
+    (a formation command, the last telemetry) can come after the end event. A batch counts once it is
+    written, so what the backlog holds is written (`write_held`) before anything is judged missing.
+    """
+    deadline = time.monotonic() + FINISH_GRACE_S
+    while not stopped() and time.monotonic() < deadline:
+        item = inbox.get(timeout=QUIET_S)
+        if item is not None:
+            receive(item)
+            continue
+        write_held()
+        if not missing():
+            return
 
 
 def decode_telemetry(data: bytes, key: str,
@@ -325,7 +347,7 @@ def main(args: argparse.Namespace) -> int:
             for queued in backlog.take():
                 handle(*queued)
 
-    def receive(item: tuple[str, str, bytes]) -> None:
+    def receive(item: Item) -> None:
         if backlog is None or item[0] != "telemetry":
             handle(*item)
         else:
@@ -342,17 +364,8 @@ def main(args: argparse.Namespace) -> int:
             else:
                 write_backlog()
         normal_priority()
-        # Zenoh keeps the order of messages on one key, not across keys: something published before
-        # the end (a formation command, the last telemetry) can come after the end event. Take what
-        # still comes until the subscriptions have been quiet for a moment and every batch the final
-        # reports announce is in (or FINISH_GRACE_S has passed).
-        deadline = time.monotonic() + FINISH_GRACE_S
-        while not stop.is_set and time.monotonic() < deadline:
-            item = inbox.get(timeout=QUIET_S)
-            if item is not None:
-                receive(item)
-            elif not end.missing_batches(received):
-                break
+        take_the_rest(inbox, receive, lambda: write_backlog(everything=True),
+                      lambda: bool(end.missing_batches(received)), lambda: stop.is_set)
     finally:
         normal_priority()
         if token is not None:
