@@ -192,9 +192,10 @@ def test_ctrl_c_while_a_lockstep_live_run_waits_for_a_viewer_ends_it_cleanly(tmp
         run.kill()
     assert run.stderr[-1] == "auvsim run: interrupted", run.stderr
     # The mission service names the viewer once the recorder's token has reached it through the
-    # router; a SIGINT right after the recorder's line may come first (seen in a loaded CI run).
-    interrupted = re.compile(r"auvsim mission: error: interrupted while waiting for "
-                             r"(a first viewer of the live view|agents)$")
+    # router; a SIGINT right after the recorder's line may come first, or even before the service has
+    # finished starting (its imports: "interrupted" alone). Each was seen in a loaded CI run.
+    interrupted = re.compile(r"auvsim mission: (error: interrupted while waiting for "
+                             r"(a first viewer of the live view|agents)|interrupted)$")
     assert any(interrupted.match(line) for line in run.stderr), run.stderr
     log = load_run(out / "run.mcap")
     assert log.summary["interrupted"] is True and not log.truncated
