@@ -64,6 +64,10 @@ def test_bench_json_has_one_object_per_case() -> None:
         assert isinstance(case[key], float), key
     assert case["rtf"] == pytest.approx(20.0 / case["stepping_s"])
     assert 0.0 < case["startup_s"] < case["wall_s"]
+    # Medians of one run: start-up, stepping and the end add up to the wall time.
+    assert case["finish_s"] > 0.0
+    parts = case["startup_s"] + case["stepping_s"] + case["finish_s"]
+    assert parts == pytest.approx(case["wall_s"], abs=0.05)
     assert case["cpu_us_per_vehicle_tick"] > 0.0 and case["cpu_total_s"] > case["cpu_stepping_s"]
     assert case["pdr"] == 1.0  # three vehicles 20 m apart on 1.33 s slots
     assert set(case["rss_by_role_mb"]) >= {"agent", "mission", "recorder", "router", "launcher"}

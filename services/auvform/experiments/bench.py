@@ -306,6 +306,8 @@ def run_zenoh_case(raw: dict, workdir: Path, python: str, extra: tuple[str, ...]
     return {
         "wall_s": wall, "stepping_s": stepping, "rtf": duration / stepping,
         "startup_s": first_grant - epoch,
+        # The run's end: the recorder writing what it still holds, the launcher's summary of the log.
+        "finish_s": wall - (first_grant - epoch) - stepping,
         "cpu_startup_s": sampler.cpu_at(first_grant),
         "cpu_startup_by_role_s": sampler.cpu_by_role(first_grant),
         "cpu_stepping_by_role_s": _difference(sampler.cpu_by_role(first_grant + stepping),
@@ -364,7 +366,7 @@ def bench_case(n_followers: int, channel: str, duration: float, workdir: Path, p
         "duration_s": duration,
         "runs": len(runs),
         **{key: _median(runs, key) for key in (
-            "stepping_s", "wall_s", "startup_s", "cpu_startup_s", "cpu_stepping_s", "cpu_total_s",
+            "stepping_s", "wall_s", "startup_s", "finish_s", "cpu_startup_s", "cpu_stepping_s", "cpu_total_s",
             "cpu_s_per_vehicle_s", "cpu_us_per_vehicle_tick", "sampler_cpu_s")},
         "rtf_range": [min(r["rtf"] for r in runs), max(r["rtf"] for r in runs)],
         "rss_max_mb": max(rss_all) if rss_all else None,
@@ -389,9 +391,9 @@ def case_duration(n_followers: int, duration: float, quick: bool) -> float:
     return min(duration, LARGE_FLEET_DURATION_S) if n_followers + 1 > LARGE_FLEET else duration
 
 
-_HEADER = (f"{'vehicles':>8} {'channel':>9} | {'inproc RTF':>10} | {'start':>6} {'zenoh step':>10} "
-           f"{'zenoh RTF':>9} {'z/inproc':>8} | {'CPU us/vtick':>12} {'CPU/veh-s':>9} | {'agent RSS':>9} "
-           f"| {'PDR':>5}")
+_HEADER = (f"{'vehicles':>8} {'channel':>9} | {'inproc RTF':>10} | {'start':>6} {'end':>6} "
+           f"{'zenoh step':>10} {'zenoh RTF':>9} {'z/inproc':>8} | {'CPU us/vtick':>12} {'CPU/veh-s':>9} "
+           f"| {'agent RSS':>9} | {'PDR':>5}")
 
 
 def _row(c: dict[str, Any]) -> str:
@@ -403,10 +405,11 @@ def _row(c: dict[str, Any]) -> str:
     lo, hi = c["rtf_range"]
     spread = f"  ({lo:.0f}-{hi:.0f}x)" if c["runs"] > 1 else ""
     line = (f"{c['vehicles']:>8} {c['channel']:>9} | {a_rtf} | {c['startup_s']:>5.1f}s "
-            f"{c['stepping_s']:>9.2f}s {c['rtf']:>8.0f}x {ratio} | {c['cpu_us_per_vehicle_tick']:>12.0f} "
-            f"{c['cpu_s_per_vehicle_s'] * 1e3:>7.2f}ms | {rss:>9} | {pdr:>5}{spread}")
+            f"{c['finish_s']:>5.1f}s {c['stepping_s']:>9.2f}s {c['rtf']:>8.0f}x {ratio} | "
+            f"{c['cpu_us_per_vehicle_tick']:>12.0f} {c['cpu_s_per_vehicle_s'] * 1e3:>7.2f}ms | {rss:>9} | "
+            f"{pdr:>5}{spread}")
     if "ros2" in c:
-        line += (f"\n{'':>8} {'+ ros2':>9} | {'':>10} | {'':>6} {c['ros2']['stepping_s']:>9.2f}s "
+        line += (f"\n{'':>8} {'+ ros2':>9} | {'':>10} | {'':>6} {'':>6} {c['ros2']['stepping_s']:>9.2f}s "
                  f"{c['ros2']['rtf']:>8.0f}x (RTF with --ros2 / without: {c['ros2']['rtf'] / c['rtf']:.2f})")
     return line
 
@@ -439,7 +442,8 @@ def bench_command(args: argparse.Namespace) -> int:
         print(f"zenoh columns: the median of {args.repeat} runs (range of RTF in brackets); RSS: the "
               "largest of all runs.")
     print("start: from `auvsim run` to the first grant (router, recorder, mission service, agents: Python "
-          "imports and FMU loading); RTF: simulated time / stepping wall time; CPU: every process of the "
+          "imports and FMU loading); end: from the last grant to its exit (the recorder finishing the log, "
+          "the summary); RTF: simulated time / stepping wall time; CPU: every process of the "
           "run during stepping, per vehicle-tick and per simulated vehicle-second; PDR: the formation "
           "links'.")
     return 0
