@@ -343,12 +343,20 @@ class MappedVehicle:
 
     def get_state(self) -> Any:
         """An opaque FMU state (fmi2GetFMUstate / fmi3GetFMUState), for `set_state`."""
-        return (self._fmu.getFMUState if self._fmi3 else self._fmu.getFMUstate)(), self._time
+        try:
+            return (self._fmu.getFMUState if self._fmi3 else self._fmu.getFMUstate)(), self._time
+        except Exception as exc:
+            self._note_failure(exc)
+            raise
 
     def set_state(self, state: Any) -> None:
         """Restore a state returned by `get_state`."""
         handle, time = state
-        (self._fmu.setFMUState if self._fmi3 else self._fmu.setFMUstate)(handle)
+        try:
+            (self._fmu.setFMUState if self._fmi3 else self._fmu.setFMUstate)(handle)
+        except Exception as exc:
+            self._note_failure(exc)
+            raise
         self._time = time
         if self._me:
             self._solver.reset(time)
