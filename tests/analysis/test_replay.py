@@ -61,6 +61,35 @@ def test_a_follower_flies_against_a_leader_recorded_in_a_bag(missions_dir: Path,
         assert got["packet_delivery_ratio"] == m["packet_delivery_ratio"]
 
 
+def test_a_rerun_and_a_sweep_of_a_mission_with_a_relative_replay_log_find_the_log(
+        missions_dir: Path, tmp_path: Path, auvsim, payloads) -> None:
+    # The mission names its replay log relative to itself; `auvsim run --from` writes the logged
+    # mission text into the new run's folder and sweeps write a copy into each run's, where that
+    # relative path leads nowhere.
+    import yaml
+
+    from auvform.recording.run_log import read_run_info
+    from auvform.vehicle.mapping import mission_fmu_overrides, rerun_fmu_overrides
+
+    a = _run(auvsim, missions_dir / "formation_change.yaml", tmp_path / "a", "--transport", "inproc")
+    folder = tmp_path / "missions"
+    (folder / "logs").mkdir(parents=True)
+    shutil.copy(a, folder / "logs" / "a.mcap")
+    raw = yaml.safe_load((missions_dir / "formation_change.yaml").read_text())
+    for v in raw["vehicles"]:
+        if v["id"] == "leader":
+            v["replay"] = {"log": "logs/a.mcap", "vehicle": "leader"}
+    mission = folder / "replayed.yaml"
+    mission.write_text(yaml.safe_dump(raw, sort_keys=False))
+    log = (folder / "logs" / "a.mcap").resolve()
+    assert f"vehicles.leader.replay.log={log}" in mission_fmu_overrides(mission)
+    b = _run(auvsim, mission, tmp_path / "b", "--transport", "inproc")
+    assert f"vehicles.leader.replay.log={log}" in rerun_fmu_overrides(read_run_info(b).config_json)
+    res = auvsim("run", "--from", str(b), "--out", str(tmp_path / "c"), "--transport", "inproc", "--quiet")
+    assert res.returncode == 0, res.stderr
+    assert payloads(tmp_path / "c" / "run.mcap") == payloads(b)
+
+
 def test_replay_vehicle_interpolates_between_samples_and_holds_past_the_end() -> None:
     t = np.array([0.0, 1.0, 2.0])
     states = np.zeros((3, len(STATE_FIELDS)))

@@ -297,7 +297,8 @@ def rerun_fmu_overrides(config_json: str) -> list[str]:
 
     A rerun (`auvsim run --from RUN.mcap`) writes the logged mission text into its output folder, where
     a relative `fmu:` path no longer leads to the FMU; the logged resolved configuration has it absolute.
-    The same holds for a gridded current's `environment.current.file`, which gets an override too.
+    The same holds for a replayed vehicle's `replay.log` and a gridded current's
+    `environment.current.file`, which get overrides too.
     """
     import json
 
@@ -307,6 +308,9 @@ def rerun_fmu_overrides(config_json: str) -> list[str]:
         model = vehicle.get("model")
         if isinstance(model, dict) and model.get("fmu"):
             overrides.append(f"vehicles.{vehicle['id']}.model.fmu={model['fmu']}")
+        replay = vehicle.get("replay")
+        if isinstance(replay, dict) and replay.get("log"):
+            overrides.append(f"vehicles.{vehicle['id']}.replay.log={replay['log']}")
     # A gridded current's file, the other file a mission names relative to itself (absolute when logged).
     current = (config.get("environment") or {}).get("current") or {}
     if current.get("file"):
@@ -316,8 +320,8 @@ def rerun_fmu_overrides(config_json: str) -> list[str]:
 
 def mission_fmu_overrides(mission_path: Path) -> list[str]:
     """`--set` overrides that keep a copy of the mission (written elsewhere, as sweeps do) flying the
-    FMUs its `fmu:` paths name relative to the original file, in the gridded current its
-    `environment.current.file` names."""
+    FMUs its `fmu:` paths name relative to the original file, replaying the logs its `replay.log`
+    paths name, in the gridded current its `environment.current.file` names."""
     import yaml
 
     from auvform.validation import safe_yaml
@@ -335,6 +339,12 @@ def mission_fmu_overrides(mission_path: Path) -> list[str]:
             if not path.is_absolute():
                 path = (Path(mission_path).parent / path).resolve()
             overrides.append(f"vehicles.{vehicle['id']}.model.fmu={path}")
+        replay = vehicle.get("replay") if isinstance(vehicle, dict) else None
+        if isinstance(replay, dict) and isinstance(replay.get("log"), str) and "id" in vehicle:
+            path = Path(replay["log"]).expanduser()
+            if not path.is_absolute():
+                path = (Path(mission_path).parent / path).resolve()
+            overrides.append(f"vehicles.{vehicle['id']}.replay.log={path}")
     environment = raw.get("environment") if isinstance(raw, dict) else None
     current = environment.get("current") if isinstance(environment, dict) else None
     if isinstance(current, dict) and isinstance(current.get("file"), str):  # a gridded current's file too
