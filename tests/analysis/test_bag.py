@@ -217,6 +217,36 @@ def test_navsatfix_leader_with_a_depth_topic(tmp_path: Path) -> None:
     assert np.allclose(shifted["leader"].values["x"] - read["leader"].values["x"], 10.0, atol=1e-4)
 
 
+def test_navsatfix_without_altitude_is_placed_horizontally(tmp_path: Path) -> None:
+    """sensor_msgs/NavSatFix: altitude is NaN when the receiver has none (a fix at the surface often
+    has none). Its north and east still follow from latitude and longitude, as with altitude 0."""
+    import pymap3d
+
+    ts = _typestore()
+    g = ts.types
+    lat0, lon0 = 43.0, 5.0
+    t = np.arange(0.0, 20.0, 1.0)
+    lat, lon, _ = pymap3d.ned2geodetic(1.5 * t, 0.5 * t, np.zeros_like(t), lat0, lon0, 0.0)
+
+    def fixes(altitude: float) -> bags.TopicMessages:
+        payloads = [ts.serialize_cdr(g["sensor_msgs/msg/NavSatFix"](
+            header=_header(ts, ex.EPOCH_NS + round(ti * 1e9), "gps"),
+            status=g["sensor_msgs/msg/NavSatStatus"](status=0, service=1), latitude=float(la),
+            longitude=float(lo), altitude=altitude, position_covariance=np.zeros(9),
+            position_covariance_type=0), bags.NAVSATFIX) for ti, la, lo in zip(t, lat, lon, strict=True)]
+        log_ns = ex.EPOCH_NS + np.round(t * 1e9).astype(np.int64)
+        return bags.TopicMessages("/leader/fix", bags.NAVSATFIX, log_ns, payloads)
+
+    with_altitude, without = fixes(0.0), fixes(math.nan)
+    reference = bags.track_from_messages(with_altitude, origin=bags.first_fix([with_altitude]))
+    origin = bags.first_fix([without])
+    assert origin is not None and math.isfinite(origin.alt)
+    for given in (origin, bags.Origin(lat0, lon0, 0.0)):
+        track = bags.track_from_messages(without, origin=given)
+        for k in ("x", "y", "psi"):
+            assert np.allclose(track.values[k], reference.values[k], atol=1e-6), k
+
+
 def test_fast_decoding_equals_rosbags_deserializer(tmp_path: Path) -> None:
     """The vectorised CDR reader and rosbags' own deserializer agree, for frame ids of every length
     modulo the alignments (0..9 characters) and every type."""

@@ -371,7 +371,12 @@ def track_from_messages(msgs: TopicMessages, *, origin: Origin | None = None,
             raise BagError(f"{msgs.topic}: a NavSatFix track needs a local origin")
         fixed = f["status"] != _NAVSAT_NO_FIX
         t_ns = t_ns[fixed]
-        e, nn, _u = pymap3d.geodetic2enu(f["lat"][fixed], f["lon"][fixed], f["alt"][fixed],
+        # A fix without altitude has NaN there (the message's definition), which pymap3d would spread
+        # to north and east: take the origin's altitude (a metre of altitude moves them by distance /
+        # Earth radius, 35 um at 220 m from the origin).
+        alt = f["alt"][fixed]
+        alt = np.where(np.isfinite(alt), alt, origin.alt)
+        e, nn, _u = pymap3d.geodetic2enu(f["lat"][fixed], f["lon"][fixed], alt,
                                          origin.lat, origin.lon, origin.alt)
         v = {k: a[fixed] for k, a in v.items()}
         v["x"], v["y"] = np.asarray(nn, dtype=float), np.asarray(e, dtype=float)
@@ -411,7 +416,9 @@ def first_fix(msgs: Sequence[TopicMessages]) -> Origin | None:
         t = _times(m, f["stamp_ns"])[ok]
         i = ok[int(np.argmin(t))]
         if best is None or int(t.min()) < best[0]:
-            best = (int(t.min()), Origin(float(f["lat"][i]), float(f["lon"][i]), float(f["alt"][i])))
+            alt = float(f["alt"][i])
+            best = (int(t.min()), Origin(float(f["lat"][i]), float(f["lon"][i]),
+                                         alt if math.isfinite(alt) else 0.0))
     return None if best is None else best[1]
 
 
