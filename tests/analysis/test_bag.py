@@ -247,6 +247,32 @@ def test_navsatfix_without_altitude_is_placed_horizontally(tmp_path: Path) -> No
             assert np.allclose(track.values[k], reference.values[k], atol=1e-6), k
 
 
+def test_a_bag_in_simulation_time_keeps_its_first_sample_at_t_0() -> None:
+    """`ros2 bag record` of the live topics (or of a simulator's) logs at wall-clock time messages
+    stamped in simulation time, which starts at 0: the first stamp is 0 and still a stamp. Only a
+    topic none of whose messages is stamped is timed by its log times."""
+    ts = _typestore()
+    g = ts.types
+    t = np.arange(0.0, 2.05, 0.1)
+    stamps = np.round(t * 1e9).astype(np.int64)
+    log_ns = ex.EPOCH_NS + stamps + 50_000_000  # received 50 ms later, by the wall clock
+
+    def poses(stamped: bool) -> bags.TopicMessages:
+        level = g["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
+        payloads = [ts.serialize_cdr(g["geometry_msgs/msg/PoseStamped"](
+            header=_header(ts, int(ns) if stamped else 0),
+            pose=g["geometry_msgs/msg/Pose"](position=g["geometry_msgs/msg/Point"](x=0.0, y=float(ti), z=0.0),
+                                             orientation=level)),
+            bags.POSE_STAMPED) for ti, ns in zip(t, stamps, strict=True)]
+        return bags.TopicMessages("/auv/pose", bags.POSE_STAMPED, log_ns, payloads)
+
+    track = bags.track_from_messages(poses(stamped=True))
+    assert np.array_equal(track.t_ns, stamps)
+    assert np.allclose(track.values["x"], t)  # north = ENU y
+    unstamped = bags.track_from_messages(poses(stamped=False))
+    assert np.array_equal(unstamped.t_ns, log_ns)
+
+
 def test_fast_decoding_equals_rosbags_deserializer(tmp_path: Path) -> None:
     """The vectorised CDR reader and rosbags' own deserializer agree, for frame ids of every length
     modulo the alignments (0..9 characters) and every type."""

@@ -296,9 +296,9 @@ TRACK_FIELDS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "
 class Track:
     """One vehicle's samples from a bag, in NED/FRD, sorted by time.
 
-    `t_ns`: the header stamp of each message (the bag's log time where the stamp is zero); the
-    arrays of TRACK_FIELDS beside it. Heading `psi` is wrapped; a NavSatFix track's heading is its
-    course over ground and its depth comes from its depth topic (or is zero).
+    `t_ns`: the header stamp of each message (the bag's log times for a topic with no stamped
+    message); the arrays of TRACK_FIELDS beside it. Heading `psi` is wrapped; a NavSatFix track's
+    heading is its course over ground and its depth comes from its depth topic (or is zero).
     """
 
     topic: str
@@ -321,7 +321,10 @@ class Origin:
 
 
 def _times(msgs: TopicMessages, stamp_ns: np.ndarray) -> np.ndarray:
-    return np.where(stamp_ns != 0, stamp_ns, msgs.log_ns)
+    """The header stamps, or the log times for a topic whose messages are all unstamped (zero). A zero
+    stamp beside nonzero ones is simulation time 0, where `/clock` starts (not a missing stamp: its log
+    time, by the recorder's wall clock, would put it decades later)."""
+    return stamp_ns if np.any(stamp_ns != 0) else msgs.log_ns
 
 
 def _sorted_unique(t_ns: np.ndarray,
