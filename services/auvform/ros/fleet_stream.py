@@ -59,7 +59,8 @@ class Clock:
 class Odometry:
     """A vehicle's pose and velocity at `t`: position (ENU, m) and orientation (FLU body in ENU) in the
     map frame, linear and angular velocity (m/s, rad/s) in the FLU body frame. `believed`: what its
-    navigation believes (yaw only, no velocity), with `position_sigma` its 1-sigma error per axis."""
+    navigation believes (yaw only, no velocity), with `position_sigma` its 1-sigma error per horizontal
+    axis."""
 
     vehicle: str
     t: float

@@ -6,7 +6,7 @@ simulation time:
 
 - `/<id>/odom`, `/<id>/believed/odom`: `nav_msgs/msg/Odometry`, frame `map`, child `<id>/base_link`,
   twist in the child frame (the believed one carries the pose, yaw only, with its filter's position
-  variance on the diagonal, and no twist);
+  variance as the horizontal variances of the covariance, and no twist);
 - `/<id>/leader_pose`: `geometry_msgs/msg/PoseStamped`, a leader pose the follower's modem delivered,
   stamped with the pose's own time (published when it was delivered: `/clock` minus the stamp is the
   age of that information);
@@ -162,7 +162,7 @@ class FleetPublisher:
         ang.x, ang.y, ang.z = odom.angular
         variance = odom.position_sigma ** 2
         cov = msg.pose.covariance
-        cov[0] = cov[7] = cov[14] = variance
+        cov[0] = cov[7] = variance  # x and y: the navigation filter's sigma is per horizontal axis
         publisher.publish(msg)
 
     def _publish_delivered(self, pose: DeliveredPose) -> None:
