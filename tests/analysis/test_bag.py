@@ -247,30 +247,37 @@ def test_navsatfix_without_altitude_is_placed_horizontally(tmp_path: Path) -> No
             assert np.allclose(track.values[k], reference.values[k], atol=1e-6), k
 
 
-def test_a_bag_in_simulation_time_keeps_its_first_sample_at_t_0() -> None:
+def test_a_zero_stamp_is_simulation_time_0_or_a_missing_stamp_as_the_topic_is_stamped() -> None:
     """`ros2 bag record` of the live topics (or of a simulator's) logs at wall-clock time messages
-    stamped in simulation time, which starts at 0: the first stamp is 0 and still a stamp. Only a
-    topic none of whose messages is stamped is timed by its log times."""
+    stamped in simulation time, which starts at 0: there the first stamp is 0 and still a stamp. In a
+    topic stamped by the wall clock a zero stamp is a missing one, timed by its log time, as is every
+    message of a topic with no stamp at all."""
     ts = _typestore()
     g = ts.types
     t = np.arange(0.0, 2.05, 0.1)
-    stamps = np.round(t * 1e9).astype(np.int64)
-    log_ns = ex.EPOCH_NS + stamps + 50_000_000  # received 50 ms later, by the wall clock
+    sim_stamps = np.round(t * 1e9).astype(np.int64)
+    log_ns = ex.EPOCH_NS + sim_stamps + 50_000_000  # received 50 ms later, by the wall clock
 
-    def poses(stamped: bool) -> bags.TopicMessages:
+    def poses(stamps: np.ndarray) -> bags.TopicMessages:
         level = g["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0)
         payloads = [ts.serialize_cdr(g["geometry_msgs/msg/PoseStamped"](
-            header=_header(ts, int(ns) if stamped else 0),
+            header=_header(ts, int(ns)),
             pose=g["geometry_msgs/msg/Pose"](position=g["geometry_msgs/msg/Point"](x=0.0, y=float(ti), z=0.0),
                                              orientation=level)),
             bags.POSE_STAMPED) for ti, ns in zip(t, stamps, strict=True)]
         return bags.TopicMessages("/auv/pose", bags.POSE_STAMPED, log_ns, payloads)
 
-    track = bags.track_from_messages(poses(stamped=True))
-    assert np.array_equal(track.t_ns, stamps)
+    track = bags.track_from_messages(poses(sim_stamps))
+    assert np.array_equal(track.t_ns, sim_stamps)
     assert np.allclose(track.values["x"], t)  # north = ENU y
-    unstamped = bags.track_from_messages(poses(stamped=False))
+    unstamped = bags.track_from_messages(poses(np.zeros_like(sim_stamps)))
     assert np.array_equal(unstamped.t_ns, log_ns)
+    wall_stamps = log_ns - 20_000_000  # stamped by a driver 20 ms before the recorder logged them
+    wall_stamps[[0, 7]] = 0  # two it did not stamp
+    wall = bags.track_from_messages(poses(wall_stamps))
+    expected = np.where(wall_stamps != 0, wall_stamps, log_ns)
+    assert np.array_equal(wall.t_ns, expected)
+    assert np.allclose(wall.values["x"], t)
 
 
 def test_fast_decoding_equals_rosbags_deserializer(tmp_path: Path) -> None:

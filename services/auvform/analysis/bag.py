@@ -4,8 +4,9 @@ metric functions as for our own logs (`auvform.analysis.metrics`).
 The mission says who is who (ids, roles, leaders, formations, inflection points); each vehicle's
 pose comes from one topic of the bag (`auvform.ros.bags`). docs/bags.md describes the method:
 
-* time: a sample's time is its header stamp (its log time in a topic none of whose messages is
-  stamped); the mission's t = 0 is the earliest sample of the named tracks.
+* time: a sample's time is its header stamp (its log time where the stamp is missing: zero in a
+  topic stamped by the wall clock, or in one with no stamp at all); the mission's t = 0 is the
+  earliest sample of the named tracks.
 * alignment: every track is interpolated linearly (the heading unwrapped first) onto the common
   grid t = k * control_dt_s, on the grid ticks inside its own span; nothing is extrapolated, so a
   vehicle that starts late has no rows before its first sample.

@@ -296,8 +296,8 @@ TRACK_FIELDS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "
 class Track:
     """One vehicle's samples from a bag, in NED/FRD, sorted by time.
 
-    `t_ns`: the header stamp of each message (the bag's log times for a topic with no stamped
-    message); the arrays of TRACK_FIELDS beside it. Heading `psi` is wrapped; a NavSatFix track's
+    `t_ns`: each message's time (`_times`: its header stamp, or its log time where the stamp is
+    missing); the arrays of TRACK_FIELDS beside it. Heading `psi` is wrapped; a NavSatFix track's
     heading is its course over ground and its depth comes from its depth topic (or is zero).
     """
 
@@ -320,11 +320,25 @@ class Origin:
     alt: float = 0.0
 
 
+# Stamps within this of their log times are wall-clock stamps (the clocks of one machine, or of
+# machines kept in step by NTP); a simulation's stamps are seconds from its start, decades away.
+_WALL_CLOCK_STAMP_NS = 86_400 * 10**9
+
+
 def _times(msgs: TopicMessages, stamp_ns: np.ndarray) -> np.ndarray:
-    """The header stamps, or the log times for a topic whose messages are all unstamped (zero). A zero
-    stamp beside nonzero ones is simulation time 0, where `/clock` starts (not a missing stamp: its log
-    time, by the recorder's wall clock, would put it decades later)."""
-    return stamp_ns if np.any(stamp_ns != 0) else msgs.log_ns
+    """Each message's time: its header stamp, or its log time where the stamp is missing (zero).
+
+    A zero stamp is missing in a topic stamped by the wall clock, and in a topic with no stamp at
+    all. Beside stamps in simulation time it is simulation time 0, where `/clock` starts: its log
+    time, by the recorder's wall clock, would put that sample decades after the others.
+    """
+    stamped = stamp_ns != 0
+    if not np.any(stamped):
+        return msgs.log_ns
+    if np.all(stamped):
+        return stamp_ns
+    wall_clock = np.median(np.abs(stamp_ns[stamped] - msgs.log_ns[stamped])) < _WALL_CLOCK_STAMP_NS
+    return np.where(stamped, stamp_ns, msgs.log_ns) if wall_clock else stamp_ns
 
 
 def _sorted_unique(t_ns: np.ndarray,
