@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from auvform.analysis.bag import read_bag_tracks
 from auvform.analysis.export import MARKER_RATE_HZ
 from auvform.analysis.load import load_run
 from auvform.analysis.metrics import METRIC_KEYS, formation_errors
@@ -170,3 +171,60 @@ def test_export_refuses_to_overwrite_or_mismatch(exported: dict[str, Path], tmp_
     assert main(["export", str(exported["run"]), "--ros2", str(tmp_path / "folder")]) == 0
     assert sorted(p.name for p in (tmp_path / "folder").iterdir()) == ["folder.mcap", "metadata.yaml"]
     assert [p.name for p in tmp_path.iterdir()] == ["folder"]
+
+
+def _as_recorded_live(exported: Path, out: Path, depth_of: str) -> Path:
+    """The exported bag as `ros2 bag record` of the live topics (`auvsim ros2`) would log it: every
+    message at the wall-clock time it was published, a run at half real time, a /clock at each
+    time something is published (as the live stream does), the messages 1 ns after it,
+    stamps unchanged; plus `depth_of`'s depth on an unstamped Float64 topic."""
+    from rosbags.rosbag2 import Reader, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from auvform.ros import bags
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    wall_epoch_ns = 1_766_000_000_000_000_000
+
+    def wall(sim_ns: int) -> int:
+        return wall_epoch_ns + 2 * sim_ns
+
+    with Reader(exported) as reader, Writer(out, version=9) as writer:
+        connections = {c.topic: writer.add_connection(c.topic, c.msgtype, typestore=ts)
+                       for c in reader.connections}
+        depth = writer.add_connection(f"/{depth_of}/depth", bags.FLOAT64, typestore=ts)
+        times = set()
+        for c, t_ns, data in reader.messages():
+            if c.topic == rc.CLOCK_TOPIC:
+                continue
+            times.add(t_ns)
+            writer.write(connections[c.topic], wall(t_ns) + 1, data)
+            if c.topic == f"/{depth_of}/odom":
+                z = ts.deserialize_cdr(data, c.msgtype).pose.pose.position.z
+                writer.write(depth, wall(t_ns) + 1,
+                             ts.serialize_cdr(ts.types[bags.FLOAT64](data=-z), bags.FLOAT64))
+        for t_ns in sorted(times):
+            writer.write(connections[rc.CLOCK_TOPIC], wall(t_ns),
+                         ts.serialize_cdr(bags.clock(ts, t_ns), bags.CLOCK))
+    return out
+
+
+def test_a_bag_recorded_in_wall_clock_time_is_read_in_simulation_time(
+        exported: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A bag that logged the live topics by the wall clock is read through its /clock: the ages of
+    information (delivery's /clock minus the pose's stamp) and an unstamped depth topic come out as
+    from the export, whose log times are simulation time."""
+    live = _as_recorded_live(exported["mcap"], tmp_path / "live", depth_of="f1")
+    assert main(["analyze", str(exported["mcap"]), "--mission", str(exported["mission"]), "--json"]) == 0
+    reference = json.loads(capsys.readouterr().out)
+    assert main(["analyze", str(live), "--mission", str(exported["mission"]), "--json",
+                 "--depth", "f1=/f1/depth"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    for fid, m in reference["followers"].items():
+        assert m["mean_age_of_information_s"] is not None
+        for key in set(METRIC_KEYS) - NOT_IN_A_BAG:
+            assert got["followers"][fid][key] == pytest.approx(m[key], abs=1e-6), (fid, key)
+    with_depth, _ = read_bag_tracks(live, {"f1": "/f1/odom"}, {"f1": "/f1/depth"})
+    from_odom, _ = read_bag_tracks(exported["mcap"], {"f1": "/f1/odom"})
+    assert np.ptp(from_odom["f1"].values["z"]) > 0.01  # the depth moves, so a frozen one would show
+    assert np.allclose(with_depth["f1"].values["z"], from_odom["f1"].values["z"], atol=1e-9)

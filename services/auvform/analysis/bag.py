@@ -38,17 +38,19 @@ from auvform.formation import FormationSchedule
 from auvform.messages import MODEM_EVENT_DTYPE, TRUTH_DTYPE, FormationCommand, ModemEventKind
 from auvform.recording.run_log import VehicleInfo
 from auvform.ros.bags import (
+    CLOCK,
     POSE_STAMPED,
     TRACK_FIELDS,
     Origin,
     TopicMessages,
     Track,
     decode_fields,
+    in_simulation_time,
     missing_topic,
     read_topics,
     tracks_from_topics,
 )
-from auvform.ros.conventions import topics_for
+from auvform.ros.conventions import CLOCK_TOPIC, topics_for
 
 GAP_S = 2.0
 """Samples of a track further apart than this (and than GAP_PERIODS sample intervals) are a gap."""
@@ -233,7 +235,10 @@ def read_bag(path: Path, tracks: Mapping[str, str], depths: Mapping[str, str] | 
     depths = dict(depths or {})
     leader_poses = dict(leader_poses or {})
     raw = read_bag_topics(path, list(dict.fromkeys([*tracks.values(), *depths.values()])),
-                          list(leader_poses.values()))
+                          [*leader_poses.values(), CLOCK_TOPIC])
+    clock = raw.pop(CLOCK_TOPIC, None)
+    if clock is not None and clock.msgtype == CLOCK:
+        raw = in_simulation_time(raw, clock)
     found, origin = tracks_from_topics(path, raw, tracks, depths, origin)
     poses = {fid: raw[topic] for fid, topic in leader_poses.items()
              if topic in raw and raw[topic].msgtype == POSE_STAMPED and raw[topic].payloads}

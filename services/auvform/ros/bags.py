@@ -17,6 +17,7 @@ both paths agree on messages written by rosbags.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import shutil
 import tempfile
@@ -190,9 +191,12 @@ def decode_fields(msgs: TopicMessages) -> dict[str, np.ndarray]:
 
     Keys: `stamp_ns` (header stamp, 0 for types without a header); for pose types `px py pz`
     (ENU) and `qx qy qz qw`; for Odometry also `vx vy vz wx wy wz` (twist in the child frame, FLU);
-    for NavSatFix `lat lon alt status`; for Float64/Float32 `data`. BagError if they do not decode.
+    for NavSatFix `lat lon alt status`; for Float64/Float32 `data`; for Clock, `stamp_ns` is the time
+    it holds. BagError if they do not decode.
     """
-    if msgs.msgtype not in (*POSE_TYPES, FLOAT64, FLOAT32):
+    if msgs.msgtype == CLOCK:
+        pass
+    elif msgs.msgtype not in (*POSE_TYPES, FLOAT64, FLOAT32):
         raise BagError(f"{msgs.topic}: cannot read type {msgs.msgtype or 'unknown'} (a track is one of "
                        f"{', '.join(POSE_TYPES)}; a depth topic one of {', '.join(DEPTH_TYPES)})")
     p = _Payloads(msgs.payloads)
@@ -214,6 +218,11 @@ def _decode_fast(p: _Payloads, msgtype: str) -> dict[str, np.ndarray] | None:
         if not p.check(zero + np.dtype(kind).itemsize):
             return None
         return {"stamp_ns": zero, "data": p.read(zero, kind)[:, 0].astype(np.float64)}
+    if msgtype == CLOCK:  # builtin_interfaces/Time (int32 sec, uint32 nanosec) alone
+        if not p.check(zero + 8):
+            return None
+        return {"stamp_ns": p.read(zero, "<i4")[:, 0].astype(np.int64) * 1_000_000_000
+                + p.read(zero + 4, "<u4")[:, 0].astype(np.int64)}
     # std_msgs/Header: builtin_interfaces/Time (int32 sec, uint32 nanosec), string frame_id.
     if not p.check(zero + 12):
         return None
@@ -270,6 +279,8 @@ def _decode_generic(msgs: TopicMessages) -> dict[str, np.ndarray]:
 def _fields_of(m: Any, msgtype: str) -> dict[str, float]:
     if msgtype in (FLOAT64, FLOAT32):
         return {"stamp_ns": 0, "data": float(m.data)}
+    if msgtype == CLOCK:
+        return {"stamp_ns": m.clock.sec * 1_000_000_000 + m.clock.nanosec}
     out: dict[str, float] = {"stamp_ns": m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec}
     if msgtype == NAVSATFIX:
         out.update(lat=m.latitude, lon=m.longitude, alt=m.altitude, status=m.status.status)
@@ -318,6 +329,26 @@ class Origin:
     lat: float
     lon: float
     alt: float = 0.0
+
+
+def in_simulation_time(raw: Mapping[str, TopicMessages], clock: TopicMessages) -> dict[str, TopicMessages]:
+    """The topics of `raw` with each log time replaced by the simulation time `clock` (the bag's
+    `/clock`) held when the message was logged: the last Clock logged at or before it (the first
+    Clock's for a message logged before any), as a node with `use_sim_time` reads its clock.
+
+    `ros2 bag record` during a simulation logs by the wall clock messages stamped in simulation
+    time, so a log time (a delivery's, an unstamped depth's) would be decades from the stamps. A
+    bag whose log times already are simulation time (every Clock logged at the time it holds, as
+    `auvsim export` writes) is returned as it is.
+    """
+    clock_ns = decode_fields(clock)["stamp_ns"]
+    if len(clock_ns) == 0 or np.array_equal(clock_ns, clock.log_ns):
+        return dict(raw)
+    out = {}
+    for topic, msgs in raw.items():
+        i = np.maximum(np.searchsorted(clock.log_ns, msgs.log_ns, side="right") - 1, 0)
+        out[topic] = dataclasses.replace(msgs, log_ns=clock_ns[i])
+    return out
 
 
 # Stamps within this of their log times are wall-clock stamps (the clocks of one machine, or of
