@@ -24,16 +24,6 @@ def check_output_folder(folder: Path, flag: str, *, target: Path | None = None) 
             return
 
 
-def make_output_folder(folder: Path, flag: str) -> Path:
-    """`folder`, created with its parents if need be; ConfigError (naming `flag`) if it cannot be."""
-    check_output_folder(folder, flag)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(flag, f"cannot create {folder}: {exc.strerror or exc}") from None
-    return folder
-
-
 def check_output_file(path: Path, flag: str) -> None:
     """Raise ConfigError (naming `flag`) unless a file could be written at `path`."""
     if path.is_dir():

@@ -39,15 +39,6 @@ class BodyVelocity:
     r: float
 
 
-@dataclass(frozen=True, slots=True)
-class Actuators:
-    """Actual actuator states of a vehicle (fins in rad, propeller in rpm); zeros for kinematic models."""
-
-    rudder: float = 0.0
-    stern: float = 0.0
-    rpm: float = 0.0
-
-
 class AutopilotCommand(NamedTuple):
     """What a trajectory planner hands to the vehicle's low-level controller (FMU autopilot inputs)."""
 

@@ -44,6 +44,20 @@ def _sweep(mission: Path, runs: int, duration_s: float) -> Sweep:
                  n_seeds=seeds, base_overrides=(f"timing.duration_s={duration_s:g}",), name="bench")
 
 
+def _noop() -> None:
+    return None
+
+
+def warm_up() -> float:
+    """Start a worker per CPU of the cluster (Ray starts them on first use); returns the seconds."""
+    import ray
+
+    t0 = time.monotonic()
+    task = ray.remote(num_cpus=1)(_noop)
+    ray.get([task.remote() for _ in range(max(1, int(ray.cluster_resources().get("CPU", 1))))])
+    return time.monotonic() - t0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its table."""
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -62,7 +76,6 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.duration:g} s each, inproc; local --jobs {jobs}; load average before "
           f"{load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}", flush=True)
     from auvform.cluster import ray_connection
-    from auvform.experiments.ray_backend import warm_up
 
     started = time.monotonic()
     rates: dict[str, list[float]] = {"local": [], "ray": []}

@@ -5,15 +5,24 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import fmpy
 import pytest
 from fmpy.fmi2 import FMU2Slave
 
-from auvform.state import Actuators, BodyVelocity, Pose
+from auvform.state import BodyVelocity, Pose
 from auvform.vehicle import FmuVehicle, build_fmus
 
 OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
+
+
+class Actuators(NamedTuple):
+    """Actual actuator states of a vehicle (fins in rad, propeller in rpm); zeros for kinematic models."""
+
+    rudder: float
+    stern: float
+    rpm: float
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,6 @@ import re
 import pytest
 
 from auvform.errors import FmuError
-from auvform.state import Actuators
 
 
 def test_straight_run_matches_closed_form(unicycle, simulate):
@@ -94,7 +93,7 @@ def test_state_restore_and_reset(unicycle_fmu, raw_fmu, unicycle, actuators):
     fmu.initialize()
     out = fmu.outputs()
     assert out[6] == 1.0 and out[0] == 0.0  # u, x
-    assert actuators(unicycle()) == Actuators()  # it has none
+    assert actuators(unicycle()) == (0.0, 0.0, 0.0)  # it has none
 
 
 @pytest.mark.parametrize(

@@ -71,22 +71,6 @@ def cpus_per_run(job: RunJob, largest_node: float) -> float:
     return float(min(need, max(1.0, largest_node)))
 
 
-def _noop() -> None:
-    return None
-
-
-def warm_up() -> float:
-    """Start a worker per CPU of the cluster (Ray starts them on first use); returns the seconds."""
-    import time
-
-    import ray
-
-    t0 = time.monotonic()
-    task = ray.remote(num_cpus=1)(_noop)
-    ray.get([task.remote() for _ in range(max(1, int(ray.cluster_resources().get("CPU", 1))))])
-    return time.monotonic() - t0
-
-
 def largest_node_cpus() -> float:
     """CPUs of the cluster's largest live node."""
     import ray
