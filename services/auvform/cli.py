@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from auvform import __version__
 from auvform.errors import AuvsimError
+from auvform.transport.keys import DEFAULT_PREFIX
 
 if TYPE_CHECKING:
     from auvform.config.schema import VehicleSpec
@@ -324,7 +325,7 @@ def _add_service_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--run-id", required=True, help="run identifier shared by every process of the run")
-    p.add_argument("--prefix", default="auvsim", help="Zenoh key prefix (default: auvsim)")
+    p.add_argument("--prefix", default=DEFAULT_PREFIX, help=f"Zenoh key prefix (default: {DEFAULT_PREFIX})")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh router endpoint to connect to (repeatable)")
     p.add_argument("--zenoh-config", type=Path, default=None, help="Zenoh JSON5 config file (TLS, ACL)")

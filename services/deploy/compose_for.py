@@ -31,7 +31,7 @@ from typing import Any
 import yaml
 
 from auvform.config.loader import load_mission
-from auvform.transport.keys import RunKeys, check_segment
+from auvform.transport.keys import DEFAULT_PREFIX, RunKeys, check_segment
 
 IMAGE = "auvform:${AUVSIM_TAG:-latest}"
 ZENOH_IMAGE = "eclipse/zenoh:${ZENOH_VERSION:-1.10.2}"
@@ -46,7 +46,6 @@ MISSION_MOUNT = "./mission:/app/mission:ro"
 # Interpolated by docker compose from the environment (or .env): one run id and timing for everyone.
 RUN_ID = "${RUN_ID:-compose-run}"
 TIMING = ["--set", "timing.mode=${AUVSIM_MODE:-lockstep}", "--set", "timing.rtf=${AUVSIM_RTF:-1}"]
-DEFAULT_PREFIX = "auvsim"
 OUTPUTS = ("--out docker-compose.yml --tls-out services/deploy/docker-compose.tls.yml "
            "--acl-out services/deploy/zenoh/router-tls-acl.json5 "
            "--router-out services/deploy/docker-compose.router.yml "
@@ -246,7 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                    help="override file: the router from the auvsim image (plain TCP)")
     p.add_argument("--router-tls-out", type=Path, default=None,
                    help="override file: the router from the auvsim image (after the TLS override)")
-    p.add_argument("--prefix", default=DEFAULT_PREFIX, help="Zenoh key prefix of the runs (default: auvsim)")
+    p.add_argument("--prefix", default=DEFAULT_PREFIX,
+                   help=f"Zenoh key prefix of the runs (default: {DEFAULT_PREFIX})")
     args = p.parse_args(argv)
     files = render(args.mission, prefix=args.prefix)
     if args.out is None:

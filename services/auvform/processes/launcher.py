@@ -198,7 +198,7 @@ def _supervise(group: ProcessGroup, mission_proc: subprocess.Popen, router: subp
 def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Namespace) -> None:
     """Start and supervise every process of a Zenoh run."""
     from auvform.processes.router_process import spawn_router
-    from auvform.transport.keys import RunKeys
+    from auvform.transport.keys import DEFAULT_PREFIX, RunKeys
 
     run_id = new_run_id(mission)
     errors = tempfile.TemporaryDirectory(prefix="auvsim-run-")
@@ -214,7 +214,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
             # The router binds a port the system picks and says which: concurrent runs never race.
             router, connect = spawn_router()
             group.procs[ROUTER] = router
-        notices = ExitNotices(connect, RunKeys("auvsim", run_id), list(mission.ids))
+        notices = ExitNotices(connect, RunKeys(DEFAULT_PREFIX, run_id), list(mission.ids))
         if getattr(args, "ros2", False):
             from auvform.processes.ros2_gateway import start_gateway, wait_subscribed
 

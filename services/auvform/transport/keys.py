@@ -10,6 +10,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+# The key prefix of every service and of the launcher unless `--prefix` says otherwise.
+DEFAULT_PREFIX = "auvsim"
+
 _SEGMENT = re.compile(r"^[A-Za-z0-9_\-]+$")
 
 
