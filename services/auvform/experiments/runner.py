@@ -36,6 +36,7 @@ import psutil
 
 from auvform.cluster import available_cores
 from auvform.progress import ProgressBar
+from auvform.recording.run_folder import LOG_NAME
 from auvform.records import write_json_atomic
 from auvform.subprocesses import CHILD_PREEXEC
 
@@ -293,7 +294,7 @@ def perform_run(job: RunJob, sup: Supervisor, on_start: Any = None,
         error = None if sup.stopping.is_set() else f"exit code {rc}: {_last_line(run_dir / 'run.log')}"
         return RunOutcome(run_dir, error=error, started=True)
     try:
-        metrics = analyse_run(run_dir / "run.mcap", job.band_m)
+        metrics = analyse_run(run_dir / LOG_NAME, job.band_m)
     except Exception as exc:  # any analysis failure fails this run only
         return RunOutcome(run_dir, error=f"analysis failed: {exc}", started=True)
     record = {"run_id": spec.run_id, "config_key": job.key, "seed": spec.seed,

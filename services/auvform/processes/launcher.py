@@ -44,6 +44,7 @@ from auvform.processes.common import (
     new_run_id,
     service_argv,
 )
+from auvform.recording.run_folder import LOG_NAME
 from auvform.subprocesses import CHILD_PREEXEC, ERROR_FILE_ENV, describe_exit
 
 # Wall-clock bounds on shutdown: after the mission ends, and after a signal to the children.
@@ -220,7 +221,7 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
 
             group.procs[ROS2] = start_gateway(service_argv("ros2", mission_path, args, run_id, connect))
         rec = [*service_argv("recorder", mission_path, args, run_id, connect),
-               "--out", str(out / "run.mcap")]
+               "--out", str(out / LOG_NAME)]
         if args.live is not None:
             rec += ["--live", str(args.live)]
         group.start(RECORDER, rec)
@@ -362,7 +363,7 @@ def _run_in(out: Path, args: argparse.Namespace) -> int:
         stop = StopFlag()
         bar = ProgressBar("run", mission.timing.duration_s, unit="sim s", enabled=not args.quiet)
         try:
-            run_inproc(mission, out / "run.mcap", mission_path=mission_path, overrides=tuple(args.overrides),
+            run_inproc(mission, out / LOG_NAME, mission_path=mission_path, overrides=tuple(args.overrides),
                        progress=bar.update, stop=lambda: stop.is_set)
         finally:
             bar.close()
@@ -378,7 +379,7 @@ def _run_in(out: Path, args: argparse.Namespace) -> int:
     wall = time.monotonic() - started
     from auvform.analysis.report import print_run_summary
 
-    log = out / "run.mcap"
+    log = out / LOG_NAME
     if not log.is_file():
         raise AuvsimError(f"the run wrote no log ({log} is missing)")
     summary = print_run_summary(log, wall_s=wall)

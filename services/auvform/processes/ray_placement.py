@@ -40,6 +40,7 @@ from typing import Any
 from auvform.config.schema import Mission
 from auvform.errors import AuvsimError
 from auvform.processes.common import MISSION, RECORDER, ROUTER, RunProcess, new_run_id, service_argv
+from auvform.recording.run_folder import LOG_NAME
 from auvform.records import write_json_atomic
 from auvform.subprocesses import forwarded_env
 
@@ -249,7 +250,7 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
         own = [] if name.vehicle is None else ["--id", name.vehicle]
         return [*service_argv(name.kind, Path(paths[name]), args, run_id, connect), *own]
 
-    rec = [*argv(RECORDER), "--out", str(out.resolve() / "run.mcap")]
+    rec = [*argv(RECORDER), "--out", str(out.resolve() / LOG_NAME)]
     if args.live is not None:
         rec += ["--live", str(args.live)]
     starts = [hosts[RECORDER].start.remote(rec)]
