@@ -548,6 +548,6 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
         "navigation": navigation_metrics(run),
         "warnings": warnings,
     }
-    if quality is not None:  # physical channels only: statistical runs report what they did before
+    if quality is not None:  # physical channels only: a statistical run's report has no such key
         out["link_quality"] = quality
     return out

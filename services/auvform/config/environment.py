@@ -9,7 +9,8 @@ from pathlib import Path
 from auvform.config.schema import Mission
 from auvform.errors import ConfigError
 
-# FMU parameters through which a mission used to give a vehicle its own constant current.
+# The built-in FMU's parameters of a constant current, which a mission without environment.current may
+# set per vehicle in `parameters:` and a mission with one must leave to it.
 CURRENT_PARAMETERS: tuple[str, ...] = ("current_speed", "current_direction")
 
 

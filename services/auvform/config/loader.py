@@ -701,9 +701,9 @@ def resolved_config(mission: schema.Mission) -> dict[str, Any]:
     """The fully resolved mission (defaults filled in) as plain data, for logs and reruns."""
     data = dataclasses.asdict(mission)
     if data["channel"].get("propagation", 0) is None:
-        del data["channel"]["propagation"]  # the statistical default: logged as before it existed
+        del data["channel"]["propagation"]  # the statistical default: a run that does not use it logs no key
     if data["environment"]["current"] is None:
-        del data["environment"]  # still water: logged as before currents existed
+        del data["environment"]  # still water: likewise, no environment key
     return data
 
 

@@ -98,7 +98,8 @@ def _controller() -> Schema:
 
 @_describes(BatchKind.MODEM)
 def _modem(physical: bool = False) -> Schema:
-    # A statistical channel's logs list the reasons it can give, as they did before physical ones.
+    # A statistical channel's log lists only the reasons such a channel can give: its schema, and so
+    # its bytes, do not depend on the reasons that only a physical channel has.
     labels = DropReason.labels()
     reasons = labels if physical else {r: labels[r] for r in DropReason.STATISTICAL}
     return _object(BatchKind.MODEM.schema, "One modem event: a transmission, a delivery or a drop.", {
