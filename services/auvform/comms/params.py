@@ -251,6 +251,7 @@ class PropagationParams:
 
     @property
     def physical(self) -> bool:
+        """Whether frames fare by the physical link model (range, noise, interference), not by statistics."""
         return self.model == "physical"
 
 

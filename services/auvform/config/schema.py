@@ -413,6 +413,7 @@ class Mission:
 
     @property
     def ids(self) -> tuple[str, ...]:
+        """The vehicle ids in list order (a vehicle's index is its modem address)."""
         return tuple(v.id for v in self.vehicles)
 
     def address(self, vehicle_id: str) -> int:
@@ -421,6 +422,7 @@ class Mission:
 
     @property
     def leader(self) -> VehicleSpec:
+        """The one vehicle with role leader (the loader checks there is exactly one)."""
         return next(v for v in self.vehicles if v.role == "leader")
 
     def tdma_schedule(self) -> TdmaSchedule | None:
@@ -432,4 +434,5 @@ class Mission:
 
     @property
     def followers(self) -> tuple[VehicleSpec, ...]:
+        """The vehicles with role follower, in list order."""
         return tuple(v for v in self.vehicles if v.role == "follower")

@@ -169,6 +169,7 @@ class Supervisor:
         self.stopping = threading.Event()
 
     def start(self, argv: list[str], log: Any, env: dict[str, str] | None = None) -> subprocess.Popen | None:
+        """Start `argv` in a session of its own with its output to `log`; None once stopping."""
         with self._lock:
             if self.stopping.is_set():
                 return None
@@ -179,11 +180,13 @@ class Supervisor:
             return proc
 
     def forget(self, proc: subprocess.Popen) -> None:
+        """Stop tracking `proc` (it has ended)."""
         with self._lock:
             self._procs.pop(proc.pid, None)
 
     @property
     def running(self) -> int:
+        """How many started processes are not yet forgotten."""
         with self._lock:
             return len(self._procs)
 

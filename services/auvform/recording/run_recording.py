@@ -76,9 +76,11 @@ class RunRecording:
         self.writer.write_rows(batch_kind(kind), vehicle_id, rows)
 
     def add_formation(self, cmd: FormationCommand) -> None:
+        """A formation command, on the formation topic."""
         self.writer.write_formation_command(cmd)
 
     def add_event(self, ev: MissionEvent) -> None:
+        """A mission event, on the mission events topic."""
         self.writer.write_mission_event(ev)
 
     def close(self, *, interrupted: bool = False, missing_batches: Mapping[str, int] | None = None) -> None:

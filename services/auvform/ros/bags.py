@@ -308,6 +308,7 @@ class Track:
 
     @property
     def duration_s(self) -> float:
+        """Seconds from the first sample to the last (0 with fewer than two)."""
         return float(self.t_ns[-1] - self.t_ns[0]) / 1e9 if len(self.t_ns) > 1 else 0.0
 
 

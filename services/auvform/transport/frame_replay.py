@@ -87,6 +87,7 @@ class SentFrames:
             query.reply(query.key_expr, encode_frames(self._frames[start:stop]))
 
     def close(self) -> None:
+        """Stop answering replay queries."""
         self._queryable.undeclare()
 
 

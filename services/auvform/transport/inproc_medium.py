@@ -25,8 +25,10 @@ class FrameStore:
         return lambda data: frames.append(AcousticFrame.decode(data))
 
     def frames(self, address: int, start: int, stop: int) -> Sequence[AcousticFrame] | None:
+        """Frames `start` to `stop` (exclusive) of the sender at `address`; None until all were sent."""
         have = self.sent[address]
         return have[start:stop] if len(have) >= stop else None
 
     def counts(self) -> dict[int, int]:
+        """Frames sent so far, per sender address."""
         return {address: len(frames) for address, frames in enumerate(self.sent)}
