@@ -21,6 +21,7 @@ from typing import Any
 from auvform.errors import FmuError
 from auvform.state import BodyVelocity, Pose
 from auvform.vehicle.description import read_builtin_description
+from auvform.vehicle.model_spec import CURRENT_COMPONENT_ROLES, CURRENT_POLAR_ROLES
 
 POSE_NAMES: tuple[str, ...] = ("x", "y", "z", "phi", "theta", "psi")
 VELOCITY_NAMES: tuple[str, ...] = ("u", "v", "w", "p", "q", "r")
@@ -225,8 +226,8 @@ class FmuVehicle:
                                                                     or v.variability == variability)
 
         for names, polar, causality, variability in (
-                (("current_north", "current_east"), False, "input", None),
-                (("current_speed", "current_direction"), True, "parameter", "tunable")):
+                (CURRENT_COMPONENT_ROLES, False, "input", None),
+                (CURRENT_POLAR_ROLES, True, "parameter", "tunable")):
             if all(settable(n, causality, variability) for n in names):
                 return polar, (ctypes.c_uint * 2)(*(self._variables[n].valueReference for n in names))
         return False, None

@@ -25,6 +25,8 @@ from auvform.errors import ConfigError
 from auvform.geometry import wrap_angle
 from auvform.vehicle.description import read_builtin_description
 from auvform.vehicle.model_spec import (
+    CURRENT_COMPONENT_ROLES,
+    CURRENT_POLAR_ROLES,
     CURRENT_ROLES,
     INITIAL_ROLES,
     INPUT_ROLES,
@@ -235,8 +237,7 @@ def _current_roles(model: ModelMapping, variables: Mapping[str, Any], fmu_name: 
                                   f"{variable.type})")
             continue
         chosen[role] = name
-    pairs = (("current_north", "current_east"), ("current_speed", "current_direction"))
-    for pair in pairs:
+    for pair in (CURRENT_COMPONENT_ROLES, CURRENT_POLAR_ROLES):
         given = [r for r in pair if r in chosen]
         if len(given) == 1:
             missing = next(r for r in pair if r not in chosen)

@@ -24,7 +24,9 @@ REQUIRED_OUTPUT_ROLES: tuple[str, ...] = ("x", "y", "z", "psi", "u")
 INITIAL_ROLES: tuple[str, ...] = ("x", "y", "z", "psi", "u")
 # The water's velocity over ground (environment.current), set before every step: components north and
 # east, or speed and the direction it flows towards (in the mapping's frame, like psi).
-CURRENT_ROLES: tuple[str, ...] = ("current_north", "current_east", "current_speed", "current_direction")
+CURRENT_COMPONENT_ROLES: tuple[str, str] = ("current_north", "current_east")
+CURRENT_POLAR_ROLES: tuple[str, str] = ("current_speed", "current_direction")
+CURRENT_ROLES: tuple[str, ...] = (*CURRENT_COMPONENT_ROLES, *CURRENT_POLAR_ROLES)
 
 
 @dataclass(frozen=True)
