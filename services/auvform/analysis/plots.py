@@ -182,21 +182,19 @@ def modem_timeline(run: Run, path: Path) -> Path:
 
 def perfect_channel(run: Run) -> bool:
     """Whether the run's recorded channel is the perfect one (every frame at the next tick)."""
-    import dataclasses
     import json
 
     from auvform.comms.params import ChannelParams
+    from auvform.config.loader import channel_from_data
+    from auvform.errors import ConfigError
 
     if run.info is None or not run.info.config_json:
         return False
     try:
-        channel = json.loads(run.info.config_json)["channel"]
-    except (ValueError, KeyError, TypeError):
+        channel = channel_from_data(json.loads(run.info.config_json)["channel"])
+    except (ValueError, KeyError, TypeError, ConfigError):
         return False
-    perfect = dataclasses.asdict(ChannelParams.perfect())
-    if perfect.get("propagation", 0) is None:
-        del perfect["propagation"]  # logged without it, as resolved_config writes it
-    return channel == json.loads(json.dumps(perfect))
+    return channel == ChannelParams.perfect()
 
 
 def modem_timeline_figure(run: Run) -> Any:
