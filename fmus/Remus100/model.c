@@ -239,9 +239,9 @@ static double trim_rpm(const ModelData *m, double ur)
 
 /* Integral rate with conditional-integration anti-windup: the integral (kept in output units, added
  * to the output) holds while the output is saturated and the error would push it further into the
- * limit.  Back-calculation was tried and rejected: when the proportional term alone saturates (a 5 m
- * depth step), it drives the integral to cancel that term, and the loop then stops short of the target
- * and creeps in on the slow integral. */
+ * limit.  Not back-calculation: when the proportional term alone saturates (a 5 m depth step), that
+ * drives the integral to cancel the term, and the loop then stops short of the target and creeps in on
+ * the slow integral. */
 static double integral_rate(double ki, double error, double raw, double limited)
 {
     const double rate = ki * error;
