@@ -36,6 +36,7 @@ import psutil
 
 from auvform.cluster import available_cores
 from auvform.progress import ProgressBar
+from auvform.recording.run_folder import LOG_NAME
 from auvform.records import write_json_atomic
 from auvform.subprocesses import CHILD_PREEXEC
 
@@ -168,6 +169,7 @@ class Supervisor:
         self.stopping = threading.Event()
 
     def start(self, argv: list[str], log: Any, env: dict[str, str] | None = None) -> subprocess.Popen | None:
+        """Start `argv` in a session of its own with its output to `log`; None once stopping."""
         with self._lock:
             if self.stopping.is_set():
                 return None
@@ -178,11 +180,13 @@ class Supervisor:
             return proc
 
     def forget(self, proc: subprocess.Popen) -> None:
+        """Stop tracking `proc` (it has ended)."""
         with self._lock:
             self._procs.pop(proc.pid, None)
 
     @property
     def running(self) -> int:
+        """How many started processes are not yet forgotten."""
         with self._lock:
             return len(self._procs)
 
@@ -293,7 +297,7 @@ def perform_run(job: RunJob, sup: Supervisor, on_start: Any = None,
         error = None if sup.stopping.is_set() else f"exit code {rc}: {_last_line(run_dir / 'run.log')}"
         return RunOutcome(run_dir, error=error, started=True)
     try:
-        metrics = analyse_run(run_dir / "run.mcap", job.band_m)
+        metrics = analyse_run(run_dir / LOG_NAME, job.band_m)
     except Exception as exc:  # any analysis failure fails this run only
         return RunOutcome(run_dir, error=f"analysis failed: {exc}", started=True)
     record = {"run_id": spec.run_id, "config_key": job.key, "seed": spec.seed,
