@@ -68,8 +68,10 @@ def test_a_rerun_and_a_sweep_of_a_mission_with_a_relative_replay_log_find_the_lo
     # relative path leads nowhere.
     import yaml
 
+    from auvform.config.loader import file_overrides, load_mission
+    from auvform.experiments.runner import RunJob, RunSpec, run_argv
     from auvform.recording.run_log import read_run_info
-    from auvform.vehicle.mapping import mission_fmu_overrides, rerun_fmu_overrides
+    from auvform.vehicle.mapping import rerun_fmu_overrides
 
     a = _run(auvsim, missions_dir / "formation_change.yaml", tmp_path / "a", "--transport", "inproc")
     folder = tmp_path / "missions"
@@ -82,7 +84,14 @@ def test_a_rerun_and_a_sweep_of_a_mission_with_a_relative_replay_log_find_the_lo
     mission = folder / "replayed.yaml"
     mission.write_text(yaml.safe_dump(raw, sort_keys=False))
     log = (folder / "logs" / "a.mcap").resolve()
-    assert f"vehicles.leader.replay.log={log}" in mission_fmu_overrides(mission)
+    assert f"vehicles.leader.replay.log={log}" in file_overrides(load_mission(mission))
+    # A sweep's run flies a copy in its own folder: the log is named absolute, after the run's
+    # overrides, so that one naming it relative to the mission file finds it too.
+    moved = folder / "logs" / "moved.mcap"
+    shutil.copy(a, moved)
+    spec = RunSpec("r", tmp_path / "sweep" / "r", mission, ("vehicles.leader.replay.log=logs/moved.mcap",), 1)
+    argv = run_argv(RunJob(spec, mission.read_text(), "key", "inproc", None), spec.run_dir / "mission.yaml")
+    assert argv[-2:] == ["--set", f"vehicles.leader.replay.log={moved.resolve()}"]
     b = _run(auvsim, mission, tmp_path / "b", "--transport", "inproc")
     assert f"vehicles.leader.replay.log={log}" in rerun_fmu_overrides(read_run_info(b).config_json)
     res = auvsim("run", "--from", str(b), "--out", str(tmp_path / "c"), "--transport", "inproc", "--quiet")

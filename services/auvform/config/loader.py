@@ -697,6 +697,23 @@ def _check_vehicle_models(mission: schema.Mission, path: Path) -> schema.Mission
     return dataclasses.replace(mission, vehicles=tuple(vehicles))
 
 
+def file_overrides(mission: schema.Mission) -> list[str]:
+    """`--set` overrides naming each file a loaded mission refers to by the absolute path the loader
+    made of it: a mapped vehicle's `model.fmu`, a replayed vehicle's `replay.log`, a gridded current's
+    `environment.current.file`. With them, a copy of the mission text written elsewhere (a sweep run's
+    folder) flies what the original file does."""
+    out = []
+    for v in mission.vehicles:
+        if isinstance(v.model, ModelMapping) and v.model.fmu is not None:
+            out.append(f"vehicles.{v.id}.model.fmu={v.model.fmu}")
+        if v.replay is not None:
+            out.append(f"vehicles.{v.id}.replay.log={v.replay.log}")
+    current = mission.environment.current
+    if current is not None and current.file is not None:
+        out.append(f"environment.current.file={current.file}")
+    return out
+
+
 def resolved_config(mission: schema.Mission) -> dict[str, Any]:
     """The fully resolved mission (defaults filled in) as plain data, for logs and reruns."""
     data = dataclasses.asdict(mission)

@@ -262,11 +262,22 @@ def run_argv(job: RunJob, mission_copy: Path) -> list[str]:
     # --force: the folder is this job's own; a log left in it is an interrupted attempt, rerun.
     argv = [sys.executable, "-m", "auvform.cli", "run", str(mission_copy), "--out", str(spec.run_dir),
             "--seed", str(spec.seed), "--transport", job.transport, "--quiet", "--force"]
-    from auvform.vehicle.mapping import mission_fmu_overrides
-
-    for o in [*mission_fmu_overrides(spec.mission), *spec.overrides]:  # FMUs beside the original
+    for o in [*spec.overrides, *_original_files(spec)]:
         argv += ["--set", o]
     return argv
+
+
+def _original_files(spec: RunSpec) -> list[str]:
+    """Overrides keeping the run's copy of the mission on the files the original names relative to
+    itself (FMUs, replay logs, a gridded current), its overrides' relative paths included; none for a
+    mission that does not load (the run reports why)."""
+    from auvform.config.loader import file_overrides, load_mission
+    from auvform.errors import AuvsimError
+
+    try:
+        return file_overrides(load_mission(spec.mission, spec.overrides, spec.seed))
+    except AuvsimError:
+        return []
 
 
 def perform_run(job: RunJob, sup: Supervisor, on_start: Any = None,
