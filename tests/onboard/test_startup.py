@@ -103,3 +103,14 @@ def test_an_agent_flies_the_pieces_vehicle_start_built(missions_dir: Path) -> No
         assert leader.controller is None and leader.guidance is not None
     finally:
         vehicle.close()
+
+
+@pytest.mark.parametrize("model", ["Unicycle", "Remus100"])
+def test_an_unknown_parameter_of_a_built_in_model_names_the_vehicle(model: str, missions_dir: Path) -> None:
+    # `parameters:` is a field of the vehicle, beside `model:`: the message says whose it is.
+    mission = load_mission(missions_dir / "formation_change.yaml",
+                           [f"vehicles.f1.model={model}", "vehicles.f1.parameters.foo=1"])
+    with pytest.raises(ConfigError) as raised:
+        factory.check_vehicles(mission)
+    assert raised.value.field == "vehicles[f1].parameters.foo"
+    assert f"{model}-" in raised.value.detail and "has no parameter 'foo'" in raised.value.detail

@@ -132,7 +132,8 @@ def fmu_file(model: ModelMapping, base_dir: Path | None = None) -> Path:
 
 def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters: Mapping[str, float] = {},
                   where: str = "model") -> ResolvedModel:
-    """Check a mapping against its FMU and resolve it; ConfigError names `where.<field>` and the variable."""
+    """Check a mapping against its FMU and resolve it; ConfigError names `where.<field>` (an unknown
+    `parameters:` name: the vehicle's `parameters.<name>` beside `where`) and the variable."""
     path = fmu_file(model, base_dir)
     md = read_description(path, f"{where}.fmu", validate=model.builtin is None,
                           builtin=model.builtin is not None)
@@ -199,11 +200,13 @@ def resolve_model(model: ModelMapping, base_dir: Path | None = None, parameters:
                               f"{unit} does not suit role {role} (a {kind}: {' or '.join(_UNITS[kind])})")
         scale[name] = _UNITS[kind][unit]
 
+    # `parameters:` sits beside `model:` on the vehicle, so its field is the model's sibling.
+    parameters_where = where.removesuffix("model") + "parameters"
     for name in parameters:
         variable = variables.get(name)
         if variable is None or variable.causality != "parameter":
             valid = sorted(n for n, v in variables.items() if v.causality == "parameter")
-            raise ConfigError(f"parameters.{name}", f"{path.name} has no parameter {name!r} "
+            raise ConfigError(f"{parameters_where}.{name}", f"{path.name} has no parameter {name!r} "
                               f"(parameters: {', '.join(valid) or 'none'})")
     return ResolvedModel(path=path, fmi_version=str(md.fmiVersion), interface=interface,
                          model_identifier=identifier, inputs=inputs, outputs=outputs, initial=initial,
