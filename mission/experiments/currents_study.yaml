@@ -41,4 +41,4 @@ sweeps:
          metric: run.leader_rms_cross_track_error_m,
          title: "Leader RMS cross-track error against the cross-current"}
     table: {rows: [link, environment.current.speed], columns: guidance,
-            also: [run.leader_rms_cross_track_error_m]}
+            each: [run.leader_rms_cross_track_error_m]}

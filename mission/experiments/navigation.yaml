@@ -67,7 +67,8 @@ sweeps:
     figures:
       - {name: navigation_error_vs_quality, x: quality, hue: fixes, log_y: true,
          title: "RMS formation error against navigation quality (mean and 95 % CI over seeds)"}
-    table: {rows: [quality], columns: fixes,
+    # A row per grid point: the other metrics depend on the fixes too.
+    table: {rows: [quality, fixes],
             also: [run.believed_rms_position_error_m, run.nav_rms_error_m, run.nav_error_per_distance]}
   - name: fusion
     title: Formation error with and without fusing the range to the leader (no fixes)
@@ -80,5 +81,5 @@ sweeps:
     figures:
       - {name: navigation_range_fusion, x: quality, hue: fusion, log_y: true,
          title: "RMS formation error with and without range fusion (no fixes; mean and 95 % CI)"}
-    table: {rows: [quality], columns: fusion,
+    table: {rows: [quality, fusion],
             also: [mean.rms_range_error_m, run.believed_rms_position_error_m, run.nav_rms_error_m]}

@@ -87,6 +87,8 @@ def test_study_file_errors_name_the_key(missions_dir: Path, tmp_path: Path) -> N
         STUDY.replace("seeds: 2", "seeds: 0"): "seeds",
         STUDY.replace("grid:\n      channel.loss.p: [0.0, 0.3]", "grid: {}"): "sweeps[1].grid",
         STUDY.replace("name: loss", "name: cycle"): "unique",
+        STUDY.replace("table: {rows: channel.loss.p}",
+                      "table: {rows: channel.loss.p, each: [run.duration_s]}"): "table.each: needs `columns`",
     }
     for text, needle in cases.items():
         path = _write_study(tmp_path, missions_dir, text)
@@ -135,6 +137,24 @@ def test_markdown_table_cells_are_mean_and_interval() -> None:
     assert lines[2] == "| 1 | 0.60 | 1.23 ± 0.1 | 2.00 |"
     assert lines[3] == "| 3 | 0.50 | 8.41 ± 0.0047 | - |"
     assert lines[4] == "| 2 | - | - | - |"
+
+
+def test_each_gives_a_metric_per_column_where_also_gives_the_row_mean() -> None:
+    # The leader's cross-track error depends on its guidance (the columns): its row mean belongs
+    # to neither guidance, so `each` shows it per column.
+    from auvform.experiments.results import Metric
+    from auvform.experiments.study import TableSpec
+
+    x, y = "mean.rms_position_error_m", "run.leader_rms_cross_track_error_m"
+    summary = [{"v": 0.1, "g": "los", f"{x}.mean": 0.02, f"{y}.mean": 0.66, f"{y}.ci95": 0.01},
+               {"v": 0.1, "g": "ilos", f"{x}.mean": 0.03, f"{y}.mean": 0.16}]
+    table = markdown_table(summary, TableSpec(("v",), "g", each=(Metric.parse(y),)), Metric.parse(x), {})
+    lines = table.splitlines()
+    assert lines[0] == ("| v | los | ilos | leader RMS cross-track error (m): los "
+                        "| leader RMS cross-track error (m): ilos |")
+    assert lines[2] == "| 0.1 | 0.02 | 0.03 | 0.66 ± 0.01 | 0.16 |"
+    also = markdown_table(summary, TableSpec(("v",), "g", (Metric.parse(y),)), Metric.parse(x), {})
+    assert also.splitlines()[2] == "| 0.1 | 0.41 | 0.02 | 0.03 |"
 
 
 @pytest.mark.parametrize("name", ["link_degradation", "navigation", "spacing_physical"])

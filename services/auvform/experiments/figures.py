@@ -29,6 +29,7 @@ _METRIC_NAMES = {
     "nav_rms_error_m": "RMS navigation error (m), mean of vehicles",
     "nav_error_per_distance": "final navigation error per distance travelled",
     "believed_rms_position_error_m": "believed RMS position error (m), mean of followers",
+    "leader_rms_cross_track_error_m": "leader RMS cross-track error (m)",
     "mean_age_of_information_s": "mean age of information (s)",
     "frames_transmitted": "frames transmitted",
     "frames_delivered": "frames delivered",

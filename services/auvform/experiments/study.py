@@ -19,7 +19,7 @@ A study file (YAML):
         set: {channel.loss.model: none}                  # overrides of this sweep
         grid: {channel.tdma.cycle_s: [1, 2, 4], method: {levels: {...}}}   # see experiments.grid
         figures: [{name: ..., x: ..., hue: ..., panel: ..., log_y: true, title: ..., metric: ...}]
-        table: {rows: [...], columns: ..., also: [...], metric: ...}
+        table: {rows: [...], columns: ..., also: [...], each: [...], metric: ...}
 
 Every point of every sweep is validated first; then all runs go to one pool (so cores stay busy across
 sweep boundaries). Output: `OUT/<sweep>/` (a sweep directory: runs/, results.csv, summary.csv),
@@ -64,7 +64,7 @@ from auvform.validation import safe_yaml, shown
 _TOP_KEYS = {"name", "description", "mission", "seeds", "metric", "labels", "definitions", "sweeps"}
 _SWEEP_KEYS = {"name", "title", "mission", "set", "grid", "figures", "table"}
 _FIGURE_KEYS = {"name", "x", "hue", "panel", "log_y", "title", "metric"}
-_TABLE_KEYS = {"rows", "columns", "also", "metric"}
+_TABLE_KEYS = {"rows", "columns", "also", "each", "metric"}
 
 
 @dataclass(frozen=True)
@@ -83,12 +83,15 @@ class FigureSpec:
 @dataclass(frozen=True)
 class TableSpec:
     """A Markdown table: a row per combination of `rows` columns, a column per value of `columns`,
-    cells "mean ± CI half-width"; `also` adds columns with the row's mean of other metrics."""
+    cells "mean ± CI half-width"; `also` adds columns with the row's mean of other metrics (for one
+    that does not depend on `columns`), `each` a column per value of `columns` for each other metric
+    (for one that does)."""
 
     rows: tuple[str, ...]
     columns: str | None = None
     also: tuple[Metric, ...] = ()
     metric: Metric | None = None
+    each: tuple[Metric, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -153,12 +156,17 @@ def _table(raw: Any, where: str) -> TableSpec:
     rows = [rows] if isinstance(rows, str) else rows
     if not isinstance(rows, list) or not rows:
         raise ConfigError(f"{where}.rows", f"expected a list of column names, got {shown(raw.get('rows'))}")
-    also = raw.get("also", [])
-    if not isinstance(also, list):
-        raise ConfigError(f"{where}.also", f"expected a list of metrics, got {shown(also)}")
-    return TableSpec(tuple(str(r) for r in rows), _str_or_none(raw.get("columns"), f"{where}.columns"),
-                     tuple(Metric.parse(str(a)) for a in also),
-                     _metric_or_none(raw.get("metric"), f"{where}.metric"))
+    lists: dict[str, tuple[Metric, ...]] = {}
+    for key in ("also", "each"):
+        value = raw.get(key, [])
+        if not isinstance(value, list):
+            raise ConfigError(f"{where}.{key}", f"expected a list of metrics, got {shown(value)}")
+        lists[key] = tuple(Metric.parse(str(a)) for a in value)
+    columns = _str_or_none(raw.get("columns"), f"{where}.columns")
+    if lists["each"] and columns is None:
+        raise ConfigError(f"{where}.each", "needs `columns` (a column per value of it)")
+    return TableSpec(tuple(str(r) for r in rows), columns, lists["also"],
+                     _metric_or_none(raw.get("metric"), f"{where}.metric"), lists["each"])
 
 
 def load_study(path: Path, seeds: int | None = None) -> Study:
@@ -237,6 +245,7 @@ def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric
     columns = list(dict.fromkeys(r.get(spec.columns) for r in summary)) if spec.columns else [None]
     header = [column_label(c, labels) for c in spec.rows] + [metric_label(a) for a in spec.also]
     header += [str(c) for c in columns] if spec.columns else [metric_label(metric)]
+    header += [f"{metric_label(e)}: {c}" for e in spec.each for c in columns]
     rule = "|" + "---|" * len(spec.rows) + "---:|" * (len(header) - len(spec.rows))
     lines = ["| " + " | ".join(header) + " |", rule]
     for key in keys:
@@ -245,9 +254,10 @@ def markdown_table(summary: Sequence[Mapping[str, Any]], spec: TableSpec, metric
         for a in spec.also:
             values = [v for r in members if (v := r.get(f"{a}.mean")) is not None]
             cells.append(format_metric(math.fsum(values) / len(values), metric_scale(a)) if values else "-")
-        for c in columns:
-            entry = next((r for r in members if spec.columns is None or r.get(spec.columns) == c), None)
-            cells.append(metric_cell(entry, metric))
+        entries = [next((r for r in members if spec.columns is None or r.get(spec.columns) == c), None)
+                   for c in columns]
+        cells += [metric_cell(entry, metric) for entry in entries]
+        cells += [metric_cell(entry, e) for e in spec.each for entry in entries]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -275,7 +285,7 @@ def run_study(study: Study, out: Path, *, jobs: int | None, transport: str = "in
     plans: dict[str, list[PlannedRun]] = {}
     for s in chosen:
         followers, base_seed = validate(s.sweep)
-        table_metrics = (s.table.metric, *s.table.also) if s.table else ()
+        table_metrics = (s.table.metric, *s.table.also, *s.table.each) if s.table else ()
         for m in [study.metric, *(f.metric for f in s.figures), *table_metrics]:
             if m is not None:
                 m.check(followers)
