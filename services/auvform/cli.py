@@ -244,7 +244,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from auvform.config.loader import load_mission, validate
     from auvform.errors import ConfigError
-    from auvform.onboard.factory import check_vehicles
+    from auvform.onboard.factory import vehicle_problems
 
     failed = 0
     for path in args.missions:
@@ -255,10 +255,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             failed += 1
             continue
         mission = load_mission(path, args.overrides)
-        try:
-            check_vehicles(mission)  # what every agent checks at its start-up (and `run` before)
-        except ConfigError as exc:
+        # What every agent checks at its start-up (and `run` before), for every vehicle.
+        starts = vehicle_problems(mission)
+        for exc in starts:
             print(f"auvsim validate: error: {path}: {exc.field}: {exc.detail}", file=sys.stderr)
+        if starts:
             failed += 1
             continue
         loss = mission.channel.loss

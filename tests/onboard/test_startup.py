@@ -114,3 +114,16 @@ def test_an_unknown_parameter_of_a_built_in_model_names_the_vehicle(model: str, 
         factory.check_vehicles(mission)
     assert raised.value.field == "vehicles[f1].parameters.foo"
     assert f"{model}-" in raised.value.detail and "has no parameter 'foo'" in raised.value.detail
+
+
+def test_validate_names_every_vehicle_that_cannot_start(missions_dir: Path, auvsim) -> None:
+    mission = missions_dir / "formation_change.yaml"
+    overrides = ["vehicles.f1.parameters.foo=1", "vehicles.f3.parameters.bar=1"]
+    res = auvsim("validate", str(mission), *(a for o in overrides for a in ("--set", o)))
+    assert res.returncode == 2, res.stdout + res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 2, lines
+    assert "vehicles[f1].parameters.foo: " in lines[0] and "vehicles[f3].parameters.bar: " in lines[1]
+    with pytest.raises(ConfigError) as raised:  # `run` and the agents stop at the first
+        factory.check_vehicles(load_mission(mission, overrides))
+    assert raised.value.field == "vehicles[f1].parameters.foo"

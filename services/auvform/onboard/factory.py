@@ -314,8 +314,21 @@ def vehicle_start(mission: Mission, vehicle_id: str, *, connect: bool = True) ->
                         navigation=make_onboard_navigation(mission, vehicle_id))
 
 
-def check_vehicles(mission: Mission) -> None:
-    """Check that every vehicle of the mission can start (`vehicle_start`), building every built-in FMU
-    it uses once; the first problem is raised as a ConfigError naming the vehicle's field."""
+def vehicle_problems(mission: Mission) -> list[ConfigError]:
+    """Why each vehicle of the mission cannot start (`vehicle_start`; the first problem of each, a
+    ConfigError naming the vehicle's field), building every built-in FMU it uses once; [] when all can."""
+    problems = []
     for spec in mission.vehicles:
-        vehicle_start(mission, spec.id, connect=False)
+        try:
+            vehicle_start(mission, spec.id, connect=False)
+        except ConfigError as exc:
+            problems.append(exc)
+    return problems
+
+
+def check_vehicles(mission: Mission) -> None:
+    """Check that every vehicle of the mission can start: the first problem of `vehicle_problems` is
+    raised."""
+    problems = vehicle_problems(mission)
+    if problems:
+        raise problems[0]
