@@ -554,9 +554,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
 
-def _in_process_run(argv: Sequence[str]) -> bool:
-    """Whether `argv` (already accepted by `main`) is `run ... --transport inproc`."""
-    if not argv or argv[0] != "run":
+# Verbs that load vehicle FMUs into this process (an in-process run loads them all).
+_FMU_VERBS = ("agent", "demo", "check-fmu")
+
+
+def _loads_fmus(argv: Sequence[str]) -> bool:
+    """Whether `argv` (already accepted by `main`) loads FMUs into this process: `agent`, `demo`,
+    `check-fmu`, or `run ... --transport inproc`."""
+    if not argv:
+        return False
+    if argv[0] in _FMU_VERBS:
+        return True
+    if argv[0] != "run":
         return False
     transport = argparse.ArgumentParser(add_help=False, exit_on_error=False)
     transport.add_argument("--transport")
@@ -571,10 +580,11 @@ def entry() -> None:
     """The `auvsim` command, and `python -m auvform.cli`."""
     argv = sys.argv[1:]
     code = main(argv)
-    if _in_process_run(argv):
+    if _loads_fmus(argv):
         # Everything is written and closed: skip the interpreter's teardown, in which a PythonFMU's
-        # embedded code has aborted an in-process run at exit ("corrupted double-linked list",
-        # intermittently, after the log and the summary were complete).
+        # embedded code aborts the process now and then ("corrupted double-linked list", after the
+        # log and the summary were complete), more often on a loaded machine and after failed
+        # instances, whose libraries FMI leaves loaded.
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -172,11 +172,16 @@ def test_star_on_a_follower_field_names_the_leader_and_the_role_selector() -> No
     assert ok.returncode == 0, ok.stderr
 
 
-def test_only_an_in_process_run_skips_the_interpreters_teardown() -> None:
-    from auvform.cli import _in_process_run
+def test_only_the_processes_that_load_fmus_skip_the_interpreters_teardown() -> None:
+    from auvform.cli import _loads_fmus
 
-    assert _in_process_run(["run", "m.yaml", "--transport", "inproc"])
-    assert _in_process_run(["run", "m.yaml", "--transport=inproc", "--quiet"])
-    assert not _in_process_run(["run", "m.yaml"])  # zenoh, the default
-    assert not _in_process_run(["run", "inproc.yaml", "--out", "inproc"])
-    assert not _in_process_run(["validate", "m.yaml", "--transport", "inproc"])
+    assert _loads_fmus(["run", "m.yaml", "--transport", "inproc"])
+    assert _loads_fmus(["run", "m.yaml", "--transport=inproc", "--quiet"])
+    assert _loads_fmus(["agent", "m.yaml", "--vehicle", "f1"])
+    assert _loads_fmus(["demo"])
+    assert _loads_fmus(["check-fmu", "x.fmu"])
+    assert not _loads_fmus(["run", "m.yaml"])  # zenoh, the default: the launcher loads none
+    assert not _loads_fmus(["run", "inproc.yaml", "--out", "inproc"])
+    assert not _loads_fmus(["validate", "m.yaml", "--transport", "inproc"])
+    assert not _loads_fmus(["sweep", "m.yaml"])
+    assert not _loads_fmus([])

@@ -357,8 +357,12 @@ def test_an_instance_whose_call_failed_gets_only_the_calls_its_state_allows(byo_
 
 def test_failed_initialisations_leave_the_process_alive(byo_fmu):
     """Freeing PythonFMU instances after their fmi2Fatal corrupted the process: 20 such instances
-    crashed it every time (the rare -11 of a run whose vehicle fails at initialisation)."""
+    crashed it every time (the rare -11 of a run whose vehicle fails at initialisation). The script
+    ends as the processes that load FMUs do (`cli.entry`): without the interpreter's teardown, in
+    which PythonFMU's code aborts now and then on its own."""
     script = textwrap.dedent(f"""
+        import os
+
         from auvform.config.schema import ModelMapping
         from auvform.errors import FmuError
         from auvform.vehicle.mapped import MappedVehicle
@@ -370,7 +374,8 @@ def test_failed_initialisations_leave_the_process_alive(byo_fmu):
                 MappedVehicle(model, {{"fail_at": -1.0}}, instance_name=f"failing{{i}}")
             except FmuError:
                 pass
-        print("alive")
+        print("alive", flush=True)
+        os._exit(0)
     """)
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert (result.returncode, result.stdout.strip()) == (0, "alive"), result.stderr[-2000:]
