@@ -127,3 +127,30 @@ def test_run_info_of_a_file_that_is_not_a_run_log(tmp_path: Path) -> None:
     RunLogWriter(log, [VehicleInfo("L", 0, "leader", "Unicycle")], metadata={"seed": "x"}).close()
     with pytest.raises(AuvsimError, match="seed 'x' is not an integer"):
         read_run_info(log)
+
+
+def test_a_chunk_declaring_an_impossible_size_is_damaged_not_a_crash(tmp_path: Path,
+                                                                     complete_log: Path) -> None:
+    with open(complete_log, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    first = min(ci.chunk_start_offset for ci in summary.chunk_indexes)
+    data = bytearray(complete_log.read_bytes())
+    size_at = first + 9 + 16  # after the record head, the chunk's start and end times
+    data[size_at:size_at + 8] = b"\xff" * 8
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    run = load_run(bad)
+    assert any(f"chunk at byte {first} is damaged" in w for w in run.warnings), run.warnings
+    assert 0 < len(run.truth["L"]) < ROWS
+
+
+def test_a_recorded_configuration_that_is_not_json_is_named(tmp_path: Path) -> None:
+    log = tmp_path / "badconfig.mcap"
+    RunLogWriter(log, [VehicleInfo("L", 0, "leader", "Unicycle")],
+                 metadata={"seed": "5", "resolved_config": '{"timing": \x00}'}).close()
+    with pytest.raises(AuvsimError, match=r"badconfig\.mcap: the recorded configuration is not a JSON"):
+        read_run_info(log)
+    run = load_run(log)
+    assert run.info is None
+    assert any("the recorded configuration is not a JSON object" in w for w in run.warnings)

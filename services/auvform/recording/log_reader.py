@@ -33,6 +33,9 @@ _RECORD_HEAD_AND_ID = struct.Struct("<BQH")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start time, end time, uncompressed size, crc, compression length
 
+_MAX_CHUNK_SIZE = 1 << 40
+"""Larger than any chunk a writer makes (ours are about 1 MB), within what an allocation can ask for."""
+
 _R = TypeVar("_R")
 
 WantChannel = Callable[[Channel, Schema | None], bool]
@@ -112,6 +115,8 @@ class _Collector:
         raw = body[pos:pos + rlen]
         if len(raw) != rlen:
             raise ValueError("chunk shorter than its declared length")
+        if size > _MAX_CHUNK_SIZE:  # a damaged header: zstandard cannot even size such a buffer
+            raise ValueError(f"chunk declares an uncompressed size of {size} bytes")
         if compression == "zstd":
             data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
         elif compression == "":

@@ -173,7 +173,15 @@ class RunInfo:
             overrides = None
         if not (isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)):
             raise AuvsimError("the recorded overrides are not a JSON list of strings")
-        return cls(mission_text=text, config_json=meta.get(MetadataKeys.CONFIG, ""), seed=seed,
+        config_json = meta.get(MetadataKeys.CONFIG, "")
+        if config_json:  # its readers (analysis, reruns) take it as a JSON object
+            try:
+                config = json.loads(config_json)
+            except json.JSONDecodeError:
+                config = None
+            if not isinstance(config, dict):
+                raise AuvsimError("the recorded configuration is not a JSON object")
+        return cls(mission_text=text, config_json=config_json, seed=seed,
                    overrides=tuple(overrides), version=meta.get(MetadataKeys.VERSION, ""),
                    commit=meta.get(MetadataKeys.COMMIT, ""),
                    mission_name=meta.get(MetadataKeys.MISSION_NAME, ""),
