@@ -87,6 +87,8 @@ def test_seed_argument_overrides_the_file() -> None:
         ("timing.control_dt_s=0.0005", "timing.control_dt_s", "whole number of milliseconds"),
         ("timing.place_check_s=0", "timing.place_check_s", "must be > 0"),
         ("recording.flush_s=-1", "recording.flush_s", "must be >= 0"),
+        ("seed=-1", "seed", "must be an integer >= 0 (got -1)"),
+        ("vehicles.f3.id=f\u00e9", "vehicles[f\u00e9].id", "letters, digits"),  # the log's ids are ASCII
     ],
 )
 def test_bad_values_name_the_field(override: str, field: str, message: str) -> None:
@@ -100,6 +102,32 @@ def test_bad_values_name_the_field(override: str, field: str, message: str) -> N
 def test_cycle_in_leader_chain_is_rejected() -> None:
     with pytest.raises(ConfigError, match="cycle"):
         mission_from_data(_raw(), ["vehicles.f1.leader=f2", "vehicles.f2.leader=f1"])
+
+
+def test_a_negative_seed_argument_is_rejected_as_the_file_s_would_be() -> None:
+    with pytest.raises(ConfigError, match=r"seed: must be an integer >= 0 \(got -5\)"):
+        mission_from_data(_raw(), seed=-5)
+
+
+def test_a_leader_cycle_made_by_an_inflection_point_is_rejected() -> None:
+    raw = _raw()
+    raw["inflection_points"].append({"at": {"t": 250}, "leaders": {"f1": "f2", "f2": "f1"}})
+    with pytest.raises(ConfigError) as info:
+        mission_from_data(raw)
+    assert info.value.field == "inflection_points[2].leaders"
+    assert "leader chain has a cycle: f1 -> f2 -> f1" in info.value.detail
+    # In effect from the time it fires: a change listed first but firing later is checked after the others.
+    raw = _raw()
+    raw["inflection_points"][:0] = [{"at": {"t": 80}, "leaders": {"f1": "f2"}},
+                                    {"at": {"t": 50}, "leaders": {"f2": "f1"}}]
+    with pytest.raises(ConfigError) as info:
+        mission_from_data(raw)
+    assert info.value.field == "inflection_points[0].leaders"
+    # A shape puts every follower back behind the fleet's leader: no cycle across it.
+    raw = _raw()
+    raw["inflection_points"][:0] = [{"at": {"t": 50}, "leaders": {"f1": "f2"}}]
+    raw["inflection_points"].append({"at": {"t": 250}, "leaders": {"f2": "f1"}})
+    assert len(mission_from_data(raw).inflection_points) == 4
 
 
 def test_yaml_syntax_error_names_the_line(tmp_path: Path) -> None:

@@ -332,7 +332,26 @@ def _cross_check(m: schema.Mission, problems: _Problems) -> None:
         check(m, problems)
     if len(problems.found) > before:
         return
-    _check_no_cycles({v.id: v.leader for v in m.followers}, "vehicles", problems)
+    leader_of = {v.id: v.leader for v in m.followers}
+    _check_no_cycles(leader_of, "vehicles", problems)
+    _check_no_cycles_over_time(m, leader_of, problems)
+
+
+def _check_no_cycles_over_time(m: schema.Mission, leader_of: dict[str, str | None],
+                               problems: _Problems) -> None:
+    """The leader chains as the inflection points change them (cumulatively, as the mission plan
+    applies them): in the order their times fire, place triggers where they are listed."""
+    points = list(enumerate(m.inflection_points))
+    if all(ip.at.t is not None for _, ip in points):
+        points.sort(key=lambda item: (item[1].at.t, item[0]))
+    leader_of = dict(leader_of)
+    fleet_leader = next((v.id for v in m.vehicles if v.role == "leader"), None)
+    for i, ip in points:
+        if ip.shape is not None:  # every follower back behind the fleet's leader
+            leader_of = dict.fromkeys(leader_of, fleet_leader)
+        leader_of.update(ip.leaders)
+        if ip.leaders and not _check_no_cycles(leader_of, f"inflection_points[{i}].leaders", problems):
+            return
 
 
 def _check_vehicles(m: schema.Mission, problems: _Problems) -> None:
@@ -400,16 +419,18 @@ def _check_navigation(m: schema.Mission, problems: _Problems) -> None:
             problems.add(where, "a vehicle cannot fix its own position")
 
 
-def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: _Problems) -> None:
+def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: _Problems) -> bool:
+    """False, with the problem added, if following the leaders from some vehicle comes back to it."""
     for start in leader_of:
         seen = [start]
         cur = leader_of.get(start)
         while cur is not None and cur in leader_of:
             if cur in seen:
                 problems.add(where, f"leader chain has a cycle: {' -> '.join([*seen, cur])}")
-                return
+                return False
             seen.append(cur)
             cur = leader_of.get(cur)
+    return True
 
 
 # A path part that selects list items by a field's value (`role=follower`); never the first part,

@@ -185,8 +185,9 @@ class VehicleSpec:
         require(self.track is None or (self.track.startswith("/") and len(self.track) > 1
                                        and not any(c.isspace() for c in self.track)), "track",
                 f"must be a ROS 2 topic name such as /auv1/odom (got {self.track!r})")
-        require(bool(self.id) and self.id.replace("_", "").replace("-", "").isalnum(), "id",
-                f"must be a non-empty name of letters, digits, '-' or '_' (got {shown(self.id)})")
+        # ASCII: the log's vehicle ids and the Zenoh keys are.
+        require(bool(self.id) and self.id.isascii() and self.id.replace("_", "").replace("-", "").isalnum(),
+                "id", f"must be a non-empty name of letters, digits, '-' or '_' (got {shown(self.id)})")
         for name, value in self.parameters.items():
             finite(f"parameters.{name}", value)
         positive("los_lookahead_m", self.los_lookahead_m)
@@ -403,6 +404,10 @@ class Mission:
     inflection_points: tuple[InflectionPoint, ...] = ()
     recording: RecordingSpec = field(default_factory=RecordingSpec)
     environment: EnvironmentSpec = field(default_factory=EnvironmentSpec)
+
+    def __post_init__(self) -> None:
+        # Every random stream derives from it, and numpy's seeding refuses a negative one.
+        require(self.seed >= 0, "seed", f"must be an integer >= 0 (got {self.seed})")
 
     def vehicle(self, vehicle_id: str) -> VehicleSpec:
         """The vehicle with this id (ConfigError if there is none)."""
