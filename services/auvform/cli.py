@@ -242,6 +242,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from auvform.analysis.replay import check_replays
     from auvform.config.loader import load_mission, validate
     from auvform.errors import ConfigError
     from auvform.onboard.factory import check_vehicles
@@ -257,6 +258,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         mission = load_mission(path, args.overrides)
         try:
             check_vehicles(mission)  # what every agent checks at its start-up (and `run` before)
+            check_replays(mission)
         except ConfigError as exc:
             print(f"auvsim validate: error: {path}: {exc.field}: {exc.detail}", file=sys.stderr)
             failed += 1

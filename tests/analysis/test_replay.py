@@ -101,3 +101,21 @@ def test_a_log_without_the_replayed_vehicle_stops_the_run_before_it_starts(
         f"vehicles[leader].replay.vehicle: {a} has no track of 'nobody' "
         "(it has leader, f1, f2, f3)"]
     assert not out.exists()
+
+
+def test_a_replay_log_that_is_not_a_log_is_named_by_validate_and_run(
+        missions_dir: Path, tmp_path: Path, auvsim) -> None:
+    mission = missions_dir / "formation_change.yaml"
+    text = tmp_path / "notes.mcap"
+    text.write_text("not a log")
+    replay = f"vehicles.leader.replay={{log: {text}, vehicle: leader}}"
+    line = (f"{mission}: vehicles[leader].replay.log: {text}: not an MCAP file (it does not start with the "
+            "MCAP magic bytes)")
+    res = auvsim("validate", str(mission), "--set", replay)
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == [f"auvsim validate: error: {line}"]
+    out = tmp_path / "run"
+    res = auvsim("run", str(mission), "--out", str(out), "--set", replay, "--transport", "inproc")
+    assert res.returncode == 2
+    assert res.stderr.splitlines() == [f"auvsim run: error: {line}"]
+    assert not out.exists()

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from auvform.config.schema import Mission, ReplaySpec, VehicleSpec
-from auvform.errors import ConfigError
+from auvform.errors import AuvsimError, ConfigError
 from auvform.vehicle.replay import STATE_FIELDS, ReplayVehicle
 
 
@@ -36,7 +36,13 @@ def check_replays(mission: Mission) -> None:
     ConfigError before a run creates anything (rather than an agent failing inside it)."""
     for spec in mission.vehicles:
         if spec.replay is not None:
-            replay_vehicle(spec.replay, f"vehicles[{spec.id}].replay")
+            where = f"vehicles[{spec.id}].replay"
+            try:
+                replay_vehicle(spec.replay, where)
+            except ConfigError:
+                raise
+            except AuvsimError as exc:  # the log itself is unusable: name the field that named it
+                raise ConfigError(f"{where}.log", str(exc)) from None
 
 
 def replay_vehicle(replay: ReplaySpec, where: str) -> ReplayVehicle:
