@@ -8,6 +8,7 @@ tracebacks are for bugs only.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -158,7 +159,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transport", choices=("zenoh", "inproc"), default="zenoh",
                    help="zenoh: one OS process per vehicle over Zenoh (default); inproc: all in this process")
     p.add_argument("--realtime", action="store_true", help="pace simulation time to the wall clock")
-    p.add_argument("--rtf", type=float, default=1.0, help="real-time factor with --realtime (default 1)")
+    p.add_argument("--rtf", type=_rtf, default=1.0, help="real-time factor with --realtime (default 1)")
     p.add_argument("--connect", default=None, metavar="ENDPOINT",
                    help="use an existing Zenoh router (e.g. tcp/10.0.0.1:7447) instead of starting one")
 
@@ -285,6 +286,26 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _rtf(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number in 0..65535 (got {text!r})")
+    return value
+
+
 def _bench_cases(text: str) -> list[tuple[int, str]]:
     from auvform.experiments.bench import parse_cases
 
@@ -331,7 +352,7 @@ def _add_service_options(p: argparse.ArgumentParser) -> None:
                    help="Zenoh router endpoint to connect to (repeatable)")
     p.add_argument("--zenoh-config", type=Path, default=None, help="Zenoh JSON5 config file (TLS, ACL)")
     p.add_argument("--realtime", action="store_true")
-    p.add_argument("--rtf", type=float, default=1.0)
+    p.add_argument("--rtf", type=_rtf, default=1.0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -387,7 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mission", type=Path, nargs="?", help="mission file (YAML)")
     p.add_argument("--from", dest="from_run", type=Path, default=None, metavar="RUN.mcap",
                    help="repeat the run recorded in RUN.mcap (same mission, overrides and seed)")
-    p.add_argument("--live", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+    p.add_argument("--live", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
                    help="also serve the run live to Foxglove or Lichtblick over WebSocket (default port "
                    "8765, 0: a free one; a lockstep run waits for a first viewer)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -417,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("recorder", help="record a run to MCAP")
     _add_service_options(p)
     p.add_argument("--out", type=Path, required=True, help="MCAP file to write")
-    p.add_argument("--live", type=int, default=None, metavar="PORT")
+    p.add_argument("--live", type=_port, default=None, metavar="PORT")
     p.set_defaults(func=_cmd_recorder)
 
     p = sub.add_parser("ros2", help="publish a run on ROS 2: odometry, delivered poses, /clock, formation "

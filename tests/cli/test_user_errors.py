@@ -82,3 +82,29 @@ def test_output_paths_of_the_other_verbs_are_checked_first(tmp_path: Path) -> No
     for verb, args, message in cases:
         _one_line_exit_2(_auvsim(verb, *args, cwd=tmp_path), verb, message)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--realtime", "--rtf", "0"], "argument --rtf: must be a finite number > 0 (got '0')"),
+    (["--realtime", "--rtf", "nan"], "argument --rtf: must be a finite number > 0 (got 'nan')"),
+    (["--live", "70000"], "argument --live: must be a port number in 0..65535 (got '70000')"),
+    (["--connect", "garbage"], "--connect: 'garbage' is not a Zenoh endpoint (PROTOCOL/ADDRESS, e.g. "
+     "tcp/10.0.0.1:7447)"),
+])
+def test_run_flags_that_cannot_work_are_refused_before_anything_starts(tmp_path: Path, flags: list[str],
+                                                                       message: str) -> None:
+    res = _auvsim("run", STRAIGHT, "--out", "out", "--quiet", *flags, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr
+    assert res.stderr.splitlines()[-1] == f"auvsim run: error: {message}"
+    assert not (tmp_path / "out").exists()
+
+
+def test_ray_placement_without_ray_says_what_to_install(tmp_path: Path) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is not None:
+        pytest.skip("ray is installed")
+    res = _auvsim("run", STRAIGHT, "--out", "out", "--ray-address", "auto", cwd=tmp_path)
+    _one_line_exit_2(res, "run", "--ray-address: ray is not installed: pip install 'auvform[cluster]'")
+    assert not (tmp_path / "out").exists()

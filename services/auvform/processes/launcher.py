@@ -334,6 +334,15 @@ def run_command(args: argparse.Namespace) -> int:
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")
+    if getattr(args, "ray_address", None):
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise ConfigError("--ray-address", "ray is not installed: pip install 'auvform[cluster]'")
+    if args.connect:
+        from auvform.transport.zenoh_session import check_endpoints
+
+        check_endpoints([args.connect], "--connect")
     if args.mission is not None:  # validate before creating anything
         mission = _startup_mission(args.mission, args)
         name = mission.name

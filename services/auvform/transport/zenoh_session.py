@@ -19,7 +19,7 @@ from pathlib import Path
 
 import zenoh
 
-from auvform.errors import AuvsimError
+from auvform.errors import AuvsimError, ConfigError
 
 # Reconnection back-off of client sessions (see the module docstring).
 CLIENT_RETRY = {"period_init_ms": 250, "period_max_ms": 2000, "period_increase_factor": 2}
@@ -32,6 +32,16 @@ CLIENT_RETRY = {"period_init_ms": 250, "period_max_ms": 2000, "period_increase_f
 # telemetry batches are larger and Zenoh fragments them.
 AGENT_BATCH_SIZE = 4096
 ZENOH_BATCH_SIZE = 65535  # Zenoh's default
+
+
+def check_endpoints(endpoints: Sequence[str], flag: str) -> None:
+    """ConfigError naming `flag` for the first endpoint Zenoh cannot parse."""
+    for endpoint in endpoints:
+        try:
+            zenoh.Config().insert_json5("connect/endpoints", json.dumps([endpoint]))
+        except Exception:  # zenoh raises its own ZError type
+            raise ConfigError(flag, f"{endpoint!r} is not a Zenoh endpoint (PROTOCOL/ADDRESS, e.g. "
+                              "tcp/10.0.0.1:7447)") from None
 
 
 def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str] = (),
@@ -56,6 +66,8 @@ def make_config(mode: str, *, connect: Sequence[str] = (), listen: Sequence[str]
         conf.insert_json5("connect/retry", json.dumps(CLIENT_RETRY))
     if batch_size is not None and conf.get_json("transport/link/tx/batch_size") == str(ZENOH_BATCH_SIZE):
         conf.insert_json5("transport/link/tx/batch_size", json.dumps(batch_size))
+    check_endpoints(connect, "--connect")
+    check_endpoints(listen, "--listen")
     if connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     if listen:
