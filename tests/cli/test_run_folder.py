@@ -110,3 +110,21 @@ def test_a_run_whose_log_is_lost_exits_non_zero(tmp_path: Path, missions_dir: Pa
     assert proc.returncode == 1, err
     assert f"{log}: the log was not finished" in err
     assert processes_with(str(mission)) == []
+
+
+def test_a_run_that_fails_before_writing_a_log_leaves_no_folder(tmp_path: Path) -> None:
+    paper = ROOT / "mission" / "paper"
+    # Nothing listens on port 1: the launcher's own session cannot open, after the folder was claimed.
+    for out in ("runs/demo", None):
+        flags = ["--out", out] if out else []
+        proc = _run(str(paper / "straight_1m.yaml"), *flags, "--connect", "tcp/127.0.0.1:1", *SHORT,
+                    cwd=tmp_path)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 1, err
+        assert "cannot open a Zenoh client session on tcp/127.0.0.1:1" in err
+        assert list((tmp_path / "runs").iterdir()) == []
+    (tmp_path / "mine").mkdir()  # a folder the user made is theirs: kept
+    proc = _run(str(paper / "straight_1m.yaml"), "--out", "mine", "--connect", "tcp/127.0.0.1:1", *SHORT,
+                cwd=tmp_path)
+    assert proc.wait(timeout=120) == 1
+    assert (tmp_path / "mine").is_dir()

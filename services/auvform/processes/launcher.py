@@ -262,6 +262,10 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
               file=sys.stderr)
 
 
+RERUN_MISSION = "mission.yaml"
+"""The file in a rerun's folder that holds the mission recorded in `--from RUN.mcap`."""
+
+
 def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     """The mission file to run: the one given, or the one recorded in `--from RUN.mcap`."""
     if args.from_run is None:
@@ -271,7 +275,7 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     from auvform.vehicle.mapping import rerun_fmu_overrides
 
     text, overrides, seed = read_rerun(args.from_run)
-    path = out / "mission.yaml"
+    path = out / RERUN_MISSION
     path.write_text(text)
     fmus = rerun_fmu_overrides(read_run_info(args.from_run).config_json)
     args.overrides = [*overrides, *fmus, *args.overrides]
@@ -353,7 +357,11 @@ def run_command(args: argparse.Namespace) -> int:
 
     check_run(mission, args)
     with claim_run_folder(args.out, name, force=args.force) as folder:
-        return _run_in(folder.path, args)
+        try:
+            return _run_in(folder.path, args)
+        except BaseException:
+            folder.discard_if_unused(RERUN_MISSION)
+            raise
 
 
 def _run_in(out: Path, args: argparse.Namespace) -> int:

@@ -36,11 +36,25 @@ class RunFolder:
 
     path: Path
     _fd: int | None
+    created: bool = False
+    """Whether claiming it created the folder (else it was the user's, and stays)."""
 
     @property
     def log(self) -> Path:
         """The run's MCAP log in this folder."""
         return self.path / LOG_NAME
+
+    def discard_if_unused(self, *written: str) -> None:
+        """Remove the folder if this claim created it and the run wrote no log into it: a run that
+        failed before it started leaves nothing behind. `written` names the files the run put there
+        before its log (they go too); anything else keeps the folder."""
+        if not self.created or self.log.exists() or self.log.is_symlink():
+            return
+        for name in written:
+            with contextlib.suppress(FileNotFoundError):
+                (self.path / name).unlink()
+        with contextlib.suppress(OSError):  # not empty: something else is there, keep it
+            self.path.rmdir()
 
     def release(self) -> None:
         """Drop the claim (closing the descriptor releases the lock)."""
@@ -86,6 +100,7 @@ def claim_run_folder(out: Path | None, mission_name: str, *, force: bool = False
         return _claim_fresh(root, mission_name, time.time() if now is None else now)
     if out.exists() and not out.is_dir():
         raise ConfigError("--out", f"{out} is a file, not a folder")
+    existed = out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -93,7 +108,7 @@ def claim_run_folder(out: Path | None, mission_name: str, *, force: bool = False
     fd = _lock(out)
     if fd is None:
         raise ConfigError("--out", f"{out} is in use by another run: give another --out")
-    claimed = RunFolder(out, fd)
+    claimed = RunFolder(out, fd, created=not existed)
     log = claimed.log
     if log.exists() or log.is_symlink():
         if not force:
@@ -122,5 +137,5 @@ def _claim_fresh(root: Path, mission_name: str, now: float) -> RunFolder:
         fd = _lock(path)
         if fd is None:  # cannot happen for a folder we just created, unless someone else races us
             continue
-        return RunFolder(path, fd)
+        return RunFolder(path, fd, created=True)
     raise ConfigError("--out", f"no free run folder name under {root} for {base}: give --out")
