@@ -193,10 +193,12 @@ def test_ctrl_c_while_a_lockstep_live_run_waits_for_a_viewer_ends_it_cleanly(tmp
     assert run.stderr[-1] == "auvsim run: interrupted", run.stderr
     # The mission service names the viewer once the recorder's token has reached it through the
     # router; a SIGINT right after the recorder's line may come first, or even before the service has
-    # finished starting (its imports: "interrupted" alone). Each was seen in a loaded CI run.
+    # finished starting (its imports: "interrupted" alone, or nothing: the launcher's SIGTERM ends a
+    # process without handlers quietly). Each was seen in a loaded CI run.
     interrupted = re.compile(r"auvsim mission: (error: interrupted while waiting for "
                              r"(a first viewer of the live view|agents)|interrupted)$")
-    assert any(interrupted.match(line) for line in run.stderr), run.stderr
+    mission_lines = [line for line in run.stderr if line.startswith("auvsim mission:")]
+    assert all(interrupted.match(line) for line in mission_lines), run.stderr
     log = load_run(out / "run.mcap")
     assert log.summary["interrupted"] is True and not log.truncated
     assert all(len(rows) == 0 for rows in log.truth.values())

@@ -128,3 +128,26 @@ def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
     for vid in ("leader", "f2"):
         assert rec.truth[vid]["t"][-1] == pytest.approx(duration - 0.1, abs=0.01)
     assert processes_with(str(mission)) == []
+
+
+def test_stopping_a_run_whose_processes_are_still_starting_prints_no_traceback(tmp_path: Path) -> None:
+    """Ctrl-C soon after the launch: the agents and the mission service may still be importing, before
+    their own handlers are in place. Stopping them then must end them without a traceback."""
+    from auvform.processes.common import MISSION, RECORDER, RunProcess
+    from auvform.processes.launcher import ProcessGroup, _stop_in_order
+
+    group = ProcessGroup()
+    errs = {}
+    starting = "import sys, time; print('up', flush=True); time.sleep(60)"  # no handlers of its own yet
+    for name in (RunProcess.agent("a"), MISSION, RECORDER):
+        errs[name] = open(tmp_path / f"{name.kind}.err", "w+")  # noqa: SIM115 (closed below)
+        group.start(name, [sys.executable, "-c", starting], stderr=errs[name])
+    time.sleep(1.0)
+    started = time.monotonic()
+    _stop_in_order(group)
+    assert time.monotonic() - started < 5.0  # each ended at once, none waited out
+    for name, err in errs.items():
+        assert group.procs[name].poll() is not None
+        err.seek(0)
+        assert "Traceback" not in err.read(), name
+        err.close()

@@ -134,9 +134,13 @@ def _sigterm_as_interrupt() -> dict[signal.Signals, Any]:
 
 def _stop_in_order(group: ProcessGroup) -> None:
     """Stop a run under way: agents and the mission first, then the recorder, so that it finishes the
-    file last (what is still running after that, `ProcessGroup.stop` ends)."""
+    file last (what is still running after that, `ProcessGroup.stop` ends).
+
+    SIGTERM, not SIGINT: a started service stops on either (`StopFlag`), but one still importing has
+    no handler yet, and there SIGINT is a KeyboardInterrupt wherever it lands (a traceback, or an
+    ImportError numpy makes of it) where SIGTERM ends it quietly."""
     services = [n for n in group.procs if n not in (RECORDER, ROUTER)]
-    group.signal_all(signal.SIGINT, services)
+    group.signal_all(signal.SIGTERM, services)
     group.wait(services, KILL_TIMEOUT_S)
     group.signal_all(signal.SIGTERM, [RECORDER])
     group.wait([RECORDER], KILL_TIMEOUT_S)
