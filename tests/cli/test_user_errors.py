@@ -108,3 +108,15 @@ def test_ray_placement_without_ray_says_what_to_install(tmp_path: Path) -> None:
     res = _auvsim("run", STRAIGHT, "--out", "out", "--ray-address", "auto", cwd=tmp_path)
     _one_line_exit_2(res, "run", "--ray-address: ray is not installed: pip install 'auvform[cluster]'")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_given_for_a_log_is_named_as_such(tmp_path: Path, run_log: Path) -> None:
+    folder = run_log.parent
+    for verb, args in (("analyze", [str(folder)]), ("run", ["--from", str(folder)]),
+                       ("export", [str(folder), "--ros2", "bag.mcap"])):
+        _one_line_exit_2(_auvsim(verb, *args, cwd=tmp_path), verb,
+                         f"{folder}: is a run folder, not its log: give {run_log}")
+    (tmp_path / "empty").mkdir()
+    _one_line_exit_2(_auvsim("analyze", "empty", cwd=tmp_path), "analyze",
+                     "empty: is a directory, not an MCAP run log")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]

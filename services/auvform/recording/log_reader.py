@@ -26,6 +26,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, Metadata, Schema
 
 from auvform.errors import InputError
+from auvform.recording.run_folder import LOG_NAME
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
@@ -65,6 +66,8 @@ def _file_bytes(path: Path) -> bytes:
     try:
         data = path.read_bytes()
     except IsADirectoryError:
+        if (path / LOG_NAME).is_file():  # the folder of `auvsim run --out`
+            raise InputError(f"{path}: is a run folder, not its log: give {path / LOG_NAME}") from None
         raise InputError(f"{path}: is a directory, not an MCAP run log") from None
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None

@@ -75,9 +75,11 @@ def _import_rosbags() -> None:
 
 
 def is_ros2_bag(path: Path) -> bool:
-    """Whether `path` is a ROS 2 bag rather than one of our logs: a folder, a .db3 file, or an MCAP
-    file with the `ros2` profile (rosbag2's; ours have none)."""
-    if path.is_dir() or path.suffix == ".db3":
+    """Whether `path` is a ROS 2 bag rather than one of our logs: a rosbag2 folder (it holds
+    metadata.yaml), a .db3 file, or an MCAP file with the `ros2` profile (rosbag2's; ours have none)."""
+    if path.is_dir():
+        return (path / "metadata.yaml").is_file()
+    if path.suffix == ".db3":
         return True
     if path.suffix != ".mcap" or not path.is_file():
         return False
