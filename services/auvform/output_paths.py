@@ -4,10 +4,14 @@ a traceback after the work and not half-written output."""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
-from auvform.errors import ConfigError
+from auvform.errors import AuvsimError, ConfigError
 
 
 def check_output_folder(folder: Path, flag: str, *, target: Path | None = None) -> None:
@@ -39,3 +43,38 @@ def check_output_file(path: Path, flag: str) -> None:
     if path.is_dir():
         raise ConfigError(flag, f"{path} is a folder: give a file name")
     check_output_folder(path.parent, flag, target=path)
+
+
+@contextlib.contextmanager
+def output_folder(folder: Path, flag: str) -> Iterator[Path]:
+    """`folder`, made with its parents if need be (`make_output_folder`) for the block to write into;
+    if the block fails, the folders made here are removed again (those still empty)."""
+    made = [p for p in (folder, *folder.parents) if not p.exists()]
+    make_output_folder(folder, flag)
+    try:
+        yield folder
+    except BaseException:
+        for p in made:  # the deepest first
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        raise
+
+
+@contextlib.contextmanager
+def staged_output(folder: Path, flag: str) -> Iterator[Path]:
+    """A fresh hidden folder inside `folder` (made if need be) for the block to write its files into;
+    they are moved into `folder` when the block succeeds, and none of them is left when it fails
+    half way (a full disk), with an OSError turned into an AuvsimError naming `flag` and `folder`."""
+    with output_folder(folder, flag):
+        try:
+            stage = Path(tempfile.mkdtemp(prefix=".writing-", dir=folder))
+        except OSError as exc:
+            raise AuvsimError(f"{flag}: cannot write into {folder}: {exc.strerror or exc}") from None
+        try:
+            yield stage
+            for item in sorted(stage.iterdir()):
+                os.replace(item, folder / item.name)
+        except OSError as exc:
+            raise AuvsimError(f"{flag}: cannot write into {folder}: {exc.strerror or exc}") from None
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)

@@ -170,3 +170,15 @@ def test_export_refuses_to_overwrite_or_mismatch(exported: dict[str, Path], tmp_
     assert main(["export", str(exported["run"]), "--ros2", str(tmp_path / "folder")]) == 0
     assert sorted(p.name for p in (tmp_path / "folder").iterdir()) == ["folder.mcap", "metadata.yaml"]
     assert [p.name for p in tmp_path.iterdir()] == ["folder"]
+
+
+def test_export_into_a_missing_or_impossible_folder(exported: dict[str, Path], tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture) -> None:
+    deep = tmp_path / "new" / "bags" / "x.mcap"  # made, as --plots and --csv make theirs
+    assert main(["export", str(exported["run"]), "--ros2", str(deep)]) == 0
+    assert deep.is_file() and [p.name for p in deep.parent.iterdir()] == ["x.mcap"]
+    capsys.readouterr()
+    assert main(["export", str(exported["run"]), "--ros2", "/proc/x/bag.mcap"]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [err.splitlines()[0]] and err.startswith(
+        "auvsim export: error: --ros2: cannot create /proc/x: "), err

@@ -120,3 +120,36 @@ def test_analyze_of_a_file_that_is_not_mcap_fails_cleanly(tmp_path: Path,
     assert main(["analyze", str(path)]) == 2  # a user error, as a missing mission is
     err = capsys.readouterr().err
     assert err.startswith("auvsim analyze: error:") and "x.mcap: not an MCAP file" in err
+
+
+def test_analyze_that_cannot_write_its_output_says_so_and_leaves_none(
+        run_path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import errno
+
+    import auvform.analysis.tables as tables
+
+    original, calls = tables._write, []
+
+    def full_after_one(path: Path, *args: object) -> Path:
+        calls.append(path)
+        if len(calls) > 1:  # the first table is written, the disk is full for the second
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return original(path, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(tables, "_write", full_after_one)
+    out = tmp_path / "out"
+    plots, csvs = out / "plots", out / "a" / "csv"
+    assert main(["analyze", str(run_path), "--plots", str(plots), "--csv", str(csvs)]) == 1
+    err = capsys.readouterr().err
+    assert err.splitlines()[-1] == f"auvsim analyze: error: --csv: cannot write into {csvs}: No space left " \
+                                   "on device"
+    assert "Traceback" not in err and "wrote" not in err
+    assert not out.exists()  # neither the plots nor the first table, nor a folder
+
+
+def test_analyze_into_a_folder_that_cannot_be_made_is_one_line(run_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["analyze", str(run_path), "--plots", "/proc/plots"]) == 2
+    assert capsys.readouterr().err.splitlines()[-1].startswith(
+        "auvsim analyze: error: --plots: cannot create /proc/plots: ")

@@ -27,8 +27,9 @@ import numpy as np
 
 from auvform.analysis.load import Run, load_run
 from auvform.analysis.metrics import formation_errors, interpolate_track
-from auvform.errors import ConfigError
+from auvform.errors import AuvsimError, ConfigError
 from auvform.messages import ModemEventKind
+from auvform.output_paths import check_output_folder, output_folder
 from auvform.ros import bags
 from auvform.ros import conventions as rc
 
@@ -154,10 +155,15 @@ def export_command(path: Path, out: Path | None, storage: str | None) -> int:
         raise ConfigError("--ros2", "name the bag to write: --ros2 OUT.mcap (or OUT.db3, or a folder OUT)")
     if storage is None:
         storage = "sqlite3" if out.suffix == ".db3" else "mcap"
+    check_output_folder(out.parent, "--ros2", target=out)
     run = load_run(path)
     for w in run.warnings:
         print(f"auvsim export: warning: {w}", file=sys.stderr)
-    counts = export_run(run, out, storage)
+    with output_folder(out.parent, "--ros2"):  # the bag is written beside, then moved into place
+        try:
+            counts = export_run(run, out, storage)
+        except OSError as exc:
+            raise AuvsimError(f"--ros2: cannot write {out}: {exc.strerror or exc}") from None
     total = sum(counts.values())
     print(f"{out}: {total} messages on {len(counts)} topics ({storage})")
     for topic, n in sorted(counts.items()):

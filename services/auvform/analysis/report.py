@@ -6,6 +6,7 @@ stderr.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -15,7 +16,7 @@ from typing import Any
 from auvform.analysis.load import Run, load_run
 from auvform.analysis.metrics import run_metrics
 from auvform.errors import ConfigError
-from auvform.output_paths import check_output_folder
+from auvform.output_paths import check_output_folder, staged_output
 from auvform.recording.encode import json_compatible
 
 
@@ -186,14 +187,17 @@ def analyze_command(path: Path, *, as_json: bool, plots_dir: Path | None, csv_di
     else:
         print(format_table(metrics))
     written: list[Path] = []
-    if plots_dir is not None:
-        from auvform.analysis.plots import write_plots
+    with contextlib.ExitStack() as outputs:  # every file or none: each folder's files appear at the end
+        if plots_dir is not None:
+            from auvform.analysis.plots import write_plots
 
-        written += write_plots(run, Path(plots_dir), band_m)
-    if csv_dir is not None:
-        from auvform.analysis.tables import write_tables
+            stage = outputs.enter_context(staged_output(Path(plots_dir), "--plots"))
+            written += [Path(plots_dir) / p.name for p in write_plots(run, stage, band_m)]
+        if csv_dir is not None:
+            from auvform.analysis.tables import write_tables
 
-        written += write_tables(run, metrics, Path(csv_dir))
+            stage = outputs.enter_context(staged_output(Path(csv_dir), "--csv"))
+            written += [Path(csv_dir) / p.name for p in write_tables(run, metrics, stage)]
     for p in written:
         print(f"auvsim analyze: wrote {p}", file=sys.stderr)
     return 0
