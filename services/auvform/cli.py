@@ -159,7 +159,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transport", choices=("zenoh", "inproc"), default="zenoh",
                    help="zenoh: one OS process per vehicle over Zenoh (default); inproc: all in this process")
     p.add_argument("--realtime", action="store_true", help="pace simulation time to the wall clock")
-    p.add_argument("--rtf", type=_rtf, default=1.0, help="real-time factor with --realtime (default 1)")
+    p.add_argument("--rtf", type=_positive_number, default=1.0,
+                   help="real-time factor with --realtime (default 1)")
     p.add_argument("--connect", default=None, metavar="ENDPOINT",
                    help="use an existing Zenoh router (e.g. tcp/10.0.0.1:7447) instead of starting one")
 
@@ -286,7 +287,7 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _rtf(text: str) -> float:
+def _positive_number(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
@@ -352,7 +353,7 @@ def _add_service_options(p: argparse.ArgumentParser) -> None:
                    help="Zenoh router endpoint to connect to (repeatable)")
     p.add_argument("--zenoh-config", type=Path, default=None, help="Zenoh JSON5 config file (TLS, ACL)")
     p.add_argument("--realtime", action="store_true")
-    p.add_argument("--rtf", type=_rtf, default=1.0)
+    p.add_argument("--rtf", type=_positive_number, default=1.0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -379,7 +380,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--unit", action="append", default=[], metavar="VAR=UNIT",
                    help="rad deg rad/s deg/s m m/s")
     p.add_argument("--frame", choices=("NED", "ENU"), default="NED")
-    p.add_argument("--dt", type=float, default=None, help="control period (default: the mission's, or 0.1 s)")
+    p.add_argument("--dt", type=_positive_number, default=None,
+                   help="control period (default: the mission's, or 0.1 s)")
     p.add_argument("--speed", type=float, default=None, help="surge speed of the probes (m/s)")
     p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s)")
     p.add_argument("--json", action="store_true", help="the findings as JSON")

@@ -374,3 +374,12 @@ def test_failed_initialisations_leave_the_process_alive(byo_fmu):
     """)
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert (result.returncode, result.stdout.strip()) == (0, "alive"), result.stderr[-2000:]
+
+
+@pytest.mark.parametrize("dt", ["0", "-1", "nan"])
+def test_check_fmu_refuses_a_control_period_that_is_not_positive(unicycle_fmu, dt):
+    result = _check(str(unicycle_fmu), "--dt", dt)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr and result.stdout == ""
+    assert result.stderr.splitlines()[-1] == (f"auvsim check-fmu: error: argument --dt: must be a finite "
+                                              f"number > 0 (got {dt!r})")
