@@ -403,7 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="fly one vehicle FMU through a short manoeuvre and print its track")
     p.add_argument("--model", default="Remus100", choices=("Remus100", "Unicycle"))
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
+    p.add_argument("--duration", type=_positive_number, default=60.0, help="simulated seconds (default 60)")
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("run", help="run a mission (router, recorder, mission service, one process per AUV)")
@@ -524,7 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_link_budget)
 
     p = sub.add_parser("bench", help="measure co-simulation throughput (inproc vs zenoh) and agent memory")
-    p.add_argument("--duration", type=float, default=600.0)
+    p.add_argument("--duration", type=_positive_number, default=600.0)
     p.add_argument("--quick", action="store_true", help="a shorter run for a smoke check")
     p.add_argument("--repeat", type=_positive_int, default=1, metavar="N",
                    help="run each zenoh case N times and report the median (stepping varies ~10%% "

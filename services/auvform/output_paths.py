@@ -64,12 +64,13 @@ def output_folder(folder: Path, flag: str) -> Iterator[Path]:
 def staged_output(folder: Path, flag: str) -> Iterator[Path]:
     """A fresh hidden folder inside `folder` (made if need be) for the block to write its files into;
     they are moved into `folder` when the block succeeds, and none of them is left when it fails
-    half way (a full disk), with an OSError turned into an AuvsimError naming `flag` and `folder`."""
+    half way (a full disk), with an OSError turned into an AuvsimError naming `flag` and `folder` (a
+    folder that cannot be written at all: a ConfigError)."""
     with output_folder(folder, flag):
         try:
             stage = Path(tempfile.mkdtemp(prefix=".writing-", dir=folder))
         except OSError as exc:
-            raise AuvsimError(f"{flag}: cannot write into {folder}: {exc.strerror or exc}") from None
+            raise ConfigError(flag, f"cannot write into {folder}: {exc.strerror or exc}") from None
         try:
             yield stage
             for item in sorted(stage.iterdir()):
@@ -78,3 +79,26 @@ def staged_output(folder: Path, flag: str) -> Iterator[Path]:
             raise AuvsimError(f"{flag}: cannot write into {folder}: {exc.strerror or exc}") from None
         finally:
             shutil.rmtree(stage, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def staged_file(path: Path, flag: str) -> Iterator[Path]:
+    """A temporary file beside `path` (its folder made if need be) for the block to write; it becomes
+    `path` when the block succeeds and is removed when it fails. A file that cannot be made there is a
+    ConfigError, a write that fails an AuvsimError, both naming `flag` and `path`. It keeps `path`'s
+    suffix (matplotlib reads the format there)."""
+    with output_folder(path.parent, flag):
+        try:
+            fd, name = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+        except OSError as exc:
+            raise ConfigError(flag, f"cannot write {path}: {exc.strerror or exc}") from None
+        os.close(fd)
+        stage = Path(name)
+        try:
+            yield stage
+            os.replace(stage, path)
+        except OSError as exc:
+            raise AuvsimError(f"{flag}: cannot write {path}: {exc.strerror or exc}") from None
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                stage.unlink()

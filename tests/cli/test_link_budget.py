@@ -86,3 +86,14 @@ def test_bad_input_exits_2_with_one_line(args: list[str], needle: str, tmp_path:
     assert res.returncode == 2
     assert needle in res.stderr and "Traceback" not in res.stderr and len(res.stderr.splitlines()) == 1
     assert not png.exists()
+
+
+def test_a_plot_that_cannot_be_written_is_one_line_and_leaves_no_file(tmp_path: Path) -> None:
+    res = _auvsim("link-budget", "--preset", "desert_bpsk", "--ranges", "100", "--plot", "/proc/x.png")
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.splitlines() == ["auvsim link-budget: error: --plot: cannot write /proc/x.png: "
+                                       "No such file or directory"]
+    deep = tmp_path / "a" / "b.png"
+    res = _auvsim("link-budget", "--preset", "desert_bpsk", "--ranges", "100", "--plot", str(deep))
+    assert res.returncode == 0, res.stderr
+    assert [p.name for p in deep.parent.iterdir()] == ["b.png"]  # no temporary file beside it

@@ -120,3 +120,12 @@ def test_a_folder_given_for_a_log_is_named_as_such(tmp_path: Path, run_log: Path
     _one_line_exit_2(_auvsim("analyze", "empty", cwd=tmp_path), "analyze",
                      "empty: is a directory, not an MCAP run log")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+@pytest.mark.parametrize("duration", ["0", "-5", "nan", "inf"])
+def test_demo_and_bench_durations_must_be_positive(tmp_path: Path, duration: str) -> None:
+    for verb in ("demo", "bench"):
+        res = _auvsim(verb, "--duration", duration, cwd=tmp_path)
+        assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+        assert res.stderr.splitlines()[-1] == (f"auvsim {verb}: error: argument --duration: must be a finite "
+                                               f"number > 0 (got {duration!r})")

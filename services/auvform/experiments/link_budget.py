@@ -21,7 +21,7 @@ import numpy as np
 from auvform.comms.link import BudgetRow, PhysicalLink
 from auvform.comms.params import PHYSICAL_PRESET_NAMES, ChannelParams
 from auvform.errors import ConfigError
-from auvform.output_paths import check_output_file
+from auvform.output_paths import check_output_file, staged_file
 
 JSON_KEYS = ("range_m", "tl_db", "nl_db", "snr_db", "ber", "fer", "delay_s")
 """The budget's keys in each `--json` row (then `p_deliver`, the delivery probability)."""
@@ -144,7 +144,8 @@ def link_budget_command(args: Any) -> int:
     half = half_range_m(link, ranges)
     if args.plot is not None:
         name = args.preset or Path(args.mission).stem
-        plot_delivery(link, ranges, Path(args.plot), f"Link budget: {name}")
+        with staged_file(Path(args.plot), "--plot") as stage:
+            plot_delivery(link, ranges, stage, f"Link budget: {name}")
         print(f"auvsim link-budget: wrote {args.plot}", file=sys.stderr)
     if args.json:
         print(json.dumps({"rows": [_row_json(r, p) for r, p in zip(rows, p_deliver, strict=True)],
