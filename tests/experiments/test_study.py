@@ -96,6 +96,21 @@ def test_study_file_errors_name_the_key(missions_dir: Path, tmp_path: Path) -> N
         assert str(path) in str(exc.value)
 
 
+def test_a_study_file_that_is_not_a_yaml_mapping_is_one_line_naming_the_file(tmp_path: Path) -> None:
+    cases = {
+        b"\xff\xfe": "(file): not UTF-8 text (byte 0 is 0xff): a study file is YAML text",
+        b"a: [1\n": "line 2: not valid YAML: expected ',' or ']', but got '<stream end>'",
+        b"": "(top level): a study file must be a mapping",
+        b"- 1\n": "(top level): a study file must be a mapping",
+    }
+    for data, message in cases.items():
+        path = tmp_path / "study.yaml"
+        path.write_bytes(data)
+        with pytest.raises(ConfigError) as exc:
+            load_study(path)
+        assert str(exc.value) == f"{path}: {message}"
+
+
 def test_the_shipped_study_is_valid_and_its_loss_levels_have_the_mean_loss_they_claim(
         missions_dir: Path) -> None:
     study = load_study(missions_dir / "experiments" / "link_degradation.yaml")

@@ -558,24 +558,25 @@ def _list_index(items: list[Any], key: str, where: str) -> int:
     raise ConfigError(f"--set {where}", f"no list item with index or id {shown(key)}")
 
 
-def read_mission_text(path: Path | str) -> str:
-    """The text of a mission file; ConfigError naming the file if it cannot be read or is not UTF-8."""
+def read_mission_text(path: Path | str, what: str = "mission") -> str:
+    """The text of a mission file (or of another YAML file of `what` kind); ConfigError naming the
+    file if it cannot be read or is not UTF-8."""
     path = Path(path)
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise ConfigError("(file)", f"cannot read mission file: {exc.strerror}", source=str(path)) from None
+        raise ConfigError("(file)", f"cannot read {what} file: {exc.strerror}", source=str(path)) from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError("(file)", f"not UTF-8 text (byte {exc.start} is 0x{data[exc.start]:02x}): "
-                          "a mission file is YAML text", source=str(path)) from None
+                          f"a {what} file is YAML text", source=str(path)) from None
 
 
-def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
-    """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
+def parse_yaml(text: str, source: str) -> Any:
+    """YAML text as raw data, bounded (`safe_yaml`); ConfigError naming the line of a YAML error."""
     try:
-        raw = safe_yaml(text)
+        return safe_yaml(text)
     except YamlTooLarge as exc:
         mark = exc.problem_mark  # always set by safe_yaml; PyYAML's types allow None
         raise ConfigError(f"line {mark.line + 1}" if mark else "YAML", str(exc.problem),
@@ -587,6 +588,11 @@ def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
         raise ConfigError(where, f"not valid YAML: {problem}", source=source) from None
     except RecursionError:
         raise ConfigError("YAML", "not valid YAML: nested too deeply", source=source) from None
+
+
+def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
+    """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
+    raw = parse_yaml(text, source)
     if not isinstance(raw, dict):
         raise ConfigError("(top level)", "a mission file must be a mapping", source=source)
     if "sweeps" in raw and "vehicles" not in raw:

@@ -37,8 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from auvform.config.loader import parse_yaml, read_mission_text
 from auvform.errors import ConfigError
 from auvform.experiments.cli_options import DEFAULT_METRIC
 from auvform.experiments.execution import execute_runs
@@ -59,7 +58,7 @@ from auvform.experiments.sweep import (
     validate,
 )
 from auvform.output_paths import check_output_folder
-from auvform.validation import safe_yaml, shown
+from auvform.validation import shown
 
 _TOP_KEYS = {"name", "description", "mission", "seeds", "metric", "labels", "definitions", "sweeps"}
 _SWEEP_KEYS = {"name", "title", "mission", "set", "grid", "figures", "table"}
@@ -170,15 +169,12 @@ def load_study(path: Path, seeds: int | None = None) -> Study:
 
 
 def _load_study(path: Path, seeds: int | None) -> Study:
-    try:
-        raw = safe_yaml(path.read_text())
-    except OSError as exc:
-        raise ConfigError("(file)", f"cannot read the study file: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError("(file)", f"not valid YAML: {exc}") from None
+    raw = parse_yaml(read_mission_text(path, "study"), str(path))
     if isinstance(raw, Mapping) and "vehicles" in raw and "sweeps" not in raw:
         raise ConfigError("(file)", f"this is a mission file: use `auvsim run {path}` or "
                           f"`auvsim validate {path}`")
+    if not isinstance(raw, Mapping):
+        raise ConfigError("(top level)", "a study file must be a mapping")
     raw = _mapping(raw, "", _TOP_KEYS)
     n_seeds = seeds if seeds is not None else raw.get("seeds", 1)
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
