@@ -162,3 +162,17 @@ def test_a_journal_torn_mid_line_is_repaired_and_the_search_resumes(missions_dir
     assert broken.stderr.splitlines()[-1].startswith(f"auvsim tune: error: {journal}: the stored study is "
                                                      "damaged")
     assert "Traceback" not in broken.stderr
+
+
+@pytest.mark.parametrize("seed", ["-1", "4294967296"])
+def test_a_sampler_seed_out_of_range_is_refused_before_anything_is_written(missions_dir: Path, tmp_path: Path,
+                                                                          seed: str) -> None:
+    out = tmp_path / "tune"
+    res = subprocess.run([sys.executable, "-m", "auvform.cli", "tune",
+                          str(missions_dir / "paper" / "straight_1m.yaml"), "--param", "controller.kv=0.5:3",
+                          "--out", str(out), "--sampler-seed", seed], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.splitlines()[-1] == ("auvsim tune: error: argument --sampler-seed: must be a whole "
+                                           f"number in 0..4294967295 (got {seed!r})")
+    assert not out.exists()

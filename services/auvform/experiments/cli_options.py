@@ -13,6 +13,17 @@ SAMPLERS = ("tpe", "cmaes", "nelder-mead")
 """`auvsim tune --sampler`: two of Optuna's, and SciPy's Nelder-Mead run through the same stored study."""
 
 
+def _sampler_seed(text: str) -> int:
+    # numpy's legacy seeding, which Optuna's samplers use, takes 0 .. 2**32 - 1.
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"must be a whole number in 0..{2**32 - 1} (got {text!r})")
+    return value
+
+
 def _add_common(p: argparse.ArgumentParser, *, seeds_default: int | None) -> None:
     p.add_argument("--seeds", type=int, default=seeds_default, metavar="N",
                    help="seeds per point: the mission's seed + 0..N-1"
@@ -79,7 +90,7 @@ def add_tune_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", choices=SAMPLERS, default="tpe",
                    help="tpe (default; Optuna's tree-structured Parzen estimator), cmaes (Optuna's "
                    "CMA-ES) or nelder-mead (SciPy's, a local search from the mission's own values)")
-    p.add_argument("--sampler-seed", type=int, default=0, metavar="S",
+    p.add_argument("--sampler-seed", type=_sampler_seed, default=0, metavar="S",
                    help="seed of the sampler (default 0): the same seed gives the same trials "
                    "(nelder-mead is deterministic and has none)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
