@@ -46,9 +46,21 @@ def test_the_64_vehicle_plan_has_a_guard_that_covers_the_fleet(channel: str) -> 
 
 def test_cases_parse_as_vehicles_and_channel() -> None:
     assert parse_cases("3:tdma4s,64:tdma4s") == [(2, "tdma4s"), (63, "tdma4s")]
-    for bad in ("3:fast", "1:perfect", "x:perfect", "3"):
+    assert parse_cases("255:perfect") == [(254, "perfect")]
+    for bad in ("3:fast", "1:perfect", "x:perfect", "3", "256:perfect"):  # 255: the modem addresses
         with pytest.raises(argparse.ArgumentTypeError):
             parse_cases(bad)
+
+
+def test_an_interpreter_that_cannot_run_the_bench_is_one_line(tmp_path) -> None:
+    text = tmp_path / "python"
+    text.write_text("not a program")
+    for python, why in ((tmp_path / "none", "No such file or directory"), (text, "Permission denied")):
+        res = subprocess.run([sys.executable, "-m", "auvform.cli", "bench", "--quick", "--python",
+                              str(python)], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2, res.stderr
+        assert res.stderr.splitlines() == [f"auvsim bench: error: --python: cannot run {python}: {why}"]
+        assert res.stdout == ""
 
 
 def test_bench_json_has_one_object_per_case() -> None:

@@ -39,6 +39,8 @@ from typing import Any
 import psutil
 import yaml
 
+from auvform.errors import ConfigError
+
 CHANNELS = ("perfect", "tdma4s", "physical")
 # (followers, channel): 3 and 16 vehicles on every channel, 64 on TDMA only (a perfect channel at 64
 # vehicles is 64 x 63 receptions per tick: minutes per run, and the physical one adds little to what
@@ -331,9 +333,9 @@ def parse_cases(text: str) -> list[tuple[int, str]]:
     cases = []
     for item in text.split(","):
         n, _, channel = item.strip().partition(":")
-        if channel not in CHANNELS or not n.isdigit() or int(n) < 2:
-            raise argparse.ArgumentTypeError(f"a case is VEHICLES:CHANNEL with VEHICLES >= 2 and CHANNEL one "
-                                             f"of {', '.join(CHANNELS)} (got {item!r})")
+        if channel not in CHANNELS or not n.isdigit() or not 2 <= int(n) <= 255:  # 255: modem addresses
+            raise argparse.ArgumentTypeError(f"a case is VEHICLES:CHANNEL with VEHICLES in 2..255 and "
+                                             f"CHANNEL one of {', '.join(CHANNELS)} (got {item!r})")
         cases.append((int(n) - 1, channel))
     return cases
 
@@ -418,7 +420,14 @@ def bench_command(args: argparse.Namespace) -> int:
     """Run every benchmark case; print a table, or with `--json` a list of one object per case."""
     python = str(args.python) if args.python else sys.executable
     # Build the FMUs (the interpreter under test's) before anything is timed.
-    subprocess.run([python, "-c", "from auvform.vehicle import fmu_path; fmu_path('Remus100')"], check=True)
+    try:
+        subprocess.run([python, "-c", "from auvform.vehicle import fmu_path; fmu_path('Remus100')"],
+                       check=True)
+    except OSError as exc:
+        raise ConfigError("--python", f"cannot run {python}: {exc.strerror or exc}") from None
+    except subprocess.CalledProcessError as exc:
+        raise ConfigError("--python", f"{python} could not build the FMUs (exit code {exc.returncode}; its "
+                          "output above): is auvform installed for it?") from None
     cases = args.cases if args.cases else list(DEFAULT_CASES)
     if not args.json:
         lengths = sorted({case_duration(f, args.duration, args.quick) for f, _ in cases})
