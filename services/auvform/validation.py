@@ -81,7 +81,23 @@ class YamlTooLarge(yaml.composer.ComposerError):
 
 class _BoundedLoader(yaml.SafeLoader):
     """PyYAML's safe loader, refusing a document whose alias expansion passes MAX_YAML_NODES (and an
-    alias inside the collection it names, whose expansion never ends)."""
+    alias inside the collection it names, whose expansion never ends), and a mapping that gives a key
+    twice (PyYAML keeps the last silently; YAML requires keys to be unique)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        # The mapping's own keys, before a merge key (`<<: *base`) brings in the keys it overrides.
+        first: dict[tuple[str, str], yaml.Node] = {}
+        for key_node, _ in node.value:
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = (key_node.tag, key_node.value)
+            if key in first:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark,
+                    f"duplicate key {key_node.value!r} (first on line {first[key].start_mark.line + 1})",
+                    key_node.start_mark)
+            first[key] = key_node
+        return super().construct_mapping(node, deep)
 
     def __init__(self, stream: str) -> None:
         super().__init__(stream)

@@ -253,6 +253,23 @@ def test_a_file_that_is_not_utf8_or_not_yaml_is_one_config_error_naming_it(
     assert len(problems) == 1 and message in problems[0].message
 
 
+def test_a_key_given_twice_is_an_error_naming_both_lines(tmp_path: Path) -> None:
+    text = (Path(__file__).parents[2] / "mission" / "formation_change.yaml").read_text()
+    assert "\nseed: 1\n" in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("\nseed: 1\n", "\nseed: 1\nseed: 2\n"))
+    line = text[:text.index("\nseed: 1\n")].count("\n") + 2
+    with pytest.raises(ConfigError) as info:
+        load_mission(path)
+    assert str(info.value) == (f"{path}: line {line + 1}: not valid YAML: duplicate key 'seed' (first on "
+                               f"line {line})")
+    with pytest.raises(ConfigError, match="line 1: not valid YAML: duplicate key 'l_d'"):
+        load_mission_data("formation: {l_d: 2, alpha_d: 1, l_d: 3}\n", "m.yaml")
+    # A merge key's values are overridden by the mapping's own, as YAML means: not a duplicate.
+    data = load_mission_data("base: &b {l_d: 2, alpha_d: 1}\nf: {<<: *b, l_d: 3}\n", "m.yaml")
+    assert data["f"] == {"l_d": 3, "alpha_d": 1}
+
+
 def test_yaml_aliases_are_bounded_and_named_by_line() -> None:
     bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{n}: &{n} [{', '.join([f'*{p}'] * 10)}]\n" for p, n in zip("abcd", "bcde", strict=True))
