@@ -343,12 +343,34 @@ def _cmd_link_budget(args: argparse.Namespace) -> int:
     return link_budget_command(args)
 
 
+def _run_id(text: str) -> str:
+    from auvform.transport.keys import check_segment
+
+    try:
+        return check_segment(text, "run id")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _key_prefix(text: str) -> str:
+    from auvform.transport.keys import check_segment
+
+    try:
+        for part in text.split("/"):
+            check_segment(part, "key prefix")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"key prefix {text!r} is not a valid key segment (letters, digits, "
+                                         "'-', '_')") from None
+    return text
+
+
 def _add_service_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mission", type=Path, required=True, help="mission file (YAML)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--run-id", required=True, help="run identifier shared by every process of the run")
-    p.add_argument("--prefix", default="auvsim", help="Zenoh key prefix (default: auvsim)")
+    p.add_argument("--run-id", type=_run_id, required=True,
+                   help="run identifier shared by every process of the run")
+    p.add_argument("--prefix", type=_key_prefix, default="auvsim", help="Zenoh key prefix (default: auvsim)")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh router endpoint to connect to (repeatable)")
     p.add_argument("--zenoh-config", type=Path, default=None, help="Zenoh JSON5 config file (TLS, ACL)")

@@ -129,3 +129,19 @@ def test_demo_and_bench_durations_must_be_positive(tmp_path: Path, duration: str
         assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
         assert res.stderr.splitlines()[-1] == (f"auvsim {verb}: error: argument --duration: must be a finite "
                                                f"number > 0 (got {duration!r})")
+
+
+@pytest.mark.parametrize(("flag", "value", "message"), [
+    ("--run-id", "a/b", "run id 'a/b' is not a valid key segment (letters, digits, '-', '_')"),
+    ("--prefix", "a**b", "key prefix 'a**b' is not a valid key segment (letters, digits, '-', '_')"),
+])
+def test_a_service_s_run_id_or_prefix_that_is_no_key_segment_is_refused(tmp_path: Path, flag: str, value: str,
+                                                                        message: str) -> None:
+    args = {"--run-id": "x", "--prefix": "auvsim", flag: value}
+    for verb in ("agent", "mission", "recorder"):
+        extra = {"agent": ["--id", "e0"], "recorder": ["--out", "r.mcap"], "mission": []}[verb]
+        res = _auvsim(verb, "--mission", STRAIGHT, *[a for kv in args.items() for a in kv], *extra,
+                      "--connect", "tcp/127.0.0.1:1", cwd=tmp_path)
+        assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+        assert res.stderr.splitlines()[-1] == f"auvsim {verb}: error: argument {flag}: {message}"
+    assert list(tmp_path.iterdir()) == []
