@@ -103,3 +103,22 @@ def test_an_agent_flies_the_pieces_vehicle_start_built(missions_dir: Path) -> No
         assert leader.controller is None and leader.guidance is not None
     finally:
         vehicle.close()
+
+
+@pytest.mark.parametrize(("trajectory", "field", "message"), [
+    ("{type: blended, segments: [{type: line, length: 10}, {type: line, length: 0}]}",
+     "leader_trajectory.segments[1].length", "must be a positive finite length in metres (got 0.0)"),
+    ("{type: blended, segments: [{type: curve, radius: 0, angle: 1}]}",
+     "leader_trajectory.segments[0].radius", "must be a positive finite radius in metres (got 0.0)"),
+    ("{type: waypoints, waypoints: [[0, 0], [0, 0]]}",
+     "leader_trajectory.waypoints[1]", "repeats the previous waypoint (got (0.0, 0.0))"),
+    ("{type: quintic, points: [{t: 0, x: 0, y: 0, vx: 1, vy: 0}, {t: 10, x: 1, y: 1, vx: 1, vy: 0}, "
+     "{t: 5, x: 2, y: 2, vx: 1, vy: 0}]}",
+     "leader_trajectory.points[2].t", "times must increase (got 5.0 after 10.0)"),
+])
+def test_a_leader_trajectory_that_cannot_be_flown_names_its_full_field(missions_dir: Path, trajectory: str,
+                                                                        field: str, message: str) -> None:
+    mission = load_mission(missions_dir / "paper" / "straight_1m.yaml", [f"leader_trajectory={trajectory}"])
+    with pytest.raises(ConfigError) as info:
+        factory.check_vehicles(mission)
+    assert (info.value.field, info.value.detail) == (field, message)

@@ -46,7 +46,16 @@ DEFAULT_U_CRUISE = 1.0
 
 
 def make_trajectory(spec: TrajectorySpec) -> Trajectory:
-    """The leader's trajectory object for a trajectory spec."""
+    """The leader's trajectory object for a trajectory spec (ConfigError naming the mission's field)."""
+    try:
+        return _make_trajectory(spec)
+    except ConfigError as exc:
+        if exc.field.startswith("leader_trajectory"):
+            raise
+        raise ConfigError(f"leader_trajectory.{exc.field}", exc.detail) from None
+
+
+def _make_trajectory(spec: TrajectorySpec) -> Trajectory:
     x0, y0 = spec.start
     if spec.type == "line":
         return BlendedPath(x0, y0, spec.heading, spec.speed, [line(1.0e6)], depth=spec.depth)
@@ -54,13 +63,16 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
         return QuinticTrajectory([(p.t, p.x, p.y, p.vx, p.vy) for p in spec.points], depth=spec.depth)
     if spec.type == "blended":
         segments: list[Segment] = []
-        for s in spec.segments:
-            if s.type == "line":
-                segments.append(line(s.length))
-            elif s.type == "curve":
-                segments.append(curve(s.radius, s.angle))
-            else:
-                segments.append(turn(s.radius, s.direction))
+        for i, s in enumerate(spec.segments):
+            try:
+                if s.type == "line":
+                    segments.append(line(s.length))
+                elif s.type == "curve":
+                    segments.append(curve(s.radius, s.angle))
+                else:
+                    segments.append(turn(s.radius, s.direction))
+            except ConfigError as exc:
+                raise ConfigError(f"segments[{i}].{exc.field}", exc.detail) from None
         return BlendedPath(x0, y0, spec.heading, spec.speed, segments, depth=spec.depth)
     if spec.type == "waypoints":
         return WaypointPath(list(spec.waypoints), spec.speed, depth=spec.depth)
