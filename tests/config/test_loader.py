@@ -104,6 +104,19 @@ def test_cycle_in_leader_chain_is_rejected() -> None:
         mission_from_data(_raw(), ["vehicles.f1.leader=f2", "vehicles.f2.leader=f1"])
 
 
+def test_numbers_in_exponent_notation_are_numbers() -> None:
+    # YAML 1.1 (PyYAML) reads 1e-3 and 4e0 as strings: a float needs a dot there, which people omit.
+    m = mission_from_data(_raw(), ["channel.preset=fsk_600", "channel.loss.model=bernoulli",
+                                   "channel.loss.p=1e-3", "channel.tdma.cycle_s=8e0",
+                                   "vehicles.f1.formation.l_d=4E0", "timing.duration_s=+2.5e2"])
+    assert (m.channel.loss.p, m.vehicle("f1").formation.l_d, m.timing.duration_s) == (0.001, 4.0, 250.0)
+    assert m.channel.tdma is not None and m.channel.tdma.slot_s == 2.0
+    with pytest.raises(ConfigError, match=r"formation\.l_d: must be a finite number \(got '1e999'\)"):
+        mission_from_data(_raw(), ["vehicles.f1.formation.l_d=1e999"])
+    with pytest.raises(ConfigError, match="expected a number, got '4'"):  # a quoted number stays text
+        mission_from_data(_raw(), ["vehicles.f1.formation.l_d='4'"])
+
+
 def test_a_negative_seed_argument_is_rejected_as_the_file_s_would_be() -> None:
     with pytest.raises(ConfigError, match=r"seed: must be an integer >= 0 \(got -5\)"):
         mission_from_data(_raw(), seed=-5)

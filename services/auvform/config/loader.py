@@ -169,6 +169,11 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
     if tp is float:
         if field_name in _ANGLE_FIELDS:
             return parse_angle(raw, path)
+        if isinstance(raw, str) and _EXPONENT_FLOAT.fullmatch(raw):
+            value = float(raw)
+            if not math.isfinite(value):
+                raise ConfigError(path, f"must be a finite number (got {shown(raw)})")
+            return value
         if isinstance(raw, bool) or not isinstance(raw, int | float):
             raise ConfigError(path, f"expected a number, got {shown(raw)}")
         return float(raw)
@@ -185,6 +190,11 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
             raise ConfigError(path, f"expected true or false, got {shown(raw)}")
         return raw
     raise TypeError(f"unsupported schema type {_type_name(tp)} at {path}")
+
+
+# A number with an exponent and no dot (1e-3, 4E0): YAML 1.2 reads it as a float, PyYAML (YAML 1.1) as
+# a string, which a number field would otherwise refuse with a baffling "expected a number, got '1e-3'".
+_EXPONENT_FLOAT = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)[eE][-+]?[0-9]+")
 
 
 def _all_or_invalid(problems: _Problems, builds: list[typing.Callable[[], Any]], container: Any) -> Any:
@@ -270,6 +280,8 @@ def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
         # A TDMA cycle may be given instead of a slot length: the cycle is shared by every sender.
         tdma = dict(tdma)
         cycle = tdma.pop("cycle_s")
+        if isinstance(cycle, str) and _EXPONENT_FLOAT.fullmatch(cycle):
+            cycle = float(cycle)
         if isinstance(cycle, bool) or not isinstance(cycle, int | float) or not cycle > 0:
             raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {shown(cycle)})")
         senders = len(tdma["order"]) if isinstance(tdma.get("order"), list) else n_vehicles
