@@ -88,6 +88,8 @@ def test_seed_argument_overrides_the_file() -> None:
         ("timing.place_check_s=0", "timing.place_check_s", "must be > 0"),
         ("recording.flush_s=-1", "recording.flush_s", "must be >= 0"),
         ("seed=-1", "seed", "must be an integer >= 0 (got -1)"),
+        ("vehicles.f1.controller={kind: desai, desai_d: 0}", "vehicles[f1].controller.desai_d",
+         "must be > 0"),
         ("vehicles.f3.id=f\u00e9", "vehicles[f\u00e9].id", "letters, digits"),  # the log's ids are ASCII
     ],
 )

@@ -95,6 +95,7 @@ class ControllerSpec:
         for name in ("kv", "kw", "horizon_s", "desai_d", "desai_k1", "desai_k2"):
             non_negative(name, getattr(self, name))
         require(self.horizon_s > 0.0, "horizon_s", f"must be > 0 (got {self.horizon_s})")
+        require(self.desai_d > 0.0, "desai_d", f"must be > 0 (got {self.desai_d})")  # the controller's d
         only_with(self, "kind", {"kv": ("lalpha",), "kw": ("lalpha",), "horizon_s": ("lalpha",),
                                  "desai_d": ("desai",), "desai_k1": ("desai",), "desai_k2": ("desai",),
                                  "namespace": ("ros2",), "cmd_timeout_s": ("ros2",)})
