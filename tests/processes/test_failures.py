@@ -151,3 +151,32 @@ def test_stopping_a_run_whose_processes_are_still_starting_prints_no_traceback(t
         err.seek(0)
         assert "Traceback" not in err.read(), name
         err.close()
+
+
+def test_a_log_that_cannot_be_written_ends_the_run_at_once_with_one_line(
+        missions_dir: Path, tmp_path: Path, mission_file, processes_with) -> None:
+    """A full disk, here a file size limit the run's processes inherit: the recorder says so in one
+    line and exits, and the run stops instead of stepping on against a recorder that no longer reads."""
+    import resource
+
+    from auvform.vehicle import fmu_path
+
+    fmu_path("Unicycle")  # built here, not under the limit
+    mission = mission_file((missions_dir / "paper" / "straight_1m.yaml").read_text())
+    out = tmp_path / "run"
+
+    def limited() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+
+    started = time.monotonic()
+    res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
+                          "--quiet", "--set", "timing.duration_s=600"], capture_output=True, text=True,
+                         timeout=120, preexec_fn=limited)
+    assert res.returncode == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    log = out / "run.mcap"
+    assert res.stderr.splitlines()[-1] == (f"auvsim run: error: recorder: {log}: cannot write the log: "
+                                           "File too large")
+    assert time.monotonic() - started < 60  # stopped, not flown to the end of 600 s
+    assert processes_with(str(mission)) == []
