@@ -106,11 +106,13 @@ def run_inproc(mission: Mission, out_path: Path, *, mission_path: Path | None = 
         interrupted = True
         raise
     finally:
-        for a in agents:
-            for kind, rows in a.take_telemetry():
-                recording.add_batch(kind, a.id, rows)
-        end = max((a.tick for a in agents), default=0) * mission.timing.control_dt_s
-        book.end(interrupted=interrupted, t=end if interrupted else None)
-        recording.close(interrupted=interrupted)
-        for v in vehicles:
-            v.close()
+        try:
+            for a in agents:
+                for kind, rows in a.take_telemetry():
+                    recording.add_batch(kind, a.id, rows)
+            end = max((a.tick for a in agents), default=0) * mission.timing.control_dt_s
+            book.end(interrupted=interrupted, t=end if interrupted else None)
+            recording.close(interrupted=interrupted)
+        finally:
+            for v in vehicles:
+                v.close()

@@ -153,8 +153,9 @@ def test_stopping_a_run_whose_processes_are_still_starting_prints_no_traceback(t
         err.close()
 
 
+@pytest.mark.parametrize("transport", ["zenoh", "inproc"])
 def test_a_log_that_cannot_be_written_ends_the_run_at_once_with_one_line(
-        missions_dir: Path, tmp_path: Path, mission_file, processes_with) -> None:
+        missions_dir: Path, tmp_path: Path, mission_file, processes_with, transport: str) -> None:
     """A full disk, here a file size limit the run's processes inherit: the recorder says so in one
     line and exits, and the run stops instead of stepping on against a recorder that no longer reads."""
     import resource
@@ -171,12 +172,12 @@ def test_a_log_that_cannot_be_written_ends_the_run_at_once_with_one_line(
 
     started = time.monotonic()
     res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
-                          "--quiet", "--set", "timing.duration_s=600"], capture_output=True, text=True,
-                         timeout=120, preexec_fn=limited)
+                          "--quiet", "--set", "timing.duration_s=600", "--transport", transport],
+                         capture_output=True, text=True, timeout=120, preexec_fn=limited)
     assert res.returncode == 1, res.stderr
     assert "Traceback" not in res.stderr
-    log = out / "run.mcap"
-    assert res.stderr.splitlines()[-1] == (f"auvsim run: error: recorder: {log}: cannot write the log: "
-                                           "File too large")
+    who = "recorder: " if transport == "zenoh" else ""
+    assert res.stderr.splitlines()[-1] == (f"auvsim run: error: {who}{out / 'run.mcap'}: cannot write the "
+                                           "log: File too large")
     assert time.monotonic() - started < 60  # stopped, not flown to the end of 600 s
     assert processes_with(str(mission)) == []

@@ -19,7 +19,6 @@ from collections.abc import Callable, Mapping
 import numpy as np
 import zenoh
 
-from auvform.errors import AuvsimError
 from auvform.messages import (
     BatchKind,
     EventKind,
@@ -356,38 +355,35 @@ def main(args: argparse.Namespace) -> int:
             write_backlog()
 
     try:
+        if live is None or mission.timing.mode != "lockstep" or _await_viewer(live, session, keys, stop):
+            token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
+        while not stop.is_set and not end.done():
+            item = inbox.get(timeout=0.1)
+            if item is not None:
+                receive(item)
+            else:
+                write_backlog()
+        normal_priority()
+        take_the_rest(inbox, receive, lambda: write_backlog(everything=True),
+                      lambda: bool(end.missing_batches(received)), lambda: stop.is_set)
+    finally:
+        normal_priority()
+        if token is not None:
+            token.undeclare()
+        # Take what already arrived, then finish the file. The session is closed whatever
+        # happens: an open one can hold the process at its exit, and the run's publishers with it.
         try:
-            if live is None or mission.timing.mode != "lockstep" or _await_viewer(live, session, keys, stop):
-                token = session.liveliness().declare_token(keys.alive("recorder", "recorder"))
-            while not stop.is_set and not end.done():
-                item = inbox.get(timeout=0.1)
-                if item is not None:
-                    receive(item)
-                else:
-                    write_backlog()
-            normal_priority()
-            take_the_rest(inbox, receive, lambda: write_backlog(everything=True),
-                          lambda: bool(end.missing_batches(received)), lambda: stop.is_set)
+            while (item := inbox.get(timeout=0.0)) is not None:
+                receive(item)
+            write_backlog(everything=True)
         finally:
-            normal_priority()
-            if token is not None:
-                token.undeclare()
-            # Take what already arrived, then finish the file. The session is closed whatever
-            # happens: an open one can hold the process at its exit, and the run's publishers with it.
+            inbox.close()
+            missing = end.missing_batches(received)
             try:
-                while (item := inbox.get(timeout=0.0)) is not None:
-                    receive(item)
-                write_backlog(everything=True)
+                recording.close(interrupted=stop.is_set or end.mission_interrupted,
+                                missing_batches=missing)
             finally:
-                inbox.close()
-                missing = end.missing_batches(received)
-                try:
-                    recording.close(interrupted=stop.is_set or end.mission_interrupted,
-                                    missing_batches=missing)
-                finally:
-                    session.close()
-    except OSError as exc:  # the log cannot be written (a full disk, a file size limit)
-        raise AuvsimError(f"{args.out}: cannot write the log: {exc.strerror or exc}") from None
+                session.close()
         if recording.rejected:
             log("recorder", f"dropped {recording.rejected} malformed message(s)")
         for vid, n in missing.items():

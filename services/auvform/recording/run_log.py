@@ -196,13 +196,17 @@ class _DirectFile:
     """
 
     def __init__(self, path: Path) -> None:
+        self._path = path
         self._f = open(path, "wb", buffering=0)  # noqa: SIM115 (closed by RunLogWriter.close)
 
     def write(self, data: bytes) -> int:
         view = memoryview(data)
         done = 0
-        while done < len(view):
-            done += self._f.write(view[done:]) or 0
+        try:
+            while done < len(view):
+                done += self._f.write(view[done:]) or 0
+        except OSError as exc:  # a full disk or a file size limit: named, not a traceback
+            raise AuvsimError(f"{self._path}: cannot write the log: {exc.strerror or exc}") from None
         return done
 
     def tell(self) -> int:
