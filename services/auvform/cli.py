@@ -65,6 +65,8 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
+    if args.fmu.is_dir():
+        raise ConfigError("FILE.fmu", f"{args.fmu} is a folder, not an FMU")
     if not args.fmu.is_file():
         raise ConfigError("FILE.fmu", f"no such file: {args.fmu}")
     parameters: dict[str, float] = {}

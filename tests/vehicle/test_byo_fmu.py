@@ -383,3 +383,10 @@ def test_check_fmu_refuses_a_control_period_that_is_not_positive(unicycle_fmu, d
     assert "Traceback" not in result.stderr and result.stdout == ""
     assert result.stderr.splitlines()[-1] == (f"auvsim check-fmu: error: argument --dt: must be a finite "
                                               f"number > 0 (got {dt!r})")
+
+
+def test_check_fmu_of_a_folder_says_it_is_one(tmp_path):
+    result = _check(str(tmp_path))
+    assert result.returncode == 2
+    message = f"auvsim check-fmu: error: FILE.fmu: {tmp_path} is a folder, not an FMU"
+    assert result.stderr.splitlines() == [message]
