@@ -8,6 +8,7 @@ tracebacks are for bugs only.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -65,6 +66,8 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
+    if args.fmu.is_dir():
+        raise ConfigError("FILE.fmu", f"{args.fmu} is a folder, not an FMU")
     if not args.fmu.is_file():
         raise ConfigError("FILE.fmu", f"no such file: {args.fmu}")
     parameters: dict[str, float] = {}
@@ -159,7 +162,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transport", choices=("zenoh", "inproc"), default="zenoh",
                    help="zenoh: one OS process per vehicle over Zenoh (default); inproc: all in this process")
     p.add_argument("--realtime", action="store_true", help="pace simulation time to the wall clock")
-    p.add_argument("--rtf", type=float, default=1.0, help="real-time factor with --realtime (default 1)")
+    p.add_argument("--rtf", type=_positive_number, default=1.0,
+                   help="real-time factor with --realtime (default 1)")
     p.add_argument("--connect", default=None, metavar="ENDPOINT",
                    help="use an existing Zenoh router (e.g. tcp/10.0.0.1:7447) instead of starting one")
 
@@ -243,6 +247,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    from auvform.analysis.replay import check_replays
     from auvform.config.loader import load_mission, validate
     from auvform.errors import ConfigError
     from auvform.onboard.factory import vehicle_problems
@@ -257,9 +262,13 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             continue
         mission = load_mission(path, args.overrides)
         # What every agent checks at its start-up (and `run` before), for every vehicle.
-        starts = vehicle_problems(mission)
-        for exc in starts:
-            print(f"auvsim validate: error: {path}: {exc.field}: {exc.detail}", file=sys.stderr)
+        starts = list(vehicle_problems(mission))
+        try:
+            check_replays(mission)
+        except ConfigError as exc:
+            starts.append(exc)
+        for cannot in starts:
+            print(f"auvsim validate: error: {path}: {cannot.field}: {cannot.detail}", file=sys.stderr)
         if starts:
             failed += 1
             continue
@@ -282,6 +291,26 @@ def _positive_int(text: str) -> int:
         value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a whole number >= 1 (got {text!r})")
+    return value
+
+
+def _positive_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a port number in 0..65535 (got {text!r})")
     return value
 
 
@@ -321,17 +350,40 @@ def _cmd_link_budget(args: argparse.Namespace) -> int:
     return link_budget_command(args)
 
 
+def _run_id(text: str) -> str:
+    from auvform.transport.keys import check_segment
+
+    try:
+        return check_segment(text, "run id")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _key_prefix(text: str) -> str:
+    from auvform.transport.keys import check_segment
+
+    try:
+        for part in text.split("/"):
+            check_segment(part, "key prefix")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"key prefix {text!r} is not a valid key segment (letters, digits, "
+                                         "'-', '_')") from None
+    return text
+
+
 def _add_service_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mission", type=Path, required=True, help="mission file (YAML)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="PATH=VALUE")
     p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--run-id", required=True, help="run identifier shared by every process of the run")
-    p.add_argument("--prefix", default=DEFAULT_PREFIX, help=f"Zenoh key prefix (default: {DEFAULT_PREFIX})")
+    p.add_argument("--run-id", type=_run_id, required=True,
+                   help="run identifier shared by every process of the run")
+    p.add_argument("--prefix", type=_key_prefix, default=DEFAULT_PREFIX,
+                   help=f"Zenoh key prefix (default: {DEFAULT_PREFIX})")
     p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh router endpoint to connect to (repeatable)")
     p.add_argument("--zenoh-config", type=Path, default=None, help="Zenoh JSON5 config file (TLS, ACL)")
     p.add_argument("--realtime", action="store_true")
-    p.add_argument("--rtf", type=float, default=1.0)
+    p.add_argument("--rtf", type=_positive_number, default=1.0)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -358,7 +410,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--unit", action="append", default=[], metavar="VAR=UNIT",
                    help="rad deg rad/s deg/s m m/s")
     p.add_argument("--frame", choices=("NED", "ENU"), default="NED")
-    p.add_argument("--dt", type=float, default=None, help="control period (default: the mission's, or 0.1 s)")
+    p.add_argument("--dt", type=_positive_number, default=None,
+                   help="control period (default: the mission's, or 0.1 s)")
     p.add_argument("--speed", type=float, default=None, help="surge speed of the probes (m/s)")
     p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s)")
     p.add_argument("--json", action="store_true", help="the findings as JSON")
@@ -380,14 +433,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="fly one vehicle FMU through a short manoeuvre and print its track")
     p.add_argument("--model", default="Remus100", choices=("Remus100", "Unicycle"))
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds (default 60)")
+    p.add_argument("--duration", type=_positive_number, default=60.0, help="simulated seconds (default 60)")
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("run", help="run a mission (router, recorder, mission service, one process per AUV)")
     p.add_argument("mission", type=Path, nargs="?", help="mission file (YAML)")
     p.add_argument("--from", dest="from_run", type=Path, default=None, metavar="RUN.mcap",
                    help="repeat the run recorded in RUN.mcap (same mission, overrides and seed)")
-    p.add_argument("--live", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+    p.add_argument("--live", nargs="?", type=_port, const=8765, default=None, metavar="PORT",
                    help="also serve the run live to Foxglove or Lichtblick over WebSocket (default port "
                    "8765, 0: a free one; a lockstep run waits for a first viewer)")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -417,7 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("recorder", help="record a run to MCAP")
     _add_service_options(p)
     p.add_argument("--out", type=Path, required=True, help="MCAP file to write")
-    p.add_argument("--live", type=int, default=None, metavar="PORT")
+    p.add_argument("--live", type=_port, default=None, metavar="PORT")
     p.set_defaults(func=_cmd_recorder)
 
     p = sub.add_parser("ros2", help="publish a run on ROS 2: odometry, delivered poses, /clock, formation "
@@ -501,7 +554,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_link_budget)
 
     p = sub.add_parser("bench", help="measure co-simulation throughput (inproc vs zenoh) and agent memory")
-    p.add_argument("--duration", type=float, default=600.0)
+    p.add_argument("--duration", type=_positive_number, default=600.0)
     p.add_argument("--quick", action="store_true", help="a shorter run for a smoke check")
     p.add_argument("--repeat", type=_positive_int, default=1, metavar="N",
                    help="run each zenoh case N times and report the median (stepping varies ~10%% "

@@ -228,3 +228,15 @@ def test_a_bag_recorded_in_wall_clock_time_is_read_in_simulation_time(
     from_odom, _ = read_bag_tracks(exported["mcap"], {"f1": "/f1/odom"})
     assert np.ptp(from_odom["f1"].values["z"]) > 0.01  # the depth moves, so a frozen one would show
     assert np.allclose(with_depth["f1"].values["z"], from_odom["f1"].values["z"], atol=1e-9)
+
+
+def test_export_into_a_missing_or_impossible_folder(exported: dict[str, Path], tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture) -> None:
+    deep = tmp_path / "new" / "bags" / "x.mcap"  # made, as --plots and --csv make theirs
+    assert main(["export", str(exported["run"]), "--ros2", str(deep)]) == 0
+    assert deep.is_file() and [p.name for p in deep.parent.iterdir()] == ["x.mcap"]
+    capsys.readouterr()
+    assert main(["export", str(exported["run"]), "--ros2", "/proc/x/bag.mcap"]) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [err.splitlines()[0]] and err.startswith(
+        "auvsim export: error: --ros2: cannot create /proc/x: "), err

@@ -82,3 +82,65 @@ def test_output_paths_of_the_other_verbs_are_checked_first(tmp_path: Path) -> No
     for verb, args, message in cases:
         _one_line_exit_2(_auvsim(verb, *args, cwd=tmp_path), verb, message)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--realtime", "--rtf", "0"], "argument --rtf: must be a finite number > 0 (got '0')"),
+    (["--realtime", "--rtf", "nan"], "argument --rtf: must be a finite number > 0 (got 'nan')"),
+    (["--live", "70000"], "argument --live: must be a port number in 0..65535 (got '70000')"),
+    (["--connect", "garbage"], "--connect: 'garbage' is not a Zenoh endpoint (PROTOCOL/ADDRESS, e.g. "
+     "tcp/10.0.0.1:7447)"),
+])
+def test_run_flags_that_cannot_work_are_refused_before_anything_starts(tmp_path: Path, flags: list[str],
+                                                                       message: str) -> None:
+    res = _auvsim("run", STRAIGHT, "--out", "out", "--quiet", *flags, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr
+    assert res.stderr.splitlines()[-1] == f"auvsim run: error: {message}"
+    assert not (tmp_path / "out").exists()
+
+
+def test_ray_placement_without_ray_says_what_to_install(tmp_path: Path) -> None:
+    # Ray made unimportable in the child (None in sys.modules), whether this machine has it or not.
+    hide_ray = "import sys; sys.modules['ray'] = None; from auvform.cli import entry; entry()"
+    res = subprocess.run([sys.executable, "-c", hide_ray, "run", STRAIGHT, "--out", "out",
+                          "--ray-address", "auto"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    _one_line_exit_2(res, "run", "--ray-address: ray is not installed: pip install 'auvform[cluster]'")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_given_for_a_log_is_named_as_such(tmp_path: Path, run_log: Path) -> None:
+    folder = run_log.parent
+    for verb, args in (("analyze", [str(folder)]), ("run", ["--from", str(folder)]),
+                       ("export", [str(folder), "--ros2", "bag.mcap"])):
+        _one_line_exit_2(_auvsim(verb, *args, cwd=tmp_path), verb,
+                         f"{folder}: is a run folder, not its log: give {run_log}")
+    (tmp_path / "empty").mkdir()
+    _one_line_exit_2(_auvsim("analyze", "empty", cwd=tmp_path), "analyze",
+                     "empty: is a directory, not an MCAP run log")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+@pytest.mark.parametrize("duration", ["0", "-5", "nan", "inf"])
+def test_demo_and_bench_durations_must_be_positive(tmp_path: Path, duration: str) -> None:
+    for verb in ("demo", "bench"):
+        res = _auvsim(verb, "--duration", duration, cwd=tmp_path)
+        assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+        assert res.stderr.splitlines()[-1] == (f"auvsim {verb}: error: argument --duration: must be a finite "
+                                               f"number > 0 (got {duration!r})")
+
+
+@pytest.mark.parametrize(("flag", "value", "message"), [
+    ("--run-id", "a/b", "run id 'a/b' is not a valid key segment (letters, digits, '-', '_')"),
+    ("--prefix", "a**b", "key prefix 'a**b' is not a valid key segment (letters, digits, '-', '_')"),
+])
+def test_a_service_s_run_id_or_prefix_that_is_no_key_segment_is_refused(tmp_path: Path, flag: str, value: str,
+                                                                        message: str) -> None:
+    args = {"--run-id": "x", "--prefix": "auvsim", flag: value}
+    for verb in ("agent", "mission", "recorder"):
+        extra = {"agent": ["--id", "e0"], "recorder": ["--out", "r.mcap"], "mission": []}[verb]
+        res = _auvsim(verb, "--mission", STRAIGHT, *[a for kv in args.items() for a in kv], *extra,
+                      "--connect", "tcp/127.0.0.1:1", cwd=tmp_path)
+        assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+        assert res.stderr.splitlines()[-1] == f"auvsim {verb}: error: argument {flag}: {message}"
+    assert list(tmp_path.iterdir()) == []

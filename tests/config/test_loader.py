@@ -87,6 +87,10 @@ def test_seed_argument_overrides_the_file() -> None:
         ("timing.control_dt_s=0.0005", "timing.control_dt_s", "whole number of milliseconds"),
         ("timing.place_check_s=0", "timing.place_check_s", "must be > 0"),
         ("recording.flush_s=-1", "recording.flush_s", "must be >= 0"),
+        ("seed=-1", "seed", "must be an integer >= 0 (got -1)"),
+        ("vehicles.f1.controller={kind: desai, desai_d: 0}", "vehicles[f1].controller.desai_d",
+         "must be > 0"),
+        ("vehicles.f3.id=f\u00e9", "vehicles[f\u00e9].id", "letters, digits"),  # the log's ids are ASCII
     ],
 )
 def test_bad_values_name_the_field(override: str, field: str, message: str) -> None:
@@ -100,6 +104,45 @@ def test_bad_values_name_the_field(override: str, field: str, message: str) -> N
 def test_cycle_in_leader_chain_is_rejected() -> None:
     with pytest.raises(ConfigError, match="cycle"):
         mission_from_data(_raw(), ["vehicles.f1.leader=f2", "vehicles.f2.leader=f1"])
+
+
+def test_numbers_in_exponent_notation_are_numbers() -> None:
+    # YAML 1.1 (PyYAML) reads 1e-3 and 4e0 as strings: a float needs a dot there, which people omit.
+    m = mission_from_data(_raw(), ["channel.preset=fsk_600", "channel.loss.model=bernoulli",
+                                   "channel.loss.p=1e-3", "channel.tdma.cycle_s=8e0",
+                                   "vehicles.f1.formation.l_d=4E0", "timing.duration_s=+2.5e2"])
+    assert (m.channel.loss.p, m.vehicle("f1").formation.l_d, m.timing.duration_s) == (0.001, 4.0, 250.0)
+    assert m.channel.tdma is not None and m.channel.tdma.slot_s == 2.0
+    with pytest.raises(ConfigError, match=r"formation\.l_d: must be a finite number \(got '1e999'\)"):
+        mission_from_data(_raw(), ["vehicles.f1.formation.l_d=1e999"])
+    with pytest.raises(ConfigError, match="expected a number, got '4'"):  # a quoted number stays text
+        mission_from_data(_raw(), ["vehicles.f1.formation.l_d='4'"])
+
+
+def test_a_negative_seed_argument_is_rejected_as_the_file_s_would_be() -> None:
+    with pytest.raises(ConfigError, match=r"seed: must be an integer >= 0 \(got -5\)"):
+        mission_from_data(_raw(), seed=-5)
+
+
+def test_a_leader_cycle_made_by_an_inflection_point_is_rejected() -> None:
+    raw = _raw()
+    raw["inflection_points"].append({"at": {"t": 250}, "leaders": {"f1": "f2", "f2": "f1"}})
+    with pytest.raises(ConfigError) as info:
+        mission_from_data(raw)
+    assert info.value.field == "inflection_points[2].leaders"
+    assert "leader chain has a cycle: f1 -> f2 -> f1" in info.value.detail
+    # In effect from the time it fires: a change listed first but firing later is checked after the others.
+    raw = _raw()
+    raw["inflection_points"][:0] = [{"at": {"t": 80}, "leaders": {"f1": "f2"}},
+                                    {"at": {"t": 50}, "leaders": {"f2": "f1"}}]
+    with pytest.raises(ConfigError) as info:
+        mission_from_data(raw)
+    assert info.value.field == "inflection_points[0].leaders"
+    # A shape puts every follower back behind the fleet's leader: no cycle across it.
+    raw = _raw()
+    raw["inflection_points"][:0] = [{"at": {"t": 50}, "leaders": {"f1": "f2"}}]
+    raw["inflection_points"].append({"at": {"t": 250}, "leaders": {"f2": "f1"}})
+    assert len(mission_from_data(raw).inflection_points) == 4
 
 
 def test_yaml_syntax_error_names_the_line(tmp_path: Path) -> None:
@@ -223,6 +266,23 @@ def test_a_file_that_is_not_utf8_or_not_yaml_is_one_config_error_naming_it(
     assert str(info.value).startswith(f"{path}: ") and "\n" not in str(info.value)
     problems = validate(path)
     assert len(problems) == 1 and message in problems[0].message
+
+
+def test_a_key_given_twice_is_an_error_naming_both_lines(tmp_path: Path) -> None:
+    text = (Path(__file__).parents[2] / "mission" / "formation_change.yaml").read_text()
+    assert "\nseed: 1\n" in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("\nseed: 1\n", "\nseed: 1\nseed: 2\n"))
+    line = text[:text.index("\nseed: 1\n")].count("\n") + 2
+    with pytest.raises(ConfigError) as info:
+        load_mission(path)
+    assert str(info.value) == (f"{path}: line {line + 1}: not valid YAML: duplicate key 'seed' (first on "
+                               f"line {line})")
+    with pytest.raises(ConfigError, match="line 1: not valid YAML: duplicate key 'l_d'"):
+        load_mission_data("formation: {l_d: 2, alpha_d: 1, l_d: 3}\n", "m.yaml")
+    # A merge key's values are overridden by the mapping's own, as YAML means: not a duplicate.
+    data = load_mission_data("base: &b {l_d: 2, alpha_d: 1}\nf: {<<: *b, l_d: 3}\n", "m.yaml")
+    assert data["f"] == {"l_d": 3, "alpha_d": 1}
 
 
 def test_yaml_aliases_are_bounded_and_named_by_line() -> None:

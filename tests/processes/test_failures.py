@@ -128,3 +128,56 @@ def test_an_agent_killed_by_a_signal_is_lost_at_once_and_the_run_goes_on(
     for vid in ("leader", "f2"):
         assert rec.truth[vid]["t"][-1] == pytest.approx(duration - 0.1, abs=0.01)
     assert processes_with(str(mission)) == []
+
+
+def test_stopping_a_run_whose_processes_are_still_starting_prints_no_traceback(tmp_path: Path) -> None:
+    """Ctrl-C soon after the launch: the agents and the mission service may still be importing, before
+    their own handlers are in place. Stopping them then must end them without a traceback."""
+    from auvform.processes.common import MISSION, RECORDER, RunProcess
+    from auvform.processes.launcher import ProcessGroup, _stop_in_order
+
+    group = ProcessGroup()
+    errs = {}
+    starting = "import sys, time; print('up', flush=True); time.sleep(60)"  # no handlers of its own yet
+    for name in (RunProcess.agent("a"), MISSION, RECORDER):
+        errs[name] = open(tmp_path / f"{name.kind}.err", "w+")  # noqa: SIM115 (closed below)
+        group.start(name, [sys.executable, "-c", starting], stderr=errs[name])
+    time.sleep(1.0)
+    started = time.monotonic()
+    _stop_in_order(group)
+    assert time.monotonic() - started < 5.0  # each ended at once, none waited out
+    for name, err in errs.items():
+        assert group.procs[name].poll() is not None
+        err.seek(0)
+        assert "Traceback" not in err.read(), name
+        err.close()
+
+
+@pytest.mark.parametrize("transport", ["zenoh", "inproc"])
+def test_a_log_that_cannot_be_written_ends_the_run_at_once_with_one_line(
+        missions_dir: Path, tmp_path: Path, mission_file, processes_with, transport: str) -> None:
+    """A full disk, here a file size limit the run's processes inherit: the recorder says so in one
+    line and exits, and the run stops instead of stepping on against a recorder that no longer reads."""
+    import resource
+
+    from auvform.vehicle import fmu_path
+
+    fmu_path("Unicycle")  # built here, not under the limit
+    mission = mission_file((missions_dir / "paper" / "straight_1m.yaml").read_text())
+    out = tmp_path / "run"
+
+    def limited() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+
+    started = time.monotonic()
+    res = subprocess.run([sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out),
+                          "--quiet", "--set", "timing.duration_s=600", "--transport", transport],
+                         capture_output=True, text=True, timeout=120, preexec_fn=limited)
+    assert res.returncode == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    who = "recorder: " if transport == "zenoh" else ""
+    assert res.stderr.splitlines()[-1] == (f"auvsim run: error: {who}{out / 'run.mcap'}: cannot write the "
+                                           "log: File too large")
+    assert time.monotonic() - started < 60  # stopped, not flown to the end of 600 s
+    assert processes_with(str(mission)) == []

@@ -169,6 +169,11 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
     if tp is float:
         if field_name in _ANGLE_FIELDS:
             return parse_angle(raw, path)
+        if isinstance(raw, str) and _EXPONENT_FLOAT.fullmatch(raw):
+            value = float(raw)
+            if not math.isfinite(value):
+                raise ConfigError(path, f"must be a finite number (got {shown(raw)})")
+            return value
         if isinstance(raw, bool) or not isinstance(raw, int | float):
             raise ConfigError(path, f"expected a number, got {shown(raw)}")
         return float(raw)
@@ -185,6 +190,11 @@ def _build(tp: Any, raw: Any, path: str, field_name: str, problems: _Problems) -
             raise ConfigError(path, f"expected true or false, got {shown(raw)}")
         return raw
     raise TypeError(f"unsupported schema type {_type_name(tp)} at {path}")
+
+
+# A number with an exponent and no dot (1e-3, 4E0): YAML 1.2 reads it as a float, PyYAML (YAML 1.1) as
+# a string, which a number field would otherwise refuse with a baffling "expected a number, got '1e-3'".
+_EXPONENT_FLOAT = re.compile(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)[eE][-+]?[0-9]+")
 
 
 def _all_or_invalid(problems: _Problems, builds: list[typing.Callable[[], Any]], container: Any) -> Any:
@@ -270,6 +280,8 @@ def _channel(raw: Any, n_vehicles: int, problems: _Problems) -> ChannelParams:
         # A TDMA cycle may be given instead of a slot length: the cycle is shared by every sender.
         tdma = dict(tdma)
         cycle = tdma.pop("cycle_s")
+        if isinstance(cycle, str) and _EXPONENT_FLOAT.fullmatch(cycle):
+            cycle = float(cycle)
         if isinstance(cycle, bool) or not isinstance(cycle, int | float) or not cycle > 0:
             raise ConfigError("channel.tdma.cycle_s", f"must be a positive number (got {shown(cycle)})")
         senders = len(tdma["order"]) if isinstance(tdma.get("order"), list) else n_vehicles
@@ -332,7 +344,26 @@ def _cross_check(m: schema.Mission, problems: _Problems) -> None:
         check(m, problems)
     if len(problems.found) > before:
         return
-    _check_no_cycles({v.id: v.leader for v in m.followers}, "vehicles", problems)
+    leader_of = {v.id: v.leader for v in m.followers}
+    _check_no_cycles(leader_of, "vehicles", problems)
+    _check_no_cycles_over_time(m, leader_of, problems)
+
+
+def _check_no_cycles_over_time(m: schema.Mission, leader_of: dict[str, str | None],
+                               problems: _Problems) -> None:
+    """The leader chains as the inflection points change them (cumulatively, as the mission plan
+    applies them): in the order their times fire, place triggers where they are listed."""
+    points = list(enumerate(m.inflection_points))
+    if all(ip.at.t is not None for _, ip in points):
+        points.sort(key=lambda item: (item[1].at.t, item[0]))
+    leader_of = dict(leader_of)
+    fleet_leader = next((v.id for v in m.vehicles if v.role == "leader"), None)
+    for i, ip in points:
+        if ip.shape is not None:  # every follower back behind the fleet's leader
+            leader_of = dict.fromkeys(leader_of, fleet_leader)
+        leader_of.update(ip.leaders)
+        if ip.leaders and not _check_no_cycles(leader_of, f"inflection_points[{i}].leaders", problems):
+            return
 
 
 def _check_vehicles(m: schema.Mission, problems: _Problems) -> None:
@@ -400,16 +431,18 @@ def _check_navigation(m: schema.Mission, problems: _Problems) -> None:
             problems.add(where, "a vehicle cannot fix its own position")
 
 
-def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: _Problems) -> None:
+def _check_no_cycles(leader_of: Mapping[str, str | None], where: str, problems: _Problems) -> bool:
+    """False, with the problem added, if following the leaders from some vehicle comes back to it."""
     for start in leader_of:
         seen = [start]
         cur = leader_of.get(start)
         while cur is not None and cur in leader_of:
             if cur in seen:
                 problems.add(where, f"leader chain has a cycle: {' -> '.join([*seen, cur])}")
-                return
+                return False
             seen.append(cur)
             cur = leader_of.get(cur)
+    return True
 
 
 # A path part that selects list items by a field's value (`role=follower`); never the first part,
@@ -537,24 +570,25 @@ def _list_index(items: list[Any], key: str, where: str) -> int:
     raise ConfigError(f"--set {where}", f"no list item with index or id {shown(key)}")
 
 
-def read_mission_text(path: Path | str) -> str:
-    """The text of a mission file; ConfigError naming the file if it cannot be read or is not UTF-8."""
+def read_mission_text(path: Path | str, what: str = "mission") -> str:
+    """The text of a mission file (or of another YAML file of `what` kind); ConfigError naming the
+    file if it cannot be read or is not UTF-8."""
     path = Path(path)
     try:
         data = path.read_bytes()
     except OSError as exc:
-        raise ConfigError("(file)", f"cannot read mission file: {exc.strerror}", source=str(path)) from None
+        raise ConfigError("(file)", f"cannot read {what} file: {exc.strerror}", source=str(path)) from None
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError("(file)", f"not UTF-8 text (byte {exc.start} is 0x{data[exc.start]:02x}): "
-                          "a mission file is YAML text", source=str(path)) from None
+                          f"a {what} file is YAML text", source=str(path)) from None
 
 
-def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
-    """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
+def parse_yaml(text: str, source: str) -> Any:
+    """YAML text as raw data, bounded (`safe_yaml`); ConfigError naming the line of a YAML error."""
     try:
-        raw = safe_yaml(text)
+        return safe_yaml(text)
     except YamlTooLarge as exc:
         mark = exc.problem_mark  # always set by safe_yaml; PyYAML's types allow None
         raise ConfigError(f"line {mark.line + 1}" if mark else "YAML", str(exc.problem),
@@ -566,6 +600,11 @@ def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
         raise ConfigError(where, f"not valid YAML: {problem}", source=source) from None
     except RecursionError:
         raise ConfigError("YAML", "not valid YAML: nested too deeply", source=source) from None
+
+
+def load_mission_data(text: str, source: str = "<mission>") -> dict[str, Any]:
+    """Parse mission YAML text into raw data (ConfigError on a YAML error)."""
+    raw = parse_yaml(text, source)
     if not isinstance(raw, dict):
         raise ConfigError("(top level)", "a mission file must be a mapping", source=source)
     if "sweeps" in raw and "vehicles" not in raw:

@@ -135,9 +135,13 @@ def _sigterm_as_interrupt() -> dict[signal.Signals, Any]:
 
 def _stop_in_order(group: ProcessGroup) -> None:
     """Stop a run under way: agents and the mission first, then the recorder, so that it finishes the
-    file last (what is still running after that, `ProcessGroup.stop` ends)."""
+    file last (what is still running after that, `ProcessGroup.stop` ends).
+
+    SIGTERM, not SIGINT: a started service stops on either (`StopFlag`), but one still importing has
+    no handler yet, and there SIGINT is a KeyboardInterrupt wherever it lands (a traceback, or an
+    ImportError numpy makes of it) where SIGTERM ends it quietly."""
     services = [n for n in group.procs if n not in (RECORDER, ROUTER)]
-    group.signal_all(signal.SIGINT, services)
+    group.signal_all(signal.SIGTERM, services)
     group.wait(services, KILL_TIMEOUT_S)
     group.signal_all(signal.SIGTERM, [RECORDER])
     group.wait([RECORDER], KILL_TIMEOUT_S)
@@ -263,6 +267,10 @@ def run_zenoh(mission: Mission, mission_path: Path, out: Path, args: argparse.Na
               file=sys.stderr)
 
 
+RERUN_MISSION = "mission.yaml"
+"""The file in a rerun's folder that holds the mission recorded in `--from RUN.mcap`."""
+
+
 def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     """The mission file to run: the one given, or the one recorded in `--from RUN.mcap`."""
     if args.from_run is None:
@@ -272,7 +280,7 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     from auvform.vehicle.mapping import rerun_fmu_overrides
 
     text, overrides, seed = read_rerun(args.from_run)
-    path = out / "mission.yaml"
+    path = out / RERUN_MISSION
     path.write_text(text)
     fmus = rerun_fmu_overrides(read_run_info(args.from_run).config_json)
     args.overrides = [*overrides, *fmus, *args.overrides]
@@ -335,6 +343,15 @@ def run_command(args: argparse.Namespace) -> int:
     if getattr(args, "ray_address", None) and (args.transport == "inproc" or args.connect):
         raise ConfigError("--ray-address", "places a zenoh run's own processes: not with --transport "
                           "inproc or --connect")
+    if getattr(args, "ray_address", None):
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise ConfigError("--ray-address", "ray is not installed: pip install 'auvform[cluster]'")
+    if args.connect:
+        from auvform.transport.zenoh_session import check_endpoints
+
+        check_endpoints([args.connect], "--connect")
     if args.mission is not None:  # validate before creating anything
         mission = _startup_mission(args.mission, args)
         name = mission.name
@@ -345,7 +362,11 @@ def run_command(args: argparse.Namespace) -> int:
 
     check_run(mission, args)
     with claim_run_folder(args.out, name, force=args.force) as folder:
-        return _run_in(folder.path, args)
+        try:
+            return _run_in(folder.path, args)
+        except BaseException:
+            folder.discard_if_unused(RERUN_MISSION)
+            raise
 
 
 def _run_in(out: Path, args: argparse.Namespace) -> int:

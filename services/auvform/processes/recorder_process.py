@@ -370,14 +370,20 @@ def main(args: argparse.Namespace) -> int:
         normal_priority()
         if token is not None:
             token.undeclare()
-        # Take what already arrived, then finish the file.
-        while (item := inbox.get(timeout=0.0)) is not None:
-            receive(item)
-        write_backlog(everything=True)
-        inbox.close()
-        missing = end.missing_batches(received)
-        recording.close(interrupted=stop.is_set or end.mission_interrupted, missing_batches=missing)
-        session.close()
+        # Take what already arrived, then finish the file. The session is closed whatever
+        # happens: an open one can hold the process at its exit, and the run's publishers with it.
+        try:
+            while (item := inbox.get(timeout=0.0)) is not None:
+                receive(item)
+            write_backlog(everything=True)
+        finally:
+            inbox.close()
+            missing = end.missing_batches(received)
+            try:
+                recording.close(interrupted=stop.is_set or end.mission_interrupted,
+                                missing_batches=missing)
+            finally:
+                session.close()
         if recording.rejected:
             log("recorder", f"dropped {recording.rejected} malformed message(s)")
         for vid, n in missing.items():

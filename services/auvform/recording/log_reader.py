@@ -26,12 +26,16 @@ from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, Metadata, Schema
 
 from auvform.errors import InputError
+from auvform.recording.run_folder import LOG_NAME
 
 MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
 _RECORD_HEAD_AND_ID = struct.Struct("<BQH")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 _CHUNK_HEAD = struct.Struct("<QQQII")  # start time, end time, uncompressed size, crc, compression length
+
+_MAX_CHUNK_SIZE = 1 << 40
+"""Larger than any chunk a writer makes (ours are about 1 MB), within what an allocation can ask for."""
 
 _R = TypeVar("_R")
 
@@ -62,6 +66,8 @@ def _file_bytes(path: Path) -> bytes:
     try:
         data = path.read_bytes()
     except IsADirectoryError:
+        if (path / LOG_NAME).is_file():  # the folder of `auvsim run --out`
+            raise InputError(f"{path}: is a run folder, not its log: give {path / LOG_NAME}") from None
         raise InputError(f"{path}: is a directory, not an MCAP run log") from None
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
@@ -112,6 +118,8 @@ class _Collector:
         raw = body[pos:pos + rlen]
         if len(raw) != rlen:
             raise ValueError("chunk shorter than its declared length")
+        if size > _MAX_CHUNK_SIZE:  # a damaged header: zstandard cannot even size such a buffer
+            raise ValueError(f"chunk declares an uncompressed size of {size} bytes")
         if compression == "zstd":
             data = zstandard.ZstdDecompressor().decompress(raw, max_output_size=size)
         elif compression == "":

@@ -173,7 +173,15 @@ class RunInfo:
             overrides = None
         if not (isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)):
             raise AuvsimError("the recorded overrides are not a JSON list of strings")
-        return cls(mission_text=text, config_json=meta.get(MetadataKeys.CONFIG, ""), seed=seed,
+        config_json = meta.get(MetadataKeys.CONFIG, "")
+        if config_json:  # its readers (analysis, reruns) take it as a JSON object
+            try:
+                config = json.loads(config_json)
+            except json.JSONDecodeError:
+                config = None
+            if not isinstance(config, dict):
+                raise AuvsimError("the recorded configuration is not a JSON object")
+        return cls(mission_text=text, config_json=config_json, seed=seed,
                    overrides=tuple(overrides), version=meta.get(MetadataKeys.VERSION, ""),
                    commit=meta.get(MetadataKeys.COMMIT, ""),
                    mission_name=meta.get(MetadataKeys.MISSION_NAME, ""),
@@ -188,13 +196,17 @@ class _DirectFile:
     """
 
     def __init__(self, path: Path) -> None:
+        self._path = path
         self._f = open(path, "wb", buffering=0)  # noqa: SIM115 (closed by RunLogWriter.close)
 
     def write(self, data: bytes) -> int:
         view = memoryview(data)
         done = 0
-        while done < len(view):
-            done += self._f.write(view[done:]) or 0
+        try:
+            while done < len(view):
+                done += self._f.write(view[done:]) or 0
+        except OSError as exc:  # a full disk or a file size limit: named, not a traceback
+            raise AuvsimError(f"{self._path}: cannot write the log: {exc.strerror or exc}") from None
         return done
 
     def tell(self) -> int:
