@@ -106,6 +106,24 @@ def test_cycle_in_leader_chain_is_rejected() -> None:
         mission_from_data(_raw(), ["vehicles.f1.leader=f2", "vehicles.f2.leader=f1"])
 
 
+def test_a_cycle_that_a_fallback_leader_would_make_is_rejected() -> None:
+    # f1 follows f2; f2 falls back to f1 when the leader is lost: the two would follow each other.
+    with pytest.raises(ConfigError) as info:
+        mission_from_data(_raw(), ["vehicles.f1.leader=f2", "vehicles.f2.fallback_leader=f1"])
+    assert info.value.field == "vehicles[f2].fallback_leader"
+    assert "leader chain has a cycle: f1 -> f2 -> f1" in info.value.detail
+    # f2 falling back to f1, which follows the leader: no cycle.
+    mission_from_data(_raw(), ["vehicles.f2.fallback_leader=f1"])
+
+
+def test_an_override_path_with_an_empty_part_is_refused() -> None:
+    for text in ("timing..duration_s=1", ".timing.duration_s=1", "timing.=1"):
+        with pytest.raises(ConfigError, match="empty part in the path"):
+            mission_from_data(_raw(), [text])
+    with pytest.raises(ConfigError, match="empty path"):
+        mission_from_data(_raw(), ["=1"])
+
+
 def test_numbers_in_exponent_notation_are_numbers() -> None:
     # YAML 1.1 (PyYAML) reads 1e-3 and 4e0 as strings: a float needs a dot there, which people omit.
     m = mission_from_data(_raw(), ["channel.preset=fsk_600", "channel.loss.model=bernoulli",

@@ -345,7 +345,12 @@ def _cross_check(m: schema.Mission, problems: _Problems) -> None:
     if len(problems.found) > before:
         return
     leader_of = {v.id: v.leader for v in m.followers}
-    _check_no_cycles(leader_of, "vehicles", problems)
+    if not _check_no_cycles(leader_of, "vehicles", problems):
+        return
+    for v in m.followers:  # a follower whose leader is lost follows its fallback leader
+        if v.fallback_leader is not None:
+            _check_no_cycles({**leader_of, v.id: v.fallback_leader}, f"vehicles[{v.id}].fallback_leader",
+                             problems)
     _check_no_cycles_over_time(m, leader_of, problems)
 
 
@@ -475,9 +480,10 @@ def split_override(text: str, flag: str = "--set") -> tuple[list[Part], str]:
             pos = selector.end()
             continue
         parts.append(text[pos:eq].strip())
-        parts = [p for p in parts if p]
-        if not parts:
+        if parts == [""]:
             raise ConfigError(flag, f"empty path in {shown(text)}")
+        if "" in parts:
+            raise ConfigError(flag, f"empty part in the path of {shown(text)} (two dots, or one at an end)")
         return parts, text[eq + 1:]
 
 
