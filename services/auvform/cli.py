@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from auvform import __version__
-from auvform.errors import AuvsimError
+from auvform.errors import AuvsimError, ConfigError
 from auvform.transport.keys import DEFAULT_PREFIX
 
 if TYPE_CHECKING:
@@ -41,7 +41,7 @@ def _pairs(items: Sequence[str], flag: str) -> dict[str, str]:
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key or not value:
-            raise AuvsimError(f"{flag}: expected ROLE=VARIABLE, got {item!r}")
+            raise ConfigError(flag, f"expected ROLE=VARIABLE, got {item!r}")
         out[key.strip()] = value.strip()
     return out
 
@@ -63,7 +63,6 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
     import json
 
     from auvform.config.schema import ModelMapping, Ros2Model, VehicleSpec
-    from auvform.errors import ConfigError
     from auvform.vehicle.check import ProbeInputs, can_fly, check_fmu, findings_json
 
     if args.fmu.is_dir():
@@ -87,17 +86,18 @@ def _cmd_check_fmu(args: argparse.Namespace) -> int:
         dt = mission.timing.control_dt_s if dt is None else dt
         probe = _probe_inputs(spec)
     else:
+        units: dict = _pairs(args.unit, "--unit")
+        roles = {name: _pairs(getattr(args, name), f"--{name}") for name in ("input", "output", "initial")}
         try:
-            units: dict = _pairs(args.unit, "--unit")
             mapping = ModelMapping(
-                fmu=str(args.fmu), inputs=_pairs(args.input, "--input"),
-                outputs=_pairs(args.output, "--output"), initial=_pairs(args.initial, "--initial"),
+                fmu=str(args.fmu), inputs=roles["input"], outputs=roles["output"], initial=roles["initial"],
                 units=units, frame=args.frame)
         except ConfigError as exc:
             raise ConfigError(f"--{exc.field.split('.')[0]}", exc.detail) from None
         probe = _probe_inputs(VehicleSpec(id="fmu", role="leader", model=mapping))
     if args.speed is not None or args.yaw_rate is not None:
-        probe = ProbeInputs(speed=args.speed or probe.speed, yaw_rate=args.yaw_rate or probe.yaw_rate)
+        probe = ProbeInputs(speed=probe.speed if args.speed is None else args.speed,
+                            yaw_rate=probe.yaw_rate if args.yaw_rate is None else args.yaw_rate)
     findings = check_fmu(args.fmu, mapping, parameters, dt=dt or 0.1, probe=probe)
     if args.json:
         print(json.dumps(findings_json(args.fmu, findings), indent=2))
@@ -112,7 +112,6 @@ def _cmd_check_ros2(args: argparse.Namespace) -> int:
     import json
 
     from auvform.config.schema import Ros2Model
-    from auvform.errors import ConfigError
     from auvform.vehicle.check import can_fly
     from auvform.vehicle.check_ros2 import check_ros2
 
@@ -133,7 +132,8 @@ def _cmd_check_ros2(args: argparse.Namespace) -> int:
     if namespace is None:
         raise ConfigError("NAMESPACE", "give the vehicle's namespace, or --mission and --vehicle")
     findings = check_ros2(namespace, timeout_s=args.timeout, odom_timeout_s=odom_timeout, probe=args.probe,
-                          speed=args.speed or speed, yaw_rate=args.yaw_rate or yaw_rate)
+                          speed=speed if args.speed is None else args.speed,
+                          yaw_rate=yaw_rate if args.yaw_rate is None else args.yaw_rate)
     if args.json:
         print(json.dumps({"namespace": namespace, "can_fly": can_fly(findings),
                           "findings": [f.__dict__ for f in findings]}, indent=2))
@@ -230,7 +230,6 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
                                    args.max_gap, args.leader_pose, as_json=args.json, plots_dir=args.plots,
                                    csv_dir=args.csv, band_m=args.band)
     if bag_options:
-        from auvform.errors import ConfigError
 
         raise ConfigError(bag_options[0], f"{args.mcap} is an auvsim log, not a ROS 2 bag: "
                           f"{', '.join(bag_options)} apply to bags only")
@@ -249,7 +248,6 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from auvform.analysis.replay import check_replays
     from auvform.config.loader import load_mission, validate
-    from auvform.errors import ConfigError
     from auvform.onboard.factory import vehicle_problems
 
     failed = 0
@@ -301,6 +299,16 @@ def _positive_number(text: str) -> float:
         value = math.nan
     if not (math.isfinite(value) and value > 0.0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
+    return value
+
+
+def _nonzero_number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value != 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number other than 0 (got {text!r})")
     return value
 
 
@@ -412,8 +420,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frame", choices=("NED", "ENU"), default="NED")
     p.add_argument("--dt", type=_positive_number, default=None,
                    help="control period (default: the mission's, or 0.1 s)")
-    p.add_argument("--speed", type=float, default=None, help="surge speed of the probes (m/s)")
-    p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s)")
+    p.add_argument("--speed", type=_positive_number, default=None, help="surge speed of the probes (m/s)")
+    p.add_argument("--yaw-rate", type=_nonzero_number, default=None,
+                   help="yaw rate of the turn probe (rad/s)")
     p.add_argument("--json", action="store_true", help="the findings as JSON")
     p.set_defaults(func=_cmd_check_fmu)
 
@@ -426,8 +435,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, default=10.0, help="how long to wait for its odometry (s)")
     p.add_argument("--probe", action="store_true",
                    help="also drive it: straight, then turning left, 10 s each (it moves!)")
-    p.add_argument("--speed", type=float, default=None, help="surge speed of the probe (m/s)")
-    p.add_argument("--yaw-rate", type=float, default=None, help="yaw rate of the turn probe (rad/s, + left)")
+    p.add_argument("--speed", type=_positive_number, default=None, help="surge speed of the probe (m/s)")
+    p.add_argument("--yaw-rate", type=_nonzero_number, default=None,
+                   help="yaw rate of the turn probe (rad/s, + left)")
     p.add_argument("--json", action="store_true", help="the findings as JSON")
     p.set_defaults(func=_cmd_check_ros2)
 

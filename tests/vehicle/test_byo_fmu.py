@@ -395,3 +395,22 @@ def test_check_fmu_of_a_folder_says_it_is_one(tmp_path):
     assert result.returncode == 2
     message = f"auvsim check-fmu: error: FILE.fmu: {tmp_path} is a folder, not an FMU"
     assert result.stderr.splitlines() == [message]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (("--speed", "0"), "argument --speed: must be a finite number > 0 (got '0')"),
+    (("--yaw-rate", "0"), "argument --yaw-rate: must be a finite number other than 0 (got '0')"),
+    (("--input", "garbage"), "--input: expected ROLE=VARIABLE, got 'garbage'"),
+])
+def test_check_fmu_refuses_probes_it_would_replace_and_malformed_roles(unicycle_fmu, args, message):
+    # A zero speed or yaw rate was silently replaced by the default probe's; a malformed role exited 1.
+    result = _check(str(unicycle_fmu), *args)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr and result.stdout == ""
+    assert result.stderr.splitlines()[-1] == f"auvsim check-fmu: error: {message}"
+
+
+def test_check_fmu_takes_a_right_turn_probe(unicycle_fmu):
+    result = _check(str(unicycle_fmu), "--yaw-rate", "-0.05")
+    assert result.returncode == 0, result.stderr
+    assert "r_ref -0.05 rad/s" in result.stdout
