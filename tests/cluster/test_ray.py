@@ -93,3 +93,34 @@ def test_ctrl_c_during_a_ray_sweep_leaves_no_process_on_either_node(two_nodes, m
     assert "interrupted" in err
     assert processes_with(str(out)) == []
     assert not glob.glob(str(out / "runs" / "*" / "metrics.json"))  # 600 s runs: none could finish
+
+
+def test_ctrl_c_during_a_placed_run_stops_every_process_and_finishes_the_log(
+        two_nodes, missions_dir: Path, tmp_path: Path, processes_with) -> None:
+    from auvform.analysis.load import load_run
+
+    mission = tmp_path / "mission.yaml"
+    mission.write_text((missions_dir / "formation_change.yaml").read_text())
+    out = tmp_path / "ray"
+    argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet",
+            "--ray-address", two_nodes.address, "--realtime", "--rtf", "5", "--set", "timing.duration_s=600"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "run.mcap").exists() or (out / "run.mcap").stat().st_size < 50_000:
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            assert time.monotonic() < deadline, "no telemetry was written within 120 s"
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert processes_with(str(mission)) == []
+    rec = load_run(out / "run.mcap")
+    assert not rec.truncated
+    assert rec.summary is not None and rec.summary["interrupted"] is True
+    assert 0 < rec.t_end < 590

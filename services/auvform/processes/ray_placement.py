@@ -200,9 +200,10 @@ def run_zenoh_on_ray(mission: Mission, mission_path: Path, out: Path, args: argp
                 interrupted = True
                 previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
                 try:
-                    # Agents and the mission first, then the recorder, so that it finishes the file last.
+                    # Agents and the mission first, then the recorder, so that it finishes the file last;
+                    # SIGTERM, as `launcher._stop_in_order` sends: quiet in a process still importing.
                     workers = [n for n in hosts if n not in (RECORDER, ROUTER)]
-                    _signal(hosts, workers, signal.SIGINT)
+                    _signal(hosts, workers, signal.SIGTERM)
                     _wait(hosts, workers, KILL_TIMEOUT_S)
                     _signal(hosts, [RECORDER], signal.SIGTERM)
                     _wait(hosts, [RECORDER], KILL_TIMEOUT_S)
