@@ -12,7 +12,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -292,24 +292,22 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _positive_number(text: str) -> float:
+def _finite_number(text: str, ok: Callable[[float], bool], requirement: str) -> float:
     try:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text!r})")
+    if not (math.isfinite(value) and ok(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number {requirement} (got {text!r})")
     return value
+
+
+def _positive_number(text: str) -> float:
+    return _finite_number(text, lambda v: v > 0.0, "> 0")
 
 
 def _nonzero_number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value != 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number other than 0 (got {text!r})")
-    return value
+    return _finite_number(text, lambda v: v != 0.0, "other than 0")
 
 
 def _port(text: str) -> int:

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -69,19 +70,16 @@ def test_a_zenoh_run_across_two_nodes_logs_as_a_local_run(two_nodes, missions_di
     assert processes_with(str(mission)) == []
 
 
-def test_ctrl_c_during_a_ray_sweep_leaves_no_process_on_either_node(two_nodes, missions_dir: Path,
-                                                                    tmp_path: Path, processes_with) -> None:
-    out = tmp_path / "interrupted"
-    argv = [sys.executable, "-m", "auvform.cli", "sweep", str(missions_dir / "formation_change.yaml"),
-            "--set", "timing.duration_s=600", "--grid", "channel.tdma.cycle_s=1,2,3", "--out", str(out),
-            "--backend", "ray", "--ray-address", two_nodes.address]
+def _interrupt_once(argv: list[str], ready: Callable[[], bool],
+                    what: str) -> tuple[subprocess.Popen, str]:
+    """Start `argv`, send it SIGINT once `ready()` (failing with `what` after 120 s), and return the
+    process and its stderr once it has exited."""
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        # Two runs at once on two nodes of one CPU each: one on each node.
-        while len(processes_with(f"{out}/runs/")) < 2:
+        while not ready():
             assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
-            assert time.monotonic() < deadline, "the runs did not start within 120 s"
+            assert time.monotonic() < deadline, f"{what} within 120 s"
             time.sleep(0.1)
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
@@ -89,6 +87,18 @@ def test_ctrl_c_during_a_ray_sweep_leaves_no_process_on_either_node(two_nodes, m
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+    return proc, err
+
+
+def test_ctrl_c_during_a_ray_sweep_leaves_no_process_on_either_node(two_nodes, missions_dir: Path,
+                                                                    tmp_path: Path, processes_with) -> None:
+    out = tmp_path / "interrupted"
+    argv = [sys.executable, "-m", "auvform.cli", "sweep", str(missions_dir / "formation_change.yaml"),
+            "--set", "timing.duration_s=600", "--grid", "channel.tdma.cycle_s=1,2,3", "--out", str(out),
+            "--backend", "ray", "--ray-address", two_nodes.address]
+    # Two runs at once on two nodes of one CPU each: one on each node.
+    proc, err = _interrupt_once(argv, lambda: len(processes_with(f"{out}/runs/")) >= 2,
+                                "the runs did not start")
     assert proc.returncode == 130, err
     assert "interrupted" in err
     assert processes_with(str(out)) == []
@@ -104,19 +114,9 @@ def test_ctrl_c_during_a_placed_run_stops_every_process_and_finishes_the_log(
     out = tmp_path / "ray"
     argv = [sys.executable, "-m", "auvform.cli", "run", str(mission), "--out", str(out), "--quiet",
             "--ray-address", two_nodes.address, "--realtime", "--rtf", "5", "--set", "timing.duration_s=600"]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while not (out / "run.mcap").exists() or (out / "run.mcap").stat().st_size < 50_000:
-            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
-            assert time.monotonic() < deadline, "no telemetry was written within 120 s"
-            time.sleep(0.2)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    log = out / "run.mcap"
+    proc, err = _interrupt_once(argv, lambda: log.exists() and log.stat().st_size >= 50_000,
+                                "no telemetry was written")
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     assert processes_with(str(mission)) == []
