@@ -280,6 +280,33 @@ def test_a_zero_stamp_is_simulation_time_0_or_a_missing_stamp_as_the_topic_is_st
     assert np.allclose(wall.values["x"], t)
 
 
+def test_a_quaternion_off_unit_length_gives_its_heading_and_a_zero_one_is_refused() -> None:
+    """A driver's quaternion a few percent long is read as its direction (a heading of 45 degrees came
+    out 45.8 from a 1 % long one); one left at zero has no orientation and the topic is refused."""
+    ts = _typestore()
+    g = ts.types
+    t = np.arange(0.0, 2.05, 0.1)
+    stamps = np.round(t * 1e9).astype(np.int64)
+
+    def poses(scale: float) -> bags.TopicMessages:
+        yaw = math.pi / 4  # ENU: north-east, a NED heading of 45 degrees
+        q = g["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=scale * math.sin(yaw / 2),
+                                              w=scale * math.cos(yaw / 2))
+        payloads = [ts.serialize_cdr(g["geometry_msgs/msg/PoseStamped"](
+            header=_header(ts, int(ns)),
+            pose=g["geometry_msgs/msg/Pose"](
+                position=g["geometry_msgs/msg/Point"](x=float(ti), y=float(ti), z=0.0), orientation=q)),
+            bags.POSE_STAMPED) for ti, ns in zip(t, stamps, strict=True)]
+        return bags.TopicMessages("/auv/pose", bags.POSE_STAMPED, stamps, payloads)
+
+    for scale in (1.0, 1.01, 0.9):
+        track = bags.track_from_messages(poses(scale))
+        assert np.allclose(track.values["psi"], math.pi / 4, atol=1e-12), scale
+    with pytest.raises(bags.BagError, match=r"^/auv/pose: 21 message\(s\) have an orientation that is not a "
+                       r"rotation \(the first at t = 0 s: quaternion \(0, 0, 0, 0\)\)"):
+        bags.track_from_messages(poses(0.0))
+
+
 def test_fast_decoding_equals_rosbags_deserializer(tmp_path: Path) -> None:
     """The vectorised CDR reader and rosbags' own deserializer agree, for frame ids of every length
     modulo the alignments (0..9 characters) and every type."""

@@ -62,4 +62,26 @@ def test_heading_east_is_enu_yaw_zero() -> None:
     assert rc.yaw_ned_to_enu(math.pi / 2) == 0.0
     assert rc.enu_to_ned(*rc.ned_to_enu(1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)
     x, y, z, w = rc.attitude_ned_to_enu(0.0, 0.0, 0.0)  # north in NED is +90 deg ENU yaw
-    assert math.isclose(float(rc.yaw_enu_from_quaternions(*map(np.array, (x, y, z, w)))), math.pi / 2)
+    psi = rc.attitude_enu_to_ned_arrays(*map(np.array, (x, y, z, w)))[2]
+    assert math.isclose(float(psi), 0.0, abs_tol=1e-12)
+
+
+@given(angles, pitches, angles, st.floats(min_value=0.5, max_value=2.0))
+def test_a_quaternion_off_unit_length_is_read_as_its_direction(roll: float, pitch: float, yaw: float,
+                                                               scale: float) -> None:
+    # tf2 reads a quaternion's rotation scaled by 2 / |q|^2: drivers' quaternions are often a little off.
+    q = tuple(scale * c for c in rc.quaternion_from_rpy(roll, pitch, yaw))
+    assert np.allclose(rc.rpy_from_quaternion(*q), (roll, pitch, yaw), atol=1e-9)
+    arrays = rc.attitude_enu_to_ned_arrays(*(np.array([c]) for c in q))
+    assert np.allclose([a[0] for a in arrays], rc.attitude_enu_to_ned(*q), atol=1e-12)
+
+
+def test_a_zero_quaternion_is_not_a_rotation() -> None:
+    with pytest.raises(ValueError, match=r"the quaternion \(0, 0, 0, 0\) is not a rotation"):
+        rc.rpy_from_quaternion(0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="is not a rotation"):
+        rc.rpy_from_quaternion(0.0, 0.0, math.nan, 1.0)
+    zeros = np.array([0.0, 0.0])
+    phi, theta, psi = rc.attitude_enu_to_ned_arrays(zeros, zeros, zeros, np.array([0.0, 1.0]))
+    assert np.isnan([phi[0], theta[0], psi[0]]).all()
+    assert (phi[1], theta[1], psi[1]) == (0.0, 0.0, math.pi / 2)

@@ -39,9 +39,10 @@ leader_trajectory: {{type: line, start: [0, 0], heading: 0, speed: 1.5, depth: 1
 """
 
 
-def _start_node() -> subprocess.Popen:
+def _start_node(quaternion_scale: float = 1.0) -> subprocess.Popen:
     # At the mission's initial state, in ENU: east 4, north -6, 10 m deep, heading north (yaw pi/2).
-    return subprocess.Popen([sys.executable, str(NODE), "/auv1", "4", "-6", "10", str(math.pi / 2), "1.5"],
+    return subprocess.Popen([sys.executable, str(NODE), "/auv1", "4", "-6", "10", str(math.pi / 2), "1.5",
+                             str(quaternion_scale)],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
 
@@ -105,6 +106,30 @@ def test_check_ros2_finds_the_vehicle_and_drives_it_the_right_way(tmp_path: Path
     # Half the mission's r_max (0.3 rad/s) for 10 s, to the left: about +1.5 rad.
     assert turn.startswith("OK") and "asked 0.15 rad/s" in turn
     assert 1.2 < float(turn.split("yaw changed ")[1].split(" rad")[0]) < 1.6
+
+
+def test_check_ros2_fails_a_zero_quaternion_and_warns_of_one_off_unit_length(tmp_path: Path, auvsim,
+                                                                            ros_domain, stop_node) -> None:
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION.format(duration=10, rtf=1))
+    lines = {}
+    for scale in (0.0, 1.05):
+        node = _start_node(scale)
+        try:
+            res = auvsim("check-ros2", "--mission", str(mission), "--vehicle", "auv1", "--probe")
+        finally:
+            stop_node(node)
+        lines[scale] = res.stdout.splitlines()
+        assert res.returncode == (1 if scale == 0.0 else 0), res.stdout + res.stderr
+        assert "Traceback" not in res.stderr
+    assert any(line.startswith("FAIL values:") and "zero quaternion" in line for line in lines[0.0])
+    assert "FAIL probe: not run: the checks above failed" in lines[0.0]
+    assert lines[0.0][-1] == "cannot fly"
+    warning = next(line for line in lines[1.05] if "values:" in line)
+    assert warning.startswith("WARN") and "off unit length (by up to 0.05)" in warning
+    turn = next(line for line in lines[1.05] if "probe: turn" in line)
+    assert turn.startswith("OK"), turn
+    assert lines[1.05][-1] == "can fly"
 
 
 def test_without_rclpy_a_ros2_vehicle_names_the_field_and_the_extra(tmp_path: Path,

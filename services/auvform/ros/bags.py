@@ -435,6 +435,13 @@ def track_from_messages(msgs: TopicMessages, *, origin: Origin | None = None,
     else:
         v["x"], v["y"], v["z"] = rc.enu_to_ned(f["px"], f["py"], f["pz"])
         v["phi"], v["theta"], v["psi"] = rc.attitude_enu_to_ned_arrays(f["qx"], f["qy"], f["qz"], f["qw"])
+        unset = np.flatnonzero(~np.isfinite(v["psi"]))
+        if len(unset):
+            i = int(unset[0])
+            q = ", ".join(f"{f[k][i]:g}" for k in ("qx", "qy", "qz", "qw"))
+            raise BagError(f"{msgs.topic}: {len(unset)} message(s) have an orientation that is not a "
+                           f"rotation (the first at t = {t_ns[i] / 1e9:.9g} s: quaternion ({q})); a track "
+                           "needs every pose's orientation")
         if depth is not None:
             v["z"] = _depth_at(depth, t_ns)
         if msgs.msgtype == ODOMETRY:

@@ -150,10 +150,21 @@ def quaternion_from_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, f
 
 
 def rpy_from_quaternion(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
-    """Roll, pitch and yaw of a unit quaternion (x, y, z, w), the inverse of `quaternion_from_rpy`."""
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    """Roll, pitch and yaw of the rotation of quaternion (x, y, z, w), the inverse of `quaternion_from_rpy`.
+
+    ROS asks for unit quaternions, but a message's is often a little off (float32 arithmetic, a
+    driver that does not normalise): the angles are those of its direction, as tf2's `Matrix3x3`
+    reads them (products scaled by 2 / |q|^2), so a quaternion 1 % long gives the same yaw as the
+    unit one instead of one up to a degree off. Raises `ValueError` for a quaternion of length 0
+    (an orientation left unset) or one that is not finite.
+    """
+    d = x * x + y * y + z * z + w * w
+    if not (d > 0.0 and math.isfinite(d)):
+        raise ValueError(f"the quaternion ({x:g}, {y:g}, {z:g}, {w:g}) is not a rotation")
+    s = 2.0 / d
+    roll = math.atan2(s * (w * x + y * z), 1.0 - s * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, s * (w * y - z * x))))
+    yaw = math.atan2(s * (w * z + x * y), 1.0 - s * (y * y + z * z))
     return roll, pitch, yaw
 
 
@@ -173,15 +184,19 @@ def body_frd_to_flu(a: Scalars, b: Scalars, c: Scalars) -> tuple[Scalars, Scalar
     return a, -b, -c
 
 
-def yaw_enu_from_quaternions(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """ENU yaw of arrays of quaternions (array form of `rpy_from_quaternion`'s yaw, for bags)."""
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+def _scales(x: np.ndarray, y: np.ndarray, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """2 / |q|^2 of arrays of quaternions (`rpy_from_quaternion`), NaN where one is not a rotation."""
+    d = x * x + y * y + z * z + w * w
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where((d > 0.0) & np.isfinite(d), 2.0 / d, np.nan)
 
 
 def attitude_enu_to_ned_arrays(x: np.ndarray, y: np.ndarray, z: np.ndarray,
                                w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Array form of `attitude_enu_to_ned`: NED/FRD (phi, theta, psi) of FLU orientations in ENU."""
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = yaw_enu_from_quaternions(x, y, z, w)
+    """Array form of `attitude_enu_to_ned`: NED/FRD (phi, theta, psi) of FLU orientations in ENU
+    (NaN where a quaternion is not a rotation)."""
+    s = _scales(x, y, z, w)
+    roll = np.arctan2(s * (w * x + y * z), 1.0 - s * (x * x + y * y))
+    pitch = np.arcsin(np.clip(s * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(s * (w * z + x * y), 1.0 - s * (y * y + z * z))
     return roll, -pitch, yaw_enu_to_ned(yaw)

@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from auvform.ros.conventions import MAP_FRAME
+from auvform.ros.conventions import MAP_FRAME, rpy_from_quaternion
 from auvform.ros.install import require_rclpy
 from auvform.vehicle.check import Finding, Level
 
@@ -31,6 +31,9 @@ PROBE_DT_S = 0.1
 # How long the odometry's rate is measured for.
 RATE_WINDOW_S = 2.0
 
+# How far from 1 a quaternion's length may be before `check-ros2` warns (float32 drivers are about 1e-7 off).
+UNIT_TOLERANCE = 1e-3
+
 
 @dataclass
 class _Seen:
@@ -40,7 +43,7 @@ class _Seen:
 
 
 def _yaw(q: Any) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return rpy_from_quaternion(q.x, q.y, q.z, q.w)[2]
 
 
 def check_ros2(namespace: str, *, timeout_s: float = 10.0, odom_timeout_s: float = 2.0, probe: bool = False,
@@ -105,7 +108,9 @@ def check_ros2(namespace: str, *, timeout_s: float = 10.0, odom_timeout_s: float
                                         "not take the autopilot's references"))
             else:
                 findings.append(_type_finding(check, topic, types, expected))
-        if probe:
+        if probe and any(f.level == "fail" for f in findings):
+            findings.append(Finding("fail", "probe", "not run: the checks above failed"))
+        elif probe:
             findings += _probe(node, seen, Clock, TwistStamped, Float64, cmd_topic, depth_topic, speed,
                                yaw_rate)
     finally:
@@ -134,16 +139,27 @@ def _odometry_findings(topic: str, msgs: list[Any], times: list[float],
         children = sorted({m.child_frame_id for m in msgs})
         level: Level = "ok" if all(children) else "warn"
         out.append(Finding(level, "frame", f"map -> {', '.join(c or '(empty)' for c in children)}"))
-    bad = 0
+    bad, off_unit, worst = 0, 0, 0.0
     for m in msgs:
         q = m.pose.pose.orientation
         values = (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z, q.x, q.y, q.z, q.w,
                   m.twist.twist.linear.x, m.twist.twist.angular.z)
-        if not all(map(math.isfinite, values)) or abs(math.hypot(q.x, q.y, q.z, q.w) - 1.0) > 1e-3:
+        length = math.hypot(q.x, q.y, q.z, q.w)
+        if not all(map(math.isfinite, values)) or length == 0.0:
             bad += 1
-    out.append(Finding("fail" if bad else "ok", "values",
-                       f"{bad} of {len(msgs)} messages with a non-finite value or a non-unit quaternion"
-                       if bad else f"{len(msgs)} messages, finite, unit quaternions"))
+        elif abs(length - 1.0) > UNIT_TOLERANCE:
+            off_unit += 1
+            worst = max(worst, abs(length - 1.0))
+    if bad:
+        out.append(Finding("fail", "values", f"{bad} of {len(msgs)} messages with a non-finite value or a "
+                           "zero quaternion (no orientation)"))
+    elif off_unit:
+        # A run reads such a quaternion as its direction, as tf2 does; ROS asks for unit ones.
+        out.append(Finding("warn", "values", f"{off_unit} of {len(msgs)} messages with a quaternion off unit "
+                           f"length (by up to {worst:.2g}): read as its direction, but ROS asks for unit "
+                           "quaternions"))
+    else:
+        out.append(Finding("ok", "values", f"{len(msgs)} messages, finite, unit quaternions"))
     if len(times) >= 2:
         gap = max(b - a for a, b in itertools.pairwise(times))
         rate = (len(times) - 1) / (times[-1] - times[0]) if times[-1] > times[0] else math.inf

@@ -45,7 +45,7 @@ INITIAL_TOLERANCE_M = 1.0
 
 
 class VehicleGone(VehicleLost):
-    """A ROS 2 vehicle stopped publishing its odometry (or never started)."""
+    """A ROS 2 vehicle stopped publishing its odometry, never started, or publishes one it cannot read."""
 
 
 def _stamp(t: float) -> Any:  # a builtin_interfaces/Time (ROS messages are untyped)
@@ -177,7 +177,11 @@ class Ros2Vehicle:
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
         x, y, z = enu_to_ned(p.x, p.y, p.z)
-        phi, theta, psi = attitude_enu_to_ned(q.x, q.y, q.z, q.w)
+        try:
+            phi, theta, psi = attitude_enu_to_ned(q.x, q.y, q.z, q.w)
+        except ValueError as e:
+            raise VehicleGone(f"{self.instance_name}: {self.model.namespace}/odom: {e}: the driver must "
+                              "publish the vehicle's orientation") from None
         psi = math.atan2(math.sin(psi), math.cos(psi))
         u, v, w = body_frd_to_flu(lin.x, lin.y, lin.z)
         rp, rq, rr = body_frd_to_flu(ang.x, ang.y, ang.z)

@@ -8,7 +8,10 @@ as a first-order lag) and publishes `NS/odom` (nav_msgs/Odometry, frame `map` EN
 the child frame) stamped with that time. A wall-clock timer also publishes the current state, so the
 simulator sees the vehicle before its clock starts.
 
-    python kinematic_vehicle.py NS EAST NORTH DEPTH YAW SPEED
+    python kinematic_vehicle.py NS EAST NORTH DEPTH YAW SPEED [QUATERNION_SCALE]
+
+QUATERNION_SCALE (default 1) multiplies the orientation quaternion, to play a driver whose quaternion
+is off unit length (or, with 0, one that leaves the orientation unset).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ DEPTH_TAU_S = 5.0
 
 def main() -> None:
     ns, east, north, depth, yaw, speed = sys.argv[1], *map(float, sys.argv[2:7])
+    q_scale = float(sys.argv[7]) if len(sys.argv) > 7 else 1.0
     rclpy.init()
     node = rclpy.create_node("kinematic_vehicle")
     state = {"x": east, "y": north, "z": -depth, "yaw": yaw, "u": speed, "w": 0.0, "t": None,
@@ -44,8 +48,8 @@ def main() -> None:
             msg.header.stamp = stamp
         msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (
             state["x"], state["y"], state["z"])
-        msg.pose.pose.orientation.z = math.sin(state["yaw"] / 2)
-        msg.pose.pose.orientation.w = math.cos(state["yaw"] / 2)
+        msg.pose.pose.orientation.z = q_scale * math.sin(state["yaw"] / 2)
+        msg.pose.pose.orientation.w = q_scale * math.cos(state["yaw"] / 2)
         msg.twist.twist.linear.x = state["u"]
         msg.twist.twist.linear.z = state["w"]
         msg.twist.twist.angular.z = state["r_cmd"]
