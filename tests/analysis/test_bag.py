@@ -443,3 +443,24 @@ def test_a_depth_topic_of_another_type_is_one_line(example: dict, tmp_path: Path
     err = capsys.readouterr().err.strip()
     assert err == ("auvsim analyze: error: /leader/depth: cannot read type std_msgs/msg/String as a depth "
                    f"(one of {', '.join(bags.DEPTH_TYPES)})")
+
+
+def test_a_replayed_bag_track_that_cannot_be_read_names_the_track_field(example: dict,
+                                                                        tmp_path: Path) -> None:
+    from auvform.analysis.replay import check_replays
+    from auvform.errors import ConfigError
+
+    # The bag reads, so its `log` is right; what is wrong is the topic the mission gave as `track`.
+    _, field_bag = example["mcap-file"]
+    mission = Path(__file__).parents[2] / "mission" / "formation_change.yaml"
+    for bag, topic, why in ((field_bag, "/leader/odom_typo", "no topic /leader/odom_typo in the bag"),
+                            (_short_or_bad_bag(tmp_path, "short"), "/leader/odom", "the track spans 0.8 s"),
+                            (_short_or_bad_bag(tmp_path, "string"), "/leader/odom", "std_msgs/msg/String")):
+        override = f"vehicles.leader.replay={{log: {bag}, track: {topic}}}"
+        with pytest.raises(ConfigError, match=rf"vehicles\[leader\]\.replay\.track: .*{why}"):
+            check_replays(load_mission(mission, [override]))
+    not_a_bag = tmp_path / "notes.mcap"
+    not_a_bag.write_text("not a bag")
+    with pytest.raises(ConfigError, match=r"vehicles\[leader\]\.replay\.log: "):
+        override = f"vehicles.leader.replay={{log: {not_a_bag}, track: /leader/odom}}"
+        check_replays(load_mission(mission, [override]))

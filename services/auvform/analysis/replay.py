@@ -58,9 +58,13 @@ def replay_vehicle(replay: ReplaySpec, where: str) -> ReplayVehicle:
         rows = run.truth[replay.vehicle]
         return ReplayVehicle(rows["t"], np.column_stack([rows[f] for f in STATE_FIELDS]))
     from auvform.analysis.bag import read_bag_tracks
+    from auvform.ros.bags import TopicError
 
     assert replay.track is not None
-    track = read_bag_tracks(path, {"replayed": replay.track})[0]["replayed"]
+    try:
+        track = read_bag_tracks(path, {"the replayed vehicle": replay.track})[0]["the replayed vehicle"]
+    except TopicError as exc:
+        raise ConfigError(f"{where}.track", str(exc)) from None
     t = (track.t_ns - track.t_ns[0]) / 1e9
     return ReplayVehicle(t, bag_states(t, track.values))
 

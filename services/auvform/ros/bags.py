@@ -59,6 +59,11 @@ class BagError(AuvsimError):
     exit_code = 2
 
 
+class TopicError(BagError):
+    """A topic of a readable bag that cannot be a track: missing, of another type, too short, or
+    undecodable."""
+
+
 def _typestore() -> Any:
     from rosbags.typesys import Stores, get_typestore
 
@@ -199,7 +204,7 @@ def decode_fields(msgs: TopicMessages) -> dict[str, np.ndarray]:
     if msgs.msgtype == CLOCK:
         pass
     elif msgs.msgtype not in (*POSE_TYPES, FLOAT64, FLOAT32):
-        raise BagError(f"{msgs.topic}: cannot read type {msgs.msgtype or 'unknown'} (a track is one of "
+        raise TopicError(f"{msgs.topic}: cannot read type {msgs.msgtype or 'unknown'} (a track is one of "
                        f"{', '.join(POSE_TYPES)}; a depth topic one of {', '.join(DEPTH_TYPES)})")
     p = _Payloads(msgs.payloads)
     if len(msgs.payloads) and p.little_endian_cdr():
@@ -270,7 +275,7 @@ def _decode_generic(msgs: TopicMessages) -> dict[str, np.ndarray]:
             for key, value in _fields_of(m, msgs.msgtype).items():
                 rows.setdefault(key, []).append(value)
     except Exception as exc:  # a corrupt payload raises whatever the generated decoder hits
-        raise BagError(f"{msgs.topic}: messages do not decode as {msgs.msgtype} ({exc})") from None
+        raise TopicError(f"{msgs.topic}: messages do not decode as {msgs.msgtype} ({exc})") from None
     out = {k: np.array(v, dtype=np.int64 if k in ("stamp_ns", "status") else np.float64)
            for k, v in rows.items()}
     if not out:
@@ -408,7 +413,7 @@ def track_from_messages(msgs: TopicMessages, *, origin: Origin | None = None,
     with status NO_FIX are dropped.
     """
     if msgs.msgtype not in POSE_TYPES:
-        raise BagError(f"{msgs.topic}: cannot read type {msgs.msgtype or 'unknown'} as a track (one of "
+        raise TopicError(f"{msgs.topic}: cannot read type {msgs.msgtype or 'unknown'} as a track (one of "
                        f"{', '.join(POSE_TYPES)})")
     f = decode_fields(msgs)
     t_ns = _times(msgs, f["stamp_ns"])
@@ -419,7 +424,7 @@ def track_from_messages(msgs: TopicMessages, *, origin: Origin | None = None,
         import pymap3d
 
         if origin is None:
-            raise BagError(f"{msgs.topic}: a NavSatFix track needs a local origin")
+            raise TopicError(f"{msgs.topic}: a NavSatFix track needs a local origin")
         fixed = f["status"] != _NAVSAT_NO_FIX
         t_ns = t_ns[fixed]
         # A fix without altitude has NaN there (the message's definition), which pymap3d would spread
@@ -439,7 +444,7 @@ def track_from_messages(msgs: TopicMessages, *, origin: Origin | None = None,
         if len(unset):
             i = int(unset[0])
             q = ", ".join(f"{f[k][i]:g}" for k in ("qx", "qy", "qz", "qw"))
-            raise BagError(f"{msgs.topic}: {len(unset)} message(s) have an orientation that is not a "
+            raise TopicError(f"{msgs.topic}: {len(unset)} message(s) have an orientation that is not a "
                            f"rotation (the first at t = {t_ns[i] / 1e9:.9g} s: quaternion ({q})); a track "
                            "needs every pose's orientation")
         if depth is not None:
@@ -456,7 +461,7 @@ def track_from_messages(msgs: TopicMessages, *, origin: Origin | None = None,
     v["psi"] = np.arctan2(np.sin(v["psi"]), np.cos(v["psi"]))
     track = Track(msgs.topic, msgs.msgtype, t_ns, v)
     if track.duration_s < MIN_TRACK_S:
-        raise BagError(f"{msgs.topic}: the track spans {track.duration_s:.3g} s ({len(t_ns)} sample(s)); "
+        raise TopicError(f"{msgs.topic}: the track spans {track.duration_s:.3g} s ({len(t_ns)} sample(s)); "
                        f"at least {MIN_TRACK_S:g} s is needed")
     return track
 
@@ -480,10 +485,10 @@ def first_fix(msgs: Sequence[TopicMessages]) -> Origin | None:
     return None if best is None else best[1]
 
 
-def missing_topic(path: Path, topic: str, available: Mapping[str, str]) -> BagError:
+def missing_topic(path: Path, topic: str, available: Mapping[str, str]) -> TopicError:
     """The error for a topic the bag does not have (listing its pose topics)."""
     have = ", ".join(sorted(t for t, kind in available.items() if kind in POSE_TYPES)) or "none"
-    return BagError(f"{path}: no topic {topic} in the bag (its pose topics: {have})")
+    return TopicError(f"{path}: no topic {topic} in the bag (its pose topics: {have})")
 
 
 def tracks_from_topics(path: Path, raw: Mapping[str, TopicMessages], tracks: Mapping[str, str],
@@ -494,10 +499,10 @@ def tracks_from_topics(path: Path, raw: Mapping[str, TopicMessages], tracks: Map
     for NavSatFix tracks (`origin`, else the first fix)."""
     for vid, topic in tracks.items():
         if raw[topic].msgtype not in POSE_TYPES:
-            raise BagError(f"{path}: {topic} (the track of {vid}) has type {raw[topic].msgtype}, which is "
+            raise TopicError(f"{path}: {topic} (the track of {vid}) has type {raw[topic].msgtype}, which is "
                            f"not a pose (one of {', '.join(POSE_TYPES)})")
         if not raw[topic].payloads:
-            raise BagError(f"{path}: {topic} (the track of {vid}) has no messages")
+            raise TopicError(f"{path}: {topic} (the track of {vid}) has no messages")
     if origin is None:
         origin = first_fix([raw[t] for t in tracks.values()])
     out = {vid: track_from_messages(raw[topic], origin=origin,
