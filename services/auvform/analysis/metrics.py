@@ -32,11 +32,15 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
-from auvform.analysis.navigation import believed_follower_metrics, navigation_metrics
+from auvform.analysis.navigation import (
+    BELIEVED_RMS_POSITION_ERROR_M,
+    believed_follower_metrics,
+    navigation_metrics,
+)
 from auvform.analysis.path import leader_path_metrics
 from auvform.analysis.series import rms
 from auvform.formation import Formation, FormationSchedule
@@ -49,12 +53,34 @@ if TYPE_CHECKING:
 DEFAULT_BAND_FRACTION = 0.05
 _TIME_TOL = 1e-9
 
+class MetricKey:
+    """The keys of a follower's entry in `run_metrics` (and of each of its phases): a public interface
+    (`auvsim analyze --json`, metrics.csv, sweep results), spelled here and nowhere else."""
+
+    RMS_POSITION_ERROR_M: Final = "rms_position_error_m"
+    MAX_POSITION_ERROR_M: Final = "max_position_error_m"
+    FINAL_POSITION_ERROR_M: Final = "final_position_error_m"
+    RMS_RANGE_ERROR_M: Final = "rms_range_error_m"
+    RMS_BEARING_ERROR_RAD: Final = "rms_bearing_error_rad"
+    SETTLING_TIME_S: Final = "settling_time_s"
+    OVERSHOOT_M: Final = "overshoot_m"
+    MIN_SEPARATION_M: Final = "min_separation_m"
+    CONTROL_EFFORT: Final = "control_effort"
+    PACKET_DELIVERY_RATIO: Final = "packet_delivery_ratio"
+    MEAN_AGE_OF_INFORMATION_S: Final = "mean_age_of_information_s"
+    FRAMES_IN_FLIGHT: Final = "frames_in_flight"
+    SETTLING_BAND_M: Final = "settling_band_m"
+    BELIEVED_RMS_POSITION_ERROR_M: Final = BELIEVED_RMS_POSITION_ERROR_M
+    """Of the whole run only (`auvform.analysis.navigation`)."""
+
+
 METRIC_KEYS = (
-    "rms_position_error_m", "max_position_error_m", "final_position_error_m", "rms_range_error_m",
-    "rms_bearing_error_rad", "settling_time_s", "overshoot_m", "min_separation_m", "control_effort",
-    "packet_delivery_ratio", "mean_age_of_information_s",
+    MetricKey.RMS_POSITION_ERROR_M, MetricKey.MAX_POSITION_ERROR_M, MetricKey.FINAL_POSITION_ERROR_M,
+    MetricKey.RMS_RANGE_ERROR_M, MetricKey.RMS_BEARING_ERROR_RAD, MetricKey.SETTLING_TIME_S,
+    MetricKey.OVERSHOOT_M, MetricKey.MIN_SEPARATION_M, MetricKey.CONTROL_EFFORT,
+    MetricKey.PACKET_DELIVERY_RATIO, MetricKey.MEAN_AGE_OF_INFORMATION_S,
 )
-"""The metrics computed for each follower and each phase."""
+"""The metrics computed for each follower and each phase (the columns of metrics.csv, in order)."""
 
 
 @dataclass(frozen=True)
@@ -297,19 +323,19 @@ def interval_metrics(truth_f: np.ndarray, errors: FormationErrors, band: np.ndar
     stats = link_stats(links, segments, address, follower_address, t0, t1 + (_TIME_TOL if last else 0.0))
     w = np.flatnonzero(window)
     return {
-        "rms_position_error_m": rms(pos),
-        "max_position_error_m": float(np.max(pos)) if len(pos) else None,
-        "final_position_error_m": float(pos[-1]) if len(pos) else None,
-        "rms_range_error_m": rms(errors.range[ok]),
-        "rms_bearing_error_rad": rms(errors.bearing[ok]),
-        "settling_time_s": settling_time(t[ok], pos, band[ok], t0),
-        "overshoot_m": overshoot(errors.range[ok]),
-        "min_separation_m": _nanmin(nearest[w]),
-        "control_effort": control_effort(t[w], truth_f["u_ref"][w], truth_f["r_ref"][w]),
-        "packet_delivery_ratio": stats.packet_delivery_ratio,
-        "mean_age_of_information_s": (stats.age_integral / stats.age_covered if stats.age_covered > 0
+        MetricKey.RMS_POSITION_ERROR_M: rms(pos),
+        MetricKey.MAX_POSITION_ERROR_M: float(np.max(pos)) if len(pos) else None,
+        MetricKey.FINAL_POSITION_ERROR_M: float(pos[-1]) if len(pos) else None,
+        MetricKey.RMS_RANGE_ERROR_M: rms(errors.range[ok]),
+        MetricKey.RMS_BEARING_ERROR_RAD: rms(errors.bearing[ok]),
+        MetricKey.SETTLING_TIME_S: settling_time(t[ok], pos, band[ok], t0),
+        MetricKey.OVERSHOOT_M: overshoot(errors.range[ok]),
+        MetricKey.MIN_SEPARATION_M: _nanmin(nearest[w]),
+        MetricKey.CONTROL_EFFORT: control_effort(t[w], truth_f["u_ref"][w], truth_f["r_ref"][w]),
+        MetricKey.PACKET_DELIVERY_RATIO: stats.packet_delivery_ratio,
+        MetricKey.MEAN_AGE_OF_INFORMATION_S: (stats.age_integral / stats.age_covered if stats.age_covered > 0
                                       else None),
-        "frames_in_flight": stats.in_flight,
+        MetricKey.FRAMES_IN_FLIGHT: stats.in_flight,
     }
 
 
@@ -365,8 +391,8 @@ class _RunData:
         segments = self.schedule.segments(fid)
         if fid not in self.truth or len(self.truth[fid]) == 0:
             warnings.append(f"{fid}: no truth recorded")
-            empty: dict[str, Any] = {**dict.fromkeys(METRIC_KEYS), "frames_in_flight": 0,
-                                     "settling_band_m": None, "phases": []}
+            empty: dict[str, Any] = {**dict.fromkeys(METRIC_KEYS), MetricKey.FRAMES_IN_FLIGHT: 0,
+                                     MetricKey.SETTLING_BAND_M: None, "phases": []}
             return empty, LinkStats()
         if not segments:
             warnings.append(f"{fid}: no formation command: no formation errors")
@@ -380,9 +406,9 @@ class _RunData:
         common = (tf, errors, band, nearest)
         link = (self.links, segments, self.address, self.address.get(fid, -1))
         valid_band = band[errors.valid]
-        entry: dict[str, Any] = {**interval_metrics(*common, self.t_start, self.t_end, True, *link),
-                                 "settling_band_m": float(valid_band[-1]) if len(valid_band) else None,
-                                 "phases": []}
+        entry: dict[str, Any] = {
+            **interval_metrics(*common, self.t_start, self.t_end, True, *link),
+            MetricKey.SETTLING_BAND_M: float(valid_band[-1]) if len(valid_band) else None, "phases": []}
         for i, (a, b) in enumerate(self.phases):
             f = self.schedule.at(fid, a + _TIME_TOL)
             phase_band = float(self.band(np.array([f.l_d if f else np.nan]))[0])
@@ -391,7 +417,7 @@ class _RunData:
                 "leader": f.leader if f else None, "l_d": f.l_d if f else None,
                 "alpha_d": f.alpha_d if f else None, "depth_offset": f.depth_offset if f else None,
                 "label": f.label if f else "",
-                "settling_band_m": None if math.isnan(phase_band) else phase_band,
+                MetricKey.SETTLING_BAND_M: None if math.isnan(phase_band) else phase_band,
                 **interval_metrics(*common, a, b, i == len(self.phases) - 1, *link),
             })
         return entry, link_stats(*link, self.t_start, self.t_end + _TIME_TOL)
@@ -520,7 +546,7 @@ def run_metrics(run: Run, band_m: float | None = None) -> dict[str, Any]:
         total = total + stats
     believed = believed_follower_metrics(run)
     for fid, entry in followers.items():
-        entry.update(believed.get(fid, {"believed_rms_position_error_m": None}))
+        entry.update(believed.get(fid, {BELIEVED_RMS_POSITION_ERROR_M: None}))
     out = {
         "file": str(run.path),
         "mission": run.info.mission_name if run.info else "",

@@ -17,7 +17,7 @@ Definitions:
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
@@ -28,7 +28,26 @@ from auvform.messages import ControllerMode
 if TYPE_CHECKING:
     from auvform.analysis.load import Run
 
-NAVIGATION_KEYS = ("rms_error_m", "max_error_m", "final_error_m", "distance_m", "error_per_distance")
+
+class NavigationKey:
+    """The keys of a vehicle's entry in `navigation_metrics` (a public interface, as
+    `auvform.analysis.metrics.MetricKey`)."""
+
+    RMS_ERROR_M: Final = "rms_error_m"
+    MAX_ERROR_M: Final = "max_error_m"
+    FINAL_ERROR_M: Final = "final_error_m"
+    DISTANCE_M: Final = "distance_m"
+    ERROR_PER_DISTANCE: Final = "error_per_distance"
+    MODELLED: Final = "modelled"
+    FIXES: Final = "fixes"
+
+
+NAVIGATION_KEYS = (NavigationKey.RMS_ERROR_M, NavigationKey.MAX_ERROR_M, NavigationKey.FINAL_ERROR_M,
+                   NavigationKey.DISTANCE_M, NavigationKey.ERROR_PER_DISTANCE)
+"""The navigation metrics of each vehicle (None where it has no truth)."""
+
+BELIEVED_RMS_POSITION_ERROR_M: Final = "believed_rms_position_error_m"
+"""The key of a follower's believed formation error (`believed_follower_metrics`)."""
 
 
 def believed_positions(truth: np.ndarray, navigation: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -59,14 +78,16 @@ def distance_travelled(truth: np.ndarray) -> np.ndarray:
 def vehicle_navigation_metrics(truth: np.ndarray, navigation: np.ndarray | None) -> dict[str, Any]:
     """The NAVIGATION_KEYS of one vehicle, plus whether it modelled navigation and its fix count."""
     if len(truth) == 0:
-        return {**dict.fromkeys(NAVIGATION_KEYS), "modelled": navigation is not None, "fixes": 0}
+        return {**dict.fromkeys(NAVIGATION_KEYS), NavigationKey.MODELLED: navigation is not None,
+                NavigationKey.FIXES: 0}
     error = navigation_error(truth, navigation)
     distance = float(distance_travelled(truth)[-1])
     final = float(error[-1])
     fixes = int(np.count_nonzero(navigation["fix"])) if navigation is not None else 0
-    return {"rms_error_m": rms(error), "max_error_m": float(np.max(error)), "final_error_m": final,
-            "distance_m": distance, "error_per_distance": final / distance if distance > 0 else None,
-            "modelled": navigation is not None, "fixes": fixes}
+    return {NavigationKey.RMS_ERROR_M: rms(error), NavigationKey.MAX_ERROR_M: float(np.max(error)),
+            NavigationKey.FINAL_ERROR_M: final, NavigationKey.DISTANCE_M: distance,
+            NavigationKey.ERROR_PER_DISTANCE: final / distance if distance > 0 else None,
+            NavigationKey.MODELLED: navigation is not None, NavigationKey.FIXES: fixes}
 
 
 def navigation_metrics(run: Run) -> dict[str, dict[str, Any]]:
@@ -75,7 +96,8 @@ def navigation_metrics(run: Run) -> dict[str, dict[str, Any]]:
     for vid in run.ids:
         truth = run.truth.get(vid)
         if truth is None:
-            out[vid] = {**dict.fromkeys(NAVIGATION_KEYS), "modelled": vid in run.navigation, "fixes": 0}
+            out[vid] = {**dict.fromkeys(NAVIGATION_KEYS), NavigationKey.MODELLED: vid in run.navigation,
+                        NavigationKey.FIXES: 0}
             continue
         out[vid] = vehicle_navigation_metrics(truth, run.navigation.get(vid))
     return out
@@ -99,14 +121,14 @@ def believed_formation_error(truth: np.ndarray, navigation: np.ndarray | None,
 
 
 def believed_follower_metrics(run: Run) -> dict[str, dict[str, float | None]]:
-    """Per follower with controller rows, `believed_rms_position_error_m`."""
+    """Per follower, `BELIEVED_RMS_POSITION_ERROR_M` (None for one without controller rows)."""
     out: dict[str, dict[str, float | None]] = {}
     navigation: Mapping[str, np.ndarray] = run.navigation
     for fid in run.follower_ids:
         if fid not in run.truth or fid not in run.controller:
-            out[fid] = {"believed_rms_position_error_m": None}
+            out[fid] = {BELIEVED_RMS_POSITION_ERROR_M: None}
             continue
         _, err = believed_formation_error(run.truth[fid], navigation.get(fid),
                                           run.controller[fid])
-        out[fid] = {"believed_rms_position_error_m": rms(err)}
+        out[fid] = {BELIEVED_RMS_POSITION_ERROR_M: rms(err)}
     return out

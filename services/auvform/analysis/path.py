@@ -12,12 +12,21 @@ from __future__ import annotations
 
 import json
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
 import numpy as np
 
 if TYPE_CHECKING:
     from auvform.analysis.load import Run
+
+
+class LeaderKey:
+    """The keys of `leader_path_metrics` (a public interface, as `auvform.analysis.metrics.MetricKey`)."""
+
+    ID: Final = "id"
+    RMS_CROSS_TRACK_ERROR_M: Final = "rms_cross_track_error_m"
+    MAX_CROSS_TRACK_ERROR_M: Final = "max_cross_track_error_m"
+
 
 PATH_SAMPLE_S = 0.05
 PATH_MARGIN_S = 120.0
@@ -66,5 +75,5 @@ def leader_path_metrics(run: Run) -> dict[str, Any] | None:
     samples = [trajectory.sample(float(ti)) for ti in t]
     errors = cross_track_errors(rows["x"], rows["y"], np.array([s.x for s in samples]),
                                 np.array([s.y for s in samples]))
-    return {"id": leader, "rms_cross_track_error_m": math.sqrt(float(np.mean(errors ** 2))),
-            "max_cross_track_error_m": float(errors.max())}
+    return {LeaderKey.ID: leader, LeaderKey.RMS_CROSS_TRACK_ERROR_M: math.sqrt(float(np.mean(errors ** 2))),
+            LeaderKey.MAX_CROSS_TRACK_ERROR_M: float(errors.max())}

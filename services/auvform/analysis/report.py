@@ -14,10 +14,38 @@ from pathlib import Path
 from typing import Any
 
 from auvform.analysis.load import Run, load_run
-from auvform.analysis.metrics import run_metrics
+from auvform.analysis.metrics import MetricKey, run_metrics
+from auvform.analysis.navigation import NavigationKey
+from auvform.analysis.path import LeaderKey
 from auvform.errors import ConfigError
 from auvform.output_paths import check_output_folder, staged_output
 from auvform.recording.encode import json_compatible
+
+_FOLLOWER_COLUMNS = (  # header, metric, format ("deg": radians shown in degrees)
+    ("rms_pos(m)", MetricKey.RMS_POSITION_ERROR_M, ".3f"),
+    ("max_pos(m)", MetricKey.MAX_POSITION_ERROR_M, ".3f"),
+    ("final(m)", MetricKey.FINAL_POSITION_ERROR_M, ".3f"),
+    ("rms_range(m)", MetricKey.RMS_RANGE_ERROR_M, ".3f"),
+    ("rms_bear(deg)", MetricKey.RMS_BEARING_ERROR_RAD, "deg"),
+    ("settle(s)", MetricKey.SETTLING_TIME_S, ".1f"),
+    ("overshoot(m)", MetricKey.OVERSHOOT_M, ".3f"),
+    ("min_sep(m)", MetricKey.MIN_SEPARATION_M, ".3f"),
+    ("effort", MetricKey.CONTROL_EFFORT, ".4g"),
+    ("PDR", MetricKey.PACKET_DELIVERY_RATIO, ".3f"),
+    ("AoI(s)", MetricKey.MEAN_AGE_OF_INFORMATION_S, ".2f"),
+)
+_PHASE_COLUMNS = (
+    ("rms_pos(m)", MetricKey.RMS_POSITION_ERROR_M, ".3f"),
+    ("final(m)", MetricKey.FINAL_POSITION_ERROR_M, ".3f"),
+    ("settle(s)", MetricKey.SETTLING_TIME_S, ".1f"),
+    ("PDR", MetricKey.PACKET_DELIVERY_RATIO, ".3f"),
+    ("AoI(s)", MetricKey.MEAN_AGE_OF_INFORMATION_S, ".2f"),
+)
+_SUMMARY_KEYS = (MetricKey.FINAL_POSITION_ERROR_M, MetricKey.RMS_POSITION_ERROR_M,
+                 MetricKey.PACKET_DELIVERY_RATIO)
+"""A follower's metrics in the end-of-run summary (and its JSON)."""
+_SUMMARY_PHASE_KEYS = (MetricKey.FINAL_POSITION_ERROR_M, MetricKey.SETTLING_TIME_S)
+"""A phase's metrics in the end-of-run summary, after its start_s and end_s."""
 
 
 def _num(value: float | None, fmt: str = ".3f") -> str:
@@ -26,6 +54,10 @@ def _num(value: float | None, fmt: str = ".3f") -> str:
 
 def _deg(value: float | None) -> str:
     return "-" if value is None else f"{math.degrees(value):.2f}"
+
+
+def _cells(entry: dict[str, Any], columns: tuple[tuple[str, str, str], ...]) -> list[str]:
+    return [_deg(entry[key]) if fmt == "deg" else _num(entry[key], fmt) for _, key, fmt in columns]
 
 
 def _pdr_line(metrics: dict[str, Any]) -> str:
@@ -62,20 +94,14 @@ def format_table(metrics: dict[str, Any]) -> str:
         ]
     leader = metrics.get("leader")
     if leader:
-        lines.append(f"leader {leader['id']}: cross-track error from its planned path "
-                     f"rms {_num(leader['rms_cross_track_error_m'])} m, "
-                     f"max {_num(leader['max_cross_track_error_m'])} m")
+        lines.append(f"leader {leader[LeaderKey.ID]}: cross-track error from its planned path "
+                     f"rms {_num(leader[LeaderKey.RMS_CROSS_TRACK_ERROR_M])} m, "
+                     f"max {_num(leader[LeaderKey.MAX_CROSS_TRACK_ERROR_M])} m")
     lines += [f"settling band: {metrics['settling_band']}", ""]
-    head = ["follower", "leader", "rms_pos(m)", "max_pos(m)", "final(m)", "rms_range(m)", "rms_bear(deg)",
-            "settle(s)", "overshoot(m)", "min_sep(m)", "effort", "PDR", "AoI(s)"]
-    rows = [head]
+    rows = [["follower", "leader", *(head for head, _, _ in _FOLLOWER_COLUMNS)]]
     for fid, m in metrics["followers"].items():
         leader = "/".join(dict.fromkeys(p["leader"] for p in m["phases"] if p["leader"])) or "-"
-        rows.append([fid, leader, _num(m["rms_position_error_m"]), _num(m["max_position_error_m"]),
-                     _num(m["final_position_error_m"]), _num(m["rms_range_error_m"]),
-                     _deg(m["rms_bearing_error_rad"]), _num(m["settling_time_s"], ".1f"),
-                     _num(m["overshoot_m"]), _num(m["min_separation_m"]), _num(m["control_effort"], ".4g"),
-                     _num(m["packet_delivery_ratio"]), _num(m["mean_age_of_information_s"], ".2f")])
+        rows.append([fid, leader, *_cells(m, _FOLLOWER_COLUMNS)])
     lines += _columns(rows)
     if metrics.get("link_quality"):
         link_rows = [["link", "receptions", "delivered", "range(m)", "SNR(dB)", "SINR(dB)", "drops"]]
@@ -84,28 +110,28 @@ def format_table(metrics: dict[str, Any]) -> str:
             link_rows.append([name, str(q["receptions"]), str(q["delivered"]), _num(q["mean_range_m"], ".1f"),
                               _num(q["mean_snr_db"], ".1f"), _num(q["mean_sinr_db"], ".1f"), drops])
         lines += ["", "formation links (physical channel; mean over receptions):", *_columns(link_rows)]
-    phase_rows = [["follower", "phase", "from(s)", "to(s)", "leader", "l_d(m)", "alpha_d(deg)", "rms_pos(m)",
-                   "final(m)", "settle(s)", "PDR", "AoI(s)"]]
+    phase_rows = [["follower", "phase", "from(s)", "to(s)", "leader", "l_d(m)", "alpha_d(deg)",
+                   *(head for head, _, _ in _PHASE_COLUMNS)]]
     for fid, m in metrics["followers"].items():
         for p in m["phases"]:
             phase_rows.append([fid, str(p["index"]), f"{p['start_s']:g}", f"{p['end_s']:g}",
                                p["leader"] or "-", _num(p["l_d"], "g"), _deg(p["alpha_d"]),
-                               _num(p["rms_position_error_m"]),
-                               _num(p["final_position_error_m"]), _num(p["settling_time_s"], ".1f"),
-                               _num(p["packet_delivery_ratio"]), _num(p["mean_age_of_information_s"], ".2f")])
+                               *_cells(p, _PHASE_COLUMNS)])
     if len(phase_rows) > 1:
         lines += ["", "phases (between inflection points):", *_columns(phase_rows)]
     navigation = metrics.get("navigation", {})
-    if any(m["modelled"] for m in navigation.values()):
+    nav = NavigationKey
+    if any(m[nav.MODELLED] for m in navigation.values()):
         nav_rows = [["vehicle", "navigation", "rms(m)", "max(m)", "final(m)", "distance(m)", "final/dist",
                      "fixes"]]
         for vid, m in navigation.items():
-            per = m["error_per_distance"]
-            nav_rows.append([vid, "modelled" if m["modelled"] else "perfect", _num(m["rms_error_m"]),
-                             _num(m["max_error_m"]), _num(m["final_error_m"]), _num(m["distance_m"], ".1f"),
-                             "-" if per is None else f"{100 * per:.3f} %", str(m["fixes"])])
-        believed = [[fid, _num(m.get("believed_rms_position_error_m")), _num(m["rms_position_error_m"])]
-                    for fid, m in metrics["followers"].items()]
+            per = m[nav.ERROR_PER_DISTANCE]
+            nav_rows.append([vid, "modelled" if m[nav.MODELLED] else "perfect", _num(m[nav.RMS_ERROR_M]),
+                             _num(m[nav.MAX_ERROR_M]), _num(m[nav.FINAL_ERROR_M]),
+                             _num(m[nav.DISTANCE_M], ".1f"), "-" if per is None else f"{100 * per:.3f} %",
+                             str(m[nav.FIXES])])
+        believed = [[fid, _num(m.get(MetricKey.BELIEVED_RMS_POSITION_ERROR_M)),
+                     _num(m[MetricKey.RMS_POSITION_ERROR_M])] for fid, m in metrics["followers"].items()]
         lines += ["", "navigation (believed position against the truth):", *_columns(nav_rows), "",
                   "formation error the followers believed against the true one:",
                   *_columns([["follower", "believed_rms(m)", "true_rms(m)"], *believed])]
@@ -135,11 +161,8 @@ def summarize(run: Run) -> dict[str, Any]:
         "truncated": metrics["truncated"],
         "missing_telemetry": run.missing_telemetry,
         "settling_band": metrics["settling_band"],
-        "followers": {fid: {"final_position_error_m": m["final_position_error_m"],
-                            "rms_position_error_m": m["rms_position_error_m"],
-                            "packet_delivery_ratio": m["packet_delivery_ratio"],
-                            "phases": [{key: p[key] for key in ("start_s", "end_s", "final_position_error_m",
-                                                                 "settling_time_s")}
+        "followers": {fid: {**{key: m[key] for key in _SUMMARY_KEYS},
+                            "phases": [{key: p[key] for key in ("start_s", "end_s", *_SUMMARY_PHASE_KEYS)}
                                        for p in m["phases"]]}
                       for fid, m in metrics["followers"].items()},
         "warnings": metrics["warnings"],
@@ -157,15 +180,16 @@ def print_run_summary(path: Path, *, wall_s: float | None = None) -> dict[str, A
     print(f"{path}: {summary['duration_s']:g} s simulated{speed}; "
           f"packet delivery ratio {_num(summary['packet_delivery_ratio'])}")
     for fid, m in summary["followers"].items():
-        print(f"  {fid}: formation error final {_num(m['final_position_error_m'])} m, "
-              f"RMS {_num(m['rms_position_error_m'])} m; PDR {_num(m['packet_delivery_ratio'])}")
+        print(f"  {fid}: formation error final {_num(m[MetricKey.FINAL_POSITION_ERROR_M])} m, "
+              f"RMS {_num(m[MetricKey.RMS_POSITION_ERROR_M])} m; "
+              f"PDR {_num(m[MetricKey.PACKET_DELIVERY_RATIO])}")
         if len(m["phases"]) > 1:  # convergence after each formation change
             for p in m["phases"]:
-                settled = p["settling_time_s"]
+                settled = p[MetricKey.SETTLING_TIME_S]
                 print(f"      {p['start_s']:7.1f}-{p['end_s']:<7.1f} s: "
                       + (f"settled {settled:.1f} s after the change, " if settled is not None
                          else "not settled, ")
-                      + f"error at the end {_num(p['final_position_error_m'])} m")
+                      + f"error at the end {_num(p[MetricKey.FINAL_POSITION_ERROR_M])} m")
     print(f"  (settled: inside {summary['settling_band']})")
     return summary
 
