@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from auvform.analysis.load import Run
-from auvform.analysis.metrics import run_metrics
+from auvform.analysis.metrics import MetricKey, run_metrics
 from auvform.config.schema import Mission
 from auvform.coordination.plan import MissionPlan
 from auvform.errors import ConfigError
@@ -58,11 +58,11 @@ GAP_PERIODS = 5.0
 _ANGLES = ("phi", "theta", "psi")
 
 UNAVAILABLE = {
-    "control_effort": "the bag has no autopilot commands (u_ref, r_ref)",
-    "packet_delivery_ratio": "the bag has no acoustic modem events (frames sent and delivered)",
-    "mean_age_of_information_s": "the bag has no leader-pose topics (the poses each follower's modem "
-                                 "delivered, stamped with their send times)",
-    "believed_rms_position_error_m": "the bag has no controller estimates of the leader",
+    MetricKey.CONTROL_EFFORT: "the bag has no autopilot commands (u_ref, r_ref)",
+    MetricKey.PACKET_DELIVERY_RATIO: "the bag has no acoustic modem events (frames sent and delivered)",
+    MetricKey.MEAN_AGE_OF_INFORMATION_S: "the bag has no leader-pose topics (the poses each follower's "
+                                         "modem delivered, stamped with their send times)",
+    MetricKey.BELIEVED_RMS_POSITION_ERROR_M: "the bag has no controller estimates of the leader",
     "navigation": "a bag's track is the only pose it holds: there is no truth to compare it with",
 }
 """The metrics of our own logs that a bag cannot give, and why (the report prints one line each)."""
@@ -322,11 +322,11 @@ def bag_metrics(run: Run, mission: Mission, tracks: Mapping[str, Track], aligned
         for vid, tr in tracks.items()}
     unavailable = dict(UNAVAILABLE)
     if run.modem:
-        unavailable["mean_age_of_information_s"] = (
+        unavailable[MetricKey.MEAN_AGE_OF_INFORMATION_S] = (
             "only for followers whose leader-pose topic the bag has (" + ", ".join(sorted(run.modem)) + ")"
             if set(run.modem) != set(metrics["followers"]) else "")
-        unavailable["packet_delivery_ratio"] = ("the bag has the frames delivered (leader-pose topics) but "
-                                                "not the frames sent")
+        unavailable[MetricKey.PACKET_DELIVERY_RATIO] = ("the bag has the frames delivered (leader-pose "
+                                                        "topics) but not the frames sent")
     metrics["unavailable"] = {k: v for k, v in unavailable.items() if v}
     metrics["leader_pose_topics"] = {fid: topic for fid, topic in (leader_pose_topics or {}).items()
                                      if fid in run.modem}

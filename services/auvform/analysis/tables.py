@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from auvform.analysis.load import Run
-from auvform.analysis.metrics import METRIC_KEYS
+from auvform.analysis.metrics import METRIC_KEYS, MetricKey
 from auvform.messages import BatchKind, FormationCommand, MissionEvent
 
 
@@ -42,15 +42,15 @@ def _row_table(out_dir: Path, kind: BatchKind, per_vehicle: Mapping[str, np.ndar
 
 def metric_rows(metrics: dict[str, Any]) -> tuple[list[str], list[list[Any]]]:
     """The per-follower metrics as a tidy table: one row per follower and phase ("all" for the run)."""
-    header = ["follower", "phase", "start_s", "end_s", "leader", "l_d", "alpha_d", "settling_band_m",
+    header = ["follower", "phase", "start_s", "end_s", "leader", "l_d", "alpha_d", MetricKey.SETTLING_BAND_M,
               *METRIC_KEYS]
     rows = []
     for fid, m in metrics["followers"].items():
-        rows.append([fid, "all", metrics["t_start_s"], metrics["t_end_s"], "", "", "", m["settling_band_m"],
-                     *(m[k] for k in METRIC_KEYS)])
+        rows.append([fid, "all", metrics["t_start_s"], metrics["t_end_s"], "", "", "",
+                     m[MetricKey.SETTLING_BAND_M], *(m[k] for k in METRIC_KEYS)])
         for p in m["phases"]:
             rows.append([fid, p["index"], p["start_s"], p["end_s"], p["leader"], p["l_d"], p["alpha_d"],
-                         p["settling_band_m"], *(p[k] for k in METRIC_KEYS)])
+                         p[MetricKey.SETTLING_BAND_M], *(p[k] for k in METRIC_KEYS)])
     return header, [["" if v is None else v for v in row] for row in rows]
 
 

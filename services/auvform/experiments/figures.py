@@ -12,25 +12,27 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from auvform.analysis.metrics import MetricKey
 from auvform.experiments.results import Metric
 from auvform.recording.style import PALETTE
 
 _METRIC_NAMES = {
-    "rms_position_error_m": "RMS position error (m)",
-    "max_position_error_m": "max position error (m)",
-    "final_position_error_m": "final position error (m)",
-    "rms_range_error_m": "RMS range error (m)",
-    "rms_bearing_error_rad": "RMS bearing error (deg)",
-    "settling_time_s": "settling time (s)",
-    "overshoot_m": "overshoot (m)",
-    "min_separation_m": "minimum separation (m)",
-    "control_effort": "control effort (integral of r_ref² + du_ref/dt²)",
-    "packet_delivery_ratio": "packet delivery ratio",
+    MetricKey.RMS_POSITION_ERROR_M: "RMS position error (m)",
+    MetricKey.MAX_POSITION_ERROR_M: "max position error (m)",
+    MetricKey.FINAL_POSITION_ERROR_M: "final position error (m)",
+    MetricKey.RMS_RANGE_ERROR_M: "RMS range error (m)",
+    MetricKey.RMS_BEARING_ERROR_RAD: "RMS bearing error (deg)",
+    MetricKey.SETTLING_TIME_S: "settling time (s)",
+    MetricKey.OVERSHOOT_M: "overshoot (m)",
+    MetricKey.MIN_SEPARATION_M: "minimum separation (m)",
+    MetricKey.CONTROL_EFFORT: "control effort (integral of r_ref² + du_ref/dt²)",
+    MetricKey.PACKET_DELIVERY_RATIO: "packet delivery ratio",
+    MetricKey.MEAN_AGE_OF_INFORMATION_S: "mean age of information (s)",
+    # the run items of `results.RUN_ITEMS` (packet_delivery_ratio above)
     "nav_rms_error_m": "RMS navigation error (m), mean of vehicles",
     "nav_error_per_distance": "final navigation error per distance travelled",
     "believed_rms_position_error_m": "believed RMS position error (m), mean of followers",
     "leader_rms_cross_track_error_m": "leader RMS cross-track error (m)",
-    "mean_age_of_information_s": "mean age of information (s)",
     "frames_transmitted": "frames transmitted",
     "frames_delivered": "frames delivered",
     "frames_dropped": "frames dropped",

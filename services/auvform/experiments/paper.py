@@ -42,7 +42,7 @@ def scenario_files(vehicle: str, root: Path = PAPER_DIR) -> list[Path]:
 def run_scenario(path: Path, workdir: Path) -> list[ScenarioRow]:
     """Run one scenario in-process and compute its figures."""
     from auvform.analysis.load import load_run
-    from auvform.analysis.metrics import run_metrics
+    from auvform.analysis.metrics import MetricKey, run_metrics
     from auvform.in_process import run_inproc
     from auvform.onboard.factory import make_trajectory
 
@@ -61,8 +61,9 @@ def run_scenario(path: Path, workdir: Path) -> list[ScenarioRow]:
             late = "; ".join(f"peak {e:.3f} m at t = {t:.1f} s (changeover {_nearest(inner, t):.1f} s)"
                              for t, e in peaks) or "no peaks"
         model = mission.vehicle(fid).model_name
-        rows.append(ScenarioRow(mission.name, model, fid, m["settling_time_s"], m["rms_position_error_m"],
-                                m["max_position_error_m"], m["final_position_error_m"], late))
+        rows.append(ScenarioRow(mission.name, model, fid, m[MetricKey.SETTLING_TIME_S],
+                                m[MetricKey.RMS_POSITION_ERROR_M], m[MetricKey.MAX_POSITION_ERROR_M],
+                                m[MetricKey.FINAL_POSITION_ERROR_M], late))
     return rows
 
 

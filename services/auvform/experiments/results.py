@@ -17,7 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from auvform.analysis.metrics import METRIC_KEYS
+from auvform.analysis.metrics import METRIC_KEYS, MetricKey
+from auvform.analysis.navigation import NavigationKey
+from auvform.analysis.path import LeaderKey
 from auvform.errors import ConfigError
 from auvform.experiments.stats import mean_ci
 
@@ -81,7 +83,7 @@ def flatten_metrics(record: Mapping[str, Any]) -> dict[str, float | None]:
            "frames_transmitted": frames.get("transmitted"), "frames_delivered": frames.get("delivered"),
            "frames_dropped": frames.get("dropped"), "duration_s": m.get("duration_s"),
            "wall_s": record.get("wall_s"), **_navigation_items(m),
-           "leader_rms_cross_track_error_m": (m.get("leader") or {}).get("rms_cross_track_error_m")}
+           "leader_rms_cross_track_error_m": (m.get("leader") or {}).get(LeaderKey.RMS_CROSS_TRACK_ERROR_M)}
     out.update({f"run.{k}": run[k] for k in RUN_ITEMS})
     return out
 
@@ -95,9 +97,9 @@ def _navigation_items(m: Mapping[str, Any]) -> dict[str, float | None]:
     """Run items of navigation: the mean over vehicles of their navigation error and error per
     distance, and the mean over followers of the formation error they believed."""
     nav = m.get("navigation", {})
-    believed = [f.get("believed_rms_position_error_m") for f in m["followers"].values()]
-    return {"nav_rms_error_m": _mean([v.get("rms_error_m") for v in nav.values()]),
-            "nav_error_per_distance": _mean([v.get("error_per_distance") for v in nav.values()]),
+    believed = [f.get(MetricKey.BELIEVED_RMS_POSITION_ERROR_M) for f in m["followers"].values()]
+    return {"nav_rms_error_m": _mean([v.get(NavigationKey.RMS_ERROR_M) for v in nav.values()]),
+            "nav_error_per_distance": _mean([v.get(NavigationKey.ERROR_PER_DISTANCE) for v in nav.values()]),
             "believed_rms_position_error_m": _mean(believed)}
 
 
