@@ -88,7 +88,8 @@ def test_the_keys_are_the_public_names() -> None:
         "packet_delivery_ratio", "mean_age_of_information_s")
     assert _values(MetricKey) == {*METRIC_KEYS, "frames_in_flight", "settling_band_m",
                                   "believed_rms_position_error_m"}
-    assert NAVIGATION_KEYS == ("rms_error_m", "max_error_m", "final_error_m", "distance_m", "error_per_distance")
+    assert NAVIGATION_KEYS == ("rms_error_m", "max_error_m", "final_error_m", "distance_m",
+                               "error_per_distance")
     assert _values(NavigationKey) == {*NAVIGATION_KEYS, "modelled", "fixes"}
     assert _values(LeaderKey) == {"id", "rms_cross_track_error_m", "max_cross_track_error_m"}
 
@@ -107,7 +108,8 @@ def test_a_run_produces_exactly_the_keys_the_key_classes_name(metrics: dict[str,
 def test_the_consumers_name_only_keys_the_metrics_produce(metrics: dict[str, Any]) -> None:
     produced = set(_keys(metrics))
     root = Path(auvform.__file__).parent
-    unknown = {module: sorted(_literal_keys(root / module) - produced - NOT_RUN_METRICS) for module in CONSUMERS}
+    unknown = {module: sorted(_literal_keys(root / module) - produced - NOT_RUN_METRICS)
+               for module in CONSUMERS}
     assert unknown == {module: [] for module in CONSUMERS}
 
 

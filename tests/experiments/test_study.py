@@ -13,7 +13,7 @@ import pytest
 from auvform.config.loader import load_mission
 from auvform.errors import ConfigError
 from auvform.experiments.grid import grid_points
-from auvform.experiments.study import load_study, markdown_table
+from auvform.experiments.study import load_study, markdown_table, run_study
 from auvform.experiments.sweep import validate
 
 STUDY = """
@@ -96,6 +96,34 @@ def test_study_file_errors_name_the_key(missions_dir: Path, tmp_path: Path) -> N
             load_study(path)
         assert needle in str(exc.value), (needle, str(exc.value))
         assert str(path) in str(exc.value)
+
+
+@pytest.mark.parametrize(("old", "new", "field", "bad"), [
+    ("seeds: 2", "seeds: 2\nmetric: mean.rms_positon_error_m", "metric", "mean.rms_positon_error_m"),
+    ("hue: method}", "hue: method, metric: run.wal_s}", "sweeps[0].figures[0].metric", "run.wal_s"),
+    ("also: [mean.mean_age_of_information_s]", "also: [mean.mean_age_of_information]",
+     "sweeps[0].table.also[0]", "mean.mean_age_of_information"),
+    ("table: {rows: channel.loss.p}", "table: {rows: channel.loss.p, metric: mean.nothing}",
+     "sweeps[1].table.metric", "mean.nothing"),
+])
+def test_a_misspelt_metric_in_a_study_file_is_refused_naming_its_field(
+        missions_dir: Path, tmp_path: Path, old: str, new: str, field: str, bad: str) -> None:
+    path = _write_study(tmp_path, missions_dir, STUDY.replace(old, new))
+    with pytest.raises(ConfigError) as exc:
+        load_study(path)
+    assert str(exc.value).startswith(f"{path}: {field}: not a results column (got {bad!r}); ")
+
+
+def test_a_metric_of_a_follower_the_mission_lacks_is_refused_before_anything_runs(missions_dir: Path,
+                                                                                   tmp_path: Path) -> None:
+    text = STUDY.replace("hue: method}", "hue: method, metric: f9.overshoot_m}")
+    study = load_study(_write_study(tmp_path, missions_dir, text))  # the followers are the mission's
+    out = tmp_path / "out"
+    with pytest.raises(ConfigError) as exc:
+        run_study(study, out, jobs=1)
+    assert str(exc.value).startswith(f"{study.path}: sweeps[0].figures[0].metric: not a results column "
+                                     "(got 'f9.overshoot_m'); ")
+    assert not out.exists()
 
 
 def test_a_study_file_that_is_not_a_yaml_mapping_is_one_line_naming_the_file(tmp_path: Path) -> None:

@@ -18,7 +18,7 @@ import pytest
 from auvform.analysis.metrics import METRIC_KEYS
 from auvform.errors import ConfigError
 from auvform.experiments.grid import axis_from_data, grid_points, parse_grid_option, run_id
-from auvform.experiments.results import Metric, flatten_metrics, summarize
+from auvform.experiments.results import RUN_ITEMS, Metric, flatten_metrics, summarize
 from auvform.experiments.stats import mean_ci, t_quantile
 
 # formation_change.yaml cut to 20 s, over Micro-Modem PSK TDMA with jitter so that seeds differ.
@@ -180,7 +180,7 @@ def test_a_metric_that_is_no_results_column_is_refused_with_the_column_forms(tex
         Metric.parse(text).check(["f1", "f2"])
     assert str(err.value) == (f"--metric: not a results column (got {text!r}); use mean.<metric>, "
                               "<follower>.<metric> or run.<item> with a metric among "
-                              f"{', '.join(METRIC_KEYS)}")
+                              f"{', '.join(METRIC_KEYS)} and an item among {', '.join(RUN_ITEMS)}")
 
 
 def test_metric_labels_name_the_owner_and_the_unit() -> None:

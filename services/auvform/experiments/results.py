@@ -39,18 +39,20 @@ class Metric:
     key: str
 
     @classmethod
-    def parse(cls, text: str) -> Metric:
-        """The metric a user named (`--metric`, a study file): ConfigError unless it can be a results
-        column. Whether a follower owner exists depends on the mission: see `check`."""
+    def parse(cls, text: str, field: str = "--metric") -> Metric:
+        """The metric a user named (`--metric`, or the `field` of a study file): ConfigError naming
+        `field` unless it can be a results column. Whether a follower owner exists depends on the
+        mission: see `check`."""
         owner, _, key = text.rpartition(".")
         if not owner or not (key in RUN_ITEMS if owner == "run" else key in METRIC_KEYS):
-            raise _not_a_column(text)
+            raise _not_a_column(text, field)
         return cls(owner, key)
 
-    def check(self, followers: Sequence[str]) -> None:
-        """ConfigError unless the owner is `mean`, `run` or one of the mission's `followers`."""
+    def check(self, followers: Sequence[str], field: str = "--metric") -> None:
+        """ConfigError naming `field` unless the owner is `mean`, `run` or one of the mission's
+        `followers`."""
         if self.owner not in ("mean", "run", *followers):
-            raise _not_a_column(str(self))
+            raise _not_a_column(str(self), field)
 
     @property
     def in_radians(self) -> bool:
@@ -61,9 +63,10 @@ class Metric:
         return f"{self.owner}.{self.key}"
 
 
-def _not_a_column(text: str) -> ConfigError:
-    return ConfigError("--metric", f"not a results column (got {text!r}); use mean.<metric>, "
-                       f"<follower>.<metric> or run.<item> with a metric among {', '.join(METRIC_KEYS)}")
+def _not_a_column(text: str, field: str) -> ConfigError:
+    return ConfigError(field, f"not a results column (got {text!r}); use mean.<metric>, "
+                       f"<follower>.<metric> or run.<item> with a metric among {', '.join(METRIC_KEYS)} "
+                       f"and an item among {', '.join(RUN_ITEMS)}")
 
 
 def flatten_metrics(record: Mapping[str, Any]) -> dict[str, float | None]:

@@ -135,7 +135,7 @@ def _str_or_none(raw: Any, where: str) -> str | None:
 
 def _metric_or_none(raw: Any, where: str) -> Metric | None:
     text = _str_or_none(raw, where)
-    return None if text is None else Metric.parse(text)
+    return None if text is None else Metric.parse(text, where)
 
 
 def _figure(raw: Any, where: str, index: int, sweep_name: str) -> FigureSpec:
@@ -160,7 +160,7 @@ def _table(raw: Any, where: str) -> TableSpec:
         value = raw.get(key, [])
         if not isinstance(value, list):
             raise ConfigError(f"{where}.{key}", f"expected a list of metrics, got {shown(value)}")
-        lists[key] = tuple(Metric.parse(str(a)) for a in value)
+        lists[key] = tuple(Metric.parse(str(a), f"{where}.{key}[{i}]") for i, a in enumerate(value))
     columns = _str_or_none(raw.get("columns"), f"{where}.columns")
     if lists["each"] and columns is None:
         raise ConfigError(f"{where}.each", "needs `columns` (a column per value of it)")
@@ -189,7 +189,7 @@ def _load_study(path: Path, seeds: int | None) -> Study:
         raise ConfigError("seeds", f"must be an integer >= 1 (got {shown(n_seeds)})")
     labels_raw = raw.get("labels") or {}
     labels = {str(k): str(v) for k, v in _mapping(labels_raw, "labels", set(labels_raw)).items()}
-    metric = Metric.parse(str(raw.get("metric", DEFAULT_METRIC)))
+    metric = Metric.parse(str(raw.get("metric", DEFAULT_METRIC)), "metric")
     sweeps_raw = raw.get("sweeps")
     if not isinstance(sweeps_raw, list) or not sweeps_raw:
         raise ConfigError("sweeps", "a study needs a non-empty list of sweeps")
@@ -281,10 +281,11 @@ def run_study(study: Study, out: Path, *, jobs: int | None, transport: str = "in
     plans: dict[str, list[PlannedRun]] = {}
     for s in chosen:
         followers, base_seed = validate(s.sweep)
-        table_metrics = (s.table.metric, *s.table.also, *s.table.each) if s.table else ()
-        for m in [study.metric, *(f.metric for f in s.figures), *table_metrics]:
-            if m is not None:
-                m.check(followers)
+        for field, m in _metrics_named(study, s):
+            try:
+                m.check(followers, field)
+            except ConfigError as exc:
+                raise ConfigError(exc.field, exc.detail, source=str(study.path)) from None
         plans[s.name] = plan(s.sweep, base_seed, out / s.name)
     prepare_fmus(sorted({s.sweep.mission for s in chosen}), ())
     specs = [r.spec for s in chosen for r in plans[s.name]]
@@ -306,6 +307,19 @@ def run_study(study: Study, out: Path, *, jobs: int | None, transport: str = "in
     print(execution.summary(f"study {study.name}", len(specs)), file=sys.stderr)
     raise_for(execution, len(specs))
     return StudyOutcome(report, figures, outcomes)
+
+
+def _metrics_named(study: Study, s: StudySweep) -> list[tuple[str, Metric]]:
+    """(field of the study file, metric) of every metric shown for sweep `s`."""
+    where = f"sweeps[{study.sweeps.index(s)}]"
+    named = [("metric", study.metric)]
+    named += [(f"{where}.figures[{j}].metric", f.metric) for j, f in enumerate(s.figures) if f.metric]
+    if s.table is not None:
+        t = f"{where}.table"
+        named += [(f"{t}.metric", s.table.metric)] if s.table.metric else []
+        named += [(f"{t}.also[{i}]", m) for i, m in enumerate(s.table.also)]
+        named += [(f"{t}.each[{i}]", m) for i, m in enumerate(s.table.each)]
+    return named
 
 
 def study_markdown(study: Study, sweeps: Sequence[StudySweep], outcomes: Mapping[str, SweepOutcome],
