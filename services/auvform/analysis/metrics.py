@@ -53,6 +53,7 @@ if TYPE_CHECKING:
 DEFAULT_BAND_FRACTION = 0.05
 _TIME_TOL = 1e-9
 
+
 class MetricKey:
     """The keys of a follower's entry in `run_metrics` (and of each of its phases): a public interface
     (`auvsim analyze --json`, metrics.csv, sweep results), spelled here and nowhere else."""
@@ -333,8 +334,8 @@ def interval_metrics(truth_f: np.ndarray, errors: FormationErrors, band: np.ndar
         MetricKey.MIN_SEPARATION_M: _nanmin(nearest[w]),
         MetricKey.CONTROL_EFFORT: control_effort(t[w], truth_f["u_ref"][w], truth_f["r_ref"][w]),
         MetricKey.PACKET_DELIVERY_RATIO: stats.packet_delivery_ratio,
-        MetricKey.MEAN_AGE_OF_INFORMATION_S: (stats.age_integral / stats.age_covered if stats.age_covered > 0
-                                      else None),
+        MetricKey.MEAN_AGE_OF_INFORMATION_S: (stats.age_integral / stats.age_covered
+                                              if stats.age_covered > 0 else None),
         MetricKey.FRAMES_IN_FLIGHT: stats.in_flight,
     }
 
