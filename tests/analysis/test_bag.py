@@ -169,6 +169,41 @@ def test_cli_json_table_csv_and_plots(example: dict, tmp_path: Path, capsys: pyt
     assert format_table(out).splitlines()[0].endswith("3 vehicles")
 
 
+def test_bag_outputs_that_cannot_be_written_print_one_line_and_leave_nothing(
+        example: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture) -> None:
+    import errno
+
+    import auvform.analysis.tables as tables
+
+    mission, bag = example["mcap-file"]
+    assert main(["analyze", str(bag), "--mission", str(mission), "--csv", str(tmp_path / "a" / "x")]) == 0
+    capsys.readouterr()
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["analyze", str(bag), "--mission", str(mission), "--plots", str(blocker / "plots")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err == f"auvsim analyze: error: --plots: cannot create {blocker / 'plots'}: " \
+                                f"{blocker} is a file, not a folder\n"
+    original, calls = tables._write, []
+
+    def full_after_one(path: Path, *args: object) -> Path:
+        calls.append(path)
+        if len(calls) > 1:  # the disk is full for the second table
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return original(path, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(tables, "_write", full_after_one)
+    plots, csvs = tmp_path / "out" / "plots", tmp_path / "out" / "csv"
+    argv = ["analyze", str(bag), "--mission", str(mission), "--plots", str(plots), "--csv", str(csvs)]
+    assert main(argv) == 1
+    out, err = capsys.readouterr()
+    assert out == "" and "Traceback" not in err
+    assert err.splitlines() == [f"auvsim analyze: error: --csv: cannot write into {csvs}: No space left "
+                                "on device"]
+    assert not (tmp_path / "out").exists()
+
+
 def test_navsatfix_leader_with_a_depth_topic(tmp_path: Path) -> None:
     """A leader tracked by GPS fixes (ENU from pymap3d around the first fix) with its depth on a
     Float64 topic gives the same formation errors as its Odometry."""

@@ -141,7 +141,8 @@ def test_analyze_that_cannot_write_its_output_says_so_and_leaves_none(
     out = tmp_path / "out"
     plots, csvs = out / "plots", out / "a" / "csv"
     assert main(["analyze", str(run_path), "--plots", str(plots), "--csv", str(csvs)]) == 1
-    err = capsys.readouterr().err
+    out_text, err = capsys.readouterr()
+    assert out_text == ""  # no metrics printed for a command that failed
     assert err.splitlines()[-1] == f"auvsim analyze: error: --csv: cannot write into {csvs}: No space left " \
                                    "on device"
     assert "Traceback" not in err and "wrote" not in err
@@ -151,5 +152,7 @@ def test_analyze_that_cannot_write_its_output_says_so_and_leaves_none(
 def test_analyze_into_a_folder_that_cannot_be_made_is_one_line(run_path: Path,
                                                                 capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["analyze", str(run_path), "--plots", "/proc/plots"]) == 2
-    assert capsys.readouterr().err.splitlines()[-1].startswith(
-        "auvsim analyze: error: --plots: cannot create /proc/plots: ")
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.splitlines() == [err.splitlines()[0]]
+    assert err.startswith("auvsim analyze: error: --plots: c")  # cannot create it, or cannot write into /proc

@@ -21,7 +21,6 @@ pose comes from one topic of the bag (`auvform.ros.bags`). docs/bags.md describe
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -365,11 +364,8 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
                         plots_dir: Path | None, csv_dir: Path | None, band_m: float | None) -> int:
     """`auvsim analyze BAG --mission M --track ID=TOPIC ...`: the report of `auvsim analyze RUN.mcap`
     for what a bag can tell."""
-    import json
-
-    from auvform.analysis.report import format_table
+    from auvform.analysis.report import Output, check_output_folders, report
     from auvform.config.loader import load_mission
-    from auvform.recording.encode import json_compatible
 
     if mission_path is None:
         raise ConfigError("--mission", f"{path} is a ROS 2 bag: give the mission that says who is who")
@@ -377,6 +373,7 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
         raise ConfigError("--band", f"must be a positive number of metres (got {band_m})")
     if max_gap_s is not None and not (math.isfinite(max_gap_s) and max_gap_s > 0):
         raise ConfigError("--max-gap", f"must be a positive number of seconds (got {max_gap_s})")
+    check_output_folders(plots_dir, csv_dir)
     mission = load_mission(mission_path)
     tracks = {v.id: v.track for v in mission.vehicles if v.track is not None}
     tracks.update(parse_tracks(track_items, "--track"))
@@ -395,22 +392,20 @@ def analyze_bag_command(path: Path, mission_path: Path | None, track_items: list
     read, origin, poses = read_bag(path, tracks, depths, parse_origin(origin_text), pose_topics)
     run, aligned, t0 = bag_run(path, mission, read, max_gap_s=max_gap_s, leader_poses=poses)
     metrics = bag_metrics(run, mission, read, aligned, t0, origin, band_m, pose_topics)
-    for w in metrics["warnings"]:
-        print(f"auvsim analyze: warning: {w}", file=sys.stderr)
-    print(json.dumps(json_compatible(metrics), indent=2) if as_json else format_table(metrics))
-    written: list[Path] = []
+    outputs: list[Output] = []
     if plots_dir is not None:
         from auvform.analysis.plots import follower_errors, formation_error, plan_view
 
-        plots_dir.mkdir(parents=True, exist_ok=True)
-        errors = follower_errors(run)
-        written += [plan_view(run, errors, plots_dir / "plan_view.png"),
-                    formation_error(run, errors, plots_dir / "formation_error.png", band_m)]
+        def plots(stage: Path) -> list[Path]:
+            errors = follower_errors(run)
+            return [plan_view(run, errors, stage / "plan_view.png"),
+                    formation_error(run, errors, stage / "formation_error.png", band_m)]
+
+        outputs.append(("--plots", plots_dir, plots))
     if csv_dir is not None:
         from auvform.analysis.tables import write_bag_tables
 
-        written += write_bag_tables(run, metrics, csv_dir)
-    for p in written:
-        print(f"auvsim analyze: wrote {p}", file=sys.stderr)
+        outputs.append(("--csv", csv_dir, lambda stage: write_bag_tables(run, metrics, stage)))
+    report(metrics, as_json=as_json, outputs=outputs)
     return 0
 

@@ -10,6 +10,7 @@ import contextlib
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -194,34 +195,49 @@ def print_run_summary(path: Path, *, wall_s: float | None = None) -> dict[str, A
     return summary
 
 
+Output = tuple[str, Path, Callable[[Path], list[Path]]]
+"""An output folder of `auvsim analyze`: its flag, the folder, and what writes its files into a folder."""
+
+
 def analyze_command(path: Path, *, as_json: bool, plots_dir: Path | None, csv_dir: Path | None,
                     band_m: float | None) -> int:
     """`auvsim analyze`: print the metrics (table or JSON), optionally write plots and CSV tables."""
     if band_m is not None and not (math.isfinite(band_m) and band_m > 0):
         raise ConfigError("--band", f"must be a positive number of metres (got {band_m})")
+    check_output_folders(plots_dir, csv_dir)
+    run = load_run(path)
+    metrics = run_metrics(run, band_m)
+    outputs: list[Output] = []
+    if plots_dir is not None:
+        from auvform.analysis.plots import write_plots
+
+        outputs.append(("--plots", Path(plots_dir), lambda stage: write_plots(run, stage, band_m)))
+    if csv_dir is not None:
+        from auvform.analysis.tables import write_tables
+
+        outputs.append(("--csv", Path(csv_dir), lambda stage: write_tables(run, metrics, stage)))
+    report(metrics, as_json=as_json, outputs=outputs)
+    return 0
+
+
+def check_output_folders(plots_dir: Path | None, csv_dir: Path | None) -> None:
+    """Refuse `--plots`/`--csv` folders that cannot be written before any work is done."""
     for flag, folder in (("--plots", plots_dir), ("--csv", csv_dir)):
         if folder is not None:
             check_output_folder(Path(folder), flag)
-    run = load_run(path)
-    metrics = run_metrics(run, band_m)
+
+
+def report(metrics: dict[str, Any], *, as_json: bool, outputs: list[Output]) -> None:
+    """Write every output folder, then print the metrics' warnings, the metrics (table or JSON) and
+    the files written. A folder gets all its files or none (`staged_output`), and an output that
+    fails prints nothing but its error."""
+    written: list[Path] = []
+    with contextlib.ExitStack() as stack:  # each folder's files appear when every folder is written
+        for flag, folder, write in outputs:
+            stage = stack.enter_context(staged_output(folder, flag))
+            written += [folder / p.name for p in write(stage)]
     for w in metrics["warnings"]:
         print(f"auvsim analyze: warning: {w}", file=sys.stderr)
-    if as_json:
-        print(json.dumps(json_compatible(metrics), indent=2))
-    else:
-        print(format_table(metrics))
-    written: list[Path] = []
-    with contextlib.ExitStack() as outputs:  # every file or none: each folder's files appear at the end
-        if plots_dir is not None:
-            from auvform.analysis.plots import write_plots
-
-            stage = outputs.enter_context(staged_output(Path(plots_dir), "--plots"))
-            written += [Path(plots_dir) / p.name for p in write_plots(run, stage, band_m)]
-        if csv_dir is not None:
-            from auvform.analysis.tables import write_tables
-
-            stage = outputs.enter_context(staged_output(Path(csv_dir), "--csv"))
-            written += [Path(csv_dir) / p.name for p in write_tables(run, metrics, stage)]
+    print(json.dumps(json_compatible(metrics), indent=2) if as_json else format_table(metrics))
     for p in written:
         print(f"auvsim analyze: wrote {p}", file=sys.stderr)
-    return 0
