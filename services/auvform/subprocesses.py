@@ -7,7 +7,7 @@ import ctypes
 import os
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 _PR_SET_PDEATHSIG = 1
@@ -45,6 +45,29 @@ def describe_exit(code: int) -> str:
         return f"killed by {signal.Signals(-code).name}"
     except ValueError:
         return f"killed by signal {-code}"
+
+
+CLI_MODULE = "auvform.cli"
+"""The module a child `auvsim` process runs (`python -m auvform.cli`)."""
+
+
+def auvsim_argv(verb: str, *args: str, python: str | None = None) -> list[str]:
+    """The command line of a child `auvsim VERB ARGS...`: `python -m auvform.cli VERB ARGS...`.
+
+    The module rather than the `auvsim` script: it runs the auvform of `python` (this interpreter's by
+    default; another checkout's for `auvsim bench --python`), whatever is on PATH, and every version
+    of the package has had it.
+    """
+    return [python or sys.executable, "-m", CLI_MODULE, verb, *args]
+
+
+def auvsim_verb(argv: Sequence[str]) -> str | None:
+    """The verb of a command line `auvsim_argv` made (with any interpreter); None for any other."""
+    if len(argv) > 3 and list(argv[1:3]) == ["-m", CLI_MODULE]:
+        return argv[3]
+    return None
+
+
 FORWARDED_ENV = ("AUVFORM_CACHE_DIR",)
 """Variables a run takes from the process that planned it, wherever it runs (a Ray worker's
 environment is its node's, not the caller's)."""

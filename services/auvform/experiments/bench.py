@@ -40,6 +40,7 @@ import psutil
 import yaml
 
 from auvform.errors import ConfigError
+from auvform.subprocesses import auvsim_argv, auvsim_verb
 
 CHANNELS = ("perfect", "tdma4s", "physical")
 # (followers, channel): 3 and 16 vehicles on every channel, 64 on TDMA only (a perfect channel at 64
@@ -165,12 +166,10 @@ class _Sampler:
                 argv = child.cmdline()
             except psutil.Error:
                 argv = []
-            # python -m auvform.cli VERB ...: agent, mission, recorder, router; a process forked but not
-            # yet exec'd still shows the launcher's command line: asked again at the next refresh.
-            if argv[1:3] == ["-m", "auvform.cli"] and len(argv) > 3 and argv != launcher_argv:
-                self.role[child.pid] = argv[3]
-            else:
-                self.role[child.pid] = "other"
+            # The launcher's children are `auvsim VERB`: agent, mission, recorder, router; a process forked
+            # but not yet exec'd still shows the launcher's command line: asked again at the next refresh.
+            verb = auvsim_verb(argv) if argv != launcher_argv else None
+            self.role[child.pid] = verb if verb is not None else "other"
 
     def sample(self) -> None:
         now = time.time()
@@ -275,8 +274,8 @@ def run_zenoh_case(raw: dict, workdir: Path, python: str, extra: tuple[str, ...]
     self_before = resource.getrusage(resource.RUSAGE_SELF)
     epoch, started = time.time(), time.monotonic()
     with (workdir / f"{out.name}.log").open("w+") as log:
-        proc = subprocess.Popen([python, "-m", "auvform.cli", "run", str(mission_path), "--out", str(out),
-                                 "--quiet", *extra], stdout=subprocess.DEVNULL, stderr=log)
+        proc = subprocess.Popen(auvsim_argv("run", str(mission_path), "--out", str(out), "--quiet", *extra,
+                                            python=python), stdout=subprocess.DEVNULL, stderr=log)
         sampler = _Sampler.of(proc.pid)
         deadline = started + timeout_s
         k = 0

@@ -24,7 +24,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -38,7 +37,7 @@ from auvform.cluster import available_cores
 from auvform.progress import ProgressBar
 from auvform.recording.run_folder import LOG_NAME
 from auvform.records import write_json_atomic
-from auvform.subprocesses import CHILD_PREEXEC
+from auvform.subprocesses import CHILD_PREEXEC, auvsim_argv
 
 METRICS_FILE = "metrics.json"
 # Grace period between SIGTERM and SIGKILL of a run's process group.
@@ -260,8 +259,8 @@ def run_argv(job: RunJob, mission_copy: Path) -> list[str]:
     """The `auvsim run` command line of a job."""
     spec = job.spec
     # --force: the folder is this job's own; a log left in it is an interrupted attempt, rerun.
-    argv = [sys.executable, "-m", "auvform.cli", "run", str(mission_copy), "--out", str(spec.run_dir),
-            "--seed", str(spec.seed), "--transport", job.transport, "--quiet", "--force"]
+    argv = auvsim_argv("run", str(mission_copy), "--out", str(spec.run_dir), "--seed", str(spec.seed),
+                       "--transport", job.transport, "--quiet", "--force")
     for o in [*spec.overrides, *_original_files(spec)]:
         argv += ["--set", o]
     return argv

@@ -19,6 +19,7 @@ from types import FrameType
 from typing import TYPE_CHECKING
 
 from auvform.errors import AuvsimError
+from auvform.subprocesses import auvsim_argv
 from auvform.transport.keys import RunKeys
 
 if TYPE_CHECKING:
@@ -164,8 +165,7 @@ def service_argv(verb: str, mission_path: Path, args: argparse.Namespace, run_id
                  connect: str) -> list[str]:
     """The command line of one service of a run (`auvsim VERB --mission ... --run-id ...`), with the
     run's overrides, seed and timing, as the launcher and the Ray placement start it."""
-    argv = [sys.executable, "-m", "auvform.cli", verb, "--mission", str(mission_path), "--run-id", run_id,
-            "--connect", connect]
+    argv = auvsim_argv(verb, "--mission", str(mission_path), "--run-id", run_id, "--connect", connect)
     for o in args.overrides:
         argv += ["--set", o]
     if args.seed is not None:

@@ -42,7 +42,7 @@ from auvform.errors import AuvsimError
 from auvform.processes.common import MISSION, RECORDER, ROUTER, RunProcess, new_run_id, service_argv
 from auvform.recording.run_folder import LOG_NAME
 from auvform.records import write_json_atomic
-from auvform.subprocesses import forwarded_env
+from auvform.subprocesses import auvsim_argv, forwarded_env
 
 # Bounds on start-up and shutdown (wall clock), as the local launcher's.
 ROUTER_START_TIMEOUT_S = 30.0
@@ -243,7 +243,7 @@ def _supervise(mission: Mission, mission_path: Path, out: Path, args: argparse.N
     ip = ray.get(router.node_ip.remote())
     port = ray.get(router.free_port.remote(ip))
     connect = f"tcp/{ip}:{port}"
-    ray.get(router.start.remote([sys.executable, "-m", "auvform.cli", "router", "--listen", connect]))
+    ray.get(router.start.remote(auvsim_argv("router", "--listen", connect)))
     ray.get(router.wait_listening.remote(ip, port, ROUTER_START_TIMEOUT_S))
 
     def argv(name: RunProcess) -> list[str]:

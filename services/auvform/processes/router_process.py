@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import zenoh
 
 from auvform.errors import AuvsimError
 from auvform.processes.common import STOP_DEADLINE_S, StopFlag, announce_ready, log, read_ready_line
-from auvform.subprocesses import CHILD_PREEXEC
+from auvform.subprocesses import CHILD_PREEXEC, auvsim_argv
 from auvform.transport.zenoh_session import make_config
 
 DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
@@ -80,7 +79,7 @@ def spawn_router(listen: Sequence[str] = (LOOPBACK_ANY_PORT,), *, config_file: P
     docstring). The process is in a session of its own (the caller's Ctrl-C handling signals it) and dies with
     the caller.
     """
-    argv = [sys.executable, "-m", "auvform.cli", "router"]
+    argv = auvsim_argv("router")
     for endpoint in listen:
         argv += ["--listen", endpoint]
     if config_file is not None:
