@@ -1,4 +1,4 @@
-"""The command line of a child `auvsim` process, and its recognition (`auvsim bench` sorts processes by it)."""
+"""The command line of a child `auvsim` process, and its recognition (`auvsim bench` sorts by it)."""
 
 from __future__ import annotations
 
