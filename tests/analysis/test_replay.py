@@ -70,8 +70,7 @@ def test_a_rerun_and_a_sweep_of_a_mission_with_a_relative_replay_log_find_the_lo
 
     from auvform.config.loader import file_overrides, load_mission
     from auvform.experiments.runner import RunJob, RunSpec, run_argv
-    from auvform.recording.run_log import read_run_info
-    from auvform.vehicle.mapping import rerun_fmu_overrides
+    from auvform.recording.run_recording import read_rerun
 
     a = _run(auvsim, missions_dir / "formation_change.yaml", tmp_path / "a", "--transport", "inproc")
     folder = tmp_path / "missions"
@@ -93,7 +92,7 @@ def test_a_rerun_and_a_sweep_of_a_mission_with_a_relative_replay_log_find_the_lo
     argv = run_argv(RunJob(spec, mission.read_text(), "key", "inproc", None), spec.run_dir / "mission.yaml")
     assert argv[-2:] == ["--set", f"vehicles.leader.replay.log={moved.resolve()}"]
     b = _run(auvsim, mission, tmp_path / "b", "--transport", "inproc")
-    assert f"vehicles.leader.replay.log={log}" in rerun_fmu_overrides(read_run_info(b).config_json)
+    assert f"vehicles.leader.replay.log={log}" in read_rerun(b)[1]
     res = auvsim("run", "--from", str(b), "--out", str(tmp_path / "c"), "--transport", "inproc", "--quiet")
     assert res.returncode == 0, res.stderr
     assert payloads(tmp_path / "c" / "run.mcap") == payloads(b)

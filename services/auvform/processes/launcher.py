@@ -275,15 +275,12 @@ def _mission_source(args: argparse.Namespace, out: Path) -> Path:
     """The mission file to run: the one given, or the one recorded in `--from RUN.mcap`."""
     if args.from_run is None:
         return args.mission
-    from auvform.recording.run_log import read_run_info
     from auvform.recording.run_recording import read_rerun
-    from auvform.vehicle.mapping import rerun_fmu_overrides
 
     text, overrides, seed = read_rerun(args.from_run)
     path = out / RERUN_MISSION
     path.write_text(text)
-    fmus = rerun_fmu_overrides(read_run_info(args.from_run).config_json)
-    args.overrides = [*overrides, *fmus, *args.overrides]
+    args.overrides = [*overrides, *args.overrides]
     if args.seed is None:
         args.seed = seed
     return path
@@ -293,13 +290,10 @@ def _check_rerun(args: argparse.Namespace) -> Mission:
     """Validate the mission recorded in `--from RUN.mcap` with the overrides, before anything is
     created; a problem names the log and its embedded mission (the copy written later is ours)."""
     from auvform.config.loader import load_mission_text
-    from auvform.recording.run_log import read_run_info
     from auvform.recording.run_recording import read_rerun
-    from auvform.vehicle.mapping import rerun_fmu_overrides
 
     text, overrides, seed = read_rerun(args.from_run)
-    fmus = rerun_fmu_overrides(read_run_info(args.from_run).config_json)
-    mission = load_mission_text(text, Path(args.from_run).parent, [*overrides, *fmus, *args.overrides],
+    mission = load_mission_text(text, Path(args.from_run).parent, [*overrides, *args.overrides],
                                 seed if args.seed is None else args.seed,
                                 source=f"{args.from_run} (the mission recorded in the log)")
     _check_startup(mission, str(args.from_run))

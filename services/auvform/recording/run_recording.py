@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from auvform import __version__
-from auvform.config.loader import resolved_config
+from auvform.config.loader import file_overrides, mission_from_data, resolved_config
 from auvform.config.schema import Mission
 from auvform.messages import FormationCommand, MissionEvent, batch_kind
 from auvform.recording import topics
@@ -100,6 +100,19 @@ class RunRecording:
 
 
 def read_rerun(path: Path) -> tuple[str, list[str], int]:
-    """What `auvsim run --from RUN.mcap` needs: the mission text, the overrides and the seed."""
+    """What `auvsim run --from RUN.mcap` needs: the mission text, the overrides to fly it with and the seed.
+
+    The overrides are the run's own, then one naming each file its mission referred to (`file_overrides`:
+    FMUs, replay logs, a gridded current): a rerun flies a copy of the text written elsewhere, where a
+    path relative to the original mission file leads nowhere. They come from the logged resolved
+    configuration, validated into a Mission again, in which the loader had made every such path
+    absolute. A log without that configuration gets none; one this version does not accept is a
+    ConfigError naming the log.
+    """
     info = read_run_info(Path(path))
-    return info.mission_text, list(info.overrides), int(info.seed)
+    files: list[str] = []
+    if info.config_json:
+        logged = mission_from_data(json.loads(info.config_json),
+                                   source=f"{path} (the configuration recorded in the log)")
+        files = file_overrides(logged)
+    return info.mission_text, [*info.overrides, *files], int(info.seed)

@@ -294,29 +294,3 @@ def initial_from_ned(frame: str, x: float, y: float, z: float, psi: float, u: fl
     if frame == "NED":
         return {"x": x, "y": y, "z": z, "psi": psi, "u": u}
     return {"x": y, "y": x, "z": -z, "psi": wrap_angle(math.pi / 2.0 - psi), "u": u}
-
-
-def rerun_fmu_overrides(config_json: str) -> list[str]:
-    """`--set` overrides that point a rerun's mapped vehicles at the FMUs the logged run used.
-
-    A rerun (`auvsim run --from RUN.mcap`) writes the logged mission text into its output folder, where
-    a relative `fmu:` path no longer leads to the FMU; the logged resolved configuration has it absolute.
-    The same holds for a replayed vehicle's `replay.log` and a gridded current's
-    `environment.current.file`, which get overrides too.
-    """
-    import json
-
-    config = json.loads(config_json) if config_json else {}
-    overrides = []
-    for vehicle in config.get("vehicles", []):
-        model = vehicle.get("model")
-        if isinstance(model, dict) and model.get("fmu"):
-            overrides.append(f"vehicles.{vehicle['id']}.model.fmu={model['fmu']}")
-        replay = vehicle.get("replay")
-        if isinstance(replay, dict) and replay.get("log"):
-            overrides.append(f"vehicles.{vehicle['id']}.replay.log={replay['log']}")
-    # A gridded current's file, the other file a mission names relative to itself (absolute when logged).
-    current = (config.get("environment") or {}).get("current") or {}
-    if current.get("file"):
-        overrides.append(f"environment.current.file={current['file']}")
-    return overrides
