@@ -412,6 +412,10 @@ def _check_channel_and_timing(m: schema.Mission, problems: _Problems) -> None:
             if vid not in ids:
                 problems.add("channel.tdma.order", f"no vehicle {vid!r} (have {', '.join(ids)})")
     _check_navigation(m, problems)
+    for v in m.followers:
+        if v.controller.kind == "lalpha" and v.controller.horizon_s < m.timing.control_dt_s:
+            problems.add(f"vehicles[{v.id}].controller.horizon_s", "must be at least the control period "
+                         f"timing.control_dt_s = {m.timing.control_dt_s} s (got {v.controller.horizon_s})")
     ticks = m.timing.duration_s / m.timing.control_dt_s
     if abs(ticks - round(ticks)) > 1e-6:
         problems.add("timing.duration_s", "must be a whole number of control steps "
@@ -496,6 +500,8 @@ def _parse_override(text: str) -> tuple[list[Part], Any]:
         raise ConfigError(f"--set {path_text(parts)}", str(exc.problem)) from None
     except yaml.YAMLError:
         parsed = value
+    except RecursionError:  # PyYAML's parser recurses once per level of nesting
+        raise ConfigError(f"--set {path_text(parts)}", "the value is nested too deeply") from None
     return parts, parsed
 
 

@@ -21,6 +21,7 @@ from auvform.comms.params import ChannelParams
 from auvform.comms.tdma import TdmaSchedule
 from auvform.environment.spec import EnvironmentSpec
 from auvform.errors import ConfigError
+from auvform.messages import MAX_FRAME_TIME_S
 from auvform.navigation.params import NavigationSpec
 from auvform.ros.conventions import is_namespace
 from auvform.validation import default_of, finite, non_negative, only_with, positive, require, shown
@@ -106,6 +107,11 @@ class ControllerSpec:
                     f"joined by '/' (got {self.namespace!r})")
 
 
+MAX_NOISE = 1.0e6
+"""The largest standard deviation an estimator takes (m, m/s^2): far beyond any sensor, and small
+enough that the Kalman filter's variances and their products stay finite."""
+
+
 @dataclass(frozen=True)
 class EstimatorSpec:
     """How a follower predicts its leader's pose from received samples: `paper` (eq. 5 over real
@@ -122,6 +128,9 @@ class EstimatorSpec:
     def __post_init__(self) -> None:
         for name in ("process_noise", "measurement_noise", "range_noise"):
             positive(name, getattr(self, name))
+            # The filter squares each into a variance, and products of variances must stay finite.
+            require(getattr(self, name) <= MAX_NOISE, name, f"must be at most {MAX_NOISE:g} "
+                    f"(got {getattr(self, name)})")
         require(not self.fuse_range or self.kind == "kalman", "fuse_range",
                 f"needs kind: kalman (got {self.kind})")
         only_with(self, "kind", {"process_noise": ("kalman",), "measurement_noise": ("kalman",)})
@@ -321,7 +330,7 @@ class InflectionPoint:
     leaders: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        require(self.spacing > 0.0, "spacing", f"must be > 0 (got {self.spacing})")
+        positive("spacing", self.spacing)
         require(self.shape is not None or self.spacing == default_of(self, "spacing"), "spacing",
                 "only used with shape (no shape is given)")
         require(self.shape is not None or bool(self.formations) or bool(self.leaders), "shape",
@@ -365,6 +374,12 @@ class TimingSpec:
         require(ms >= 1.0 and abs(ms - round(ms)) < 1e-9, "control_dt_s",
                 f"must be a whole number of milliseconds (got {self.control_dt_s})")
         require(self.telemetry_batch_ticks >= 1, "telemetry_batch_ticks", "must be >= 1")
+        # A run of no control step would record nothing and still end "completed".
+        require(self.duration_s >= self.control_dt_s, "duration_s",
+                f"must be at least one control step of {self.control_dt_s} s (got {self.duration_s})")
+        require(self.duration_s <= MAX_FRAME_TIME_S, "duration_s",
+                f"must be at most {MAX_FRAME_TIME_S} s: acoustic frames carry their time in 32 bits of "
+                f"milliseconds (got {self.duration_s})")
 
     @property
     def n_ticks(self) -> int:

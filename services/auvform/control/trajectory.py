@@ -86,8 +86,17 @@ def quintic_through(
         rhs.append(p)
         rows.append([0.0] + [k * s ** (k - 1) for k in range(1, 6)])
         rhs.append(v * duration)  # d/ds = duration * d/dt
-    b = np.linalg.solve(np.array(rows), np.array(rhs))
-    return tuple(float(b[k]) / duration**k for k in range(6))
+    # Times far apart relative to their size (1e30 s and 1e30 + 30 s), or a piece so short or so long
+    # that duration**5 leaves the float range, have no quintic that floating point can hold.
+    try:
+        b = np.linalg.solve(np.array(rows), np.array(rhs))
+        coefficients = tuple(float(b[k]) / duration**k for k in range(6))
+    except (np.linalg.LinAlgError, ArithmeticError):
+        coefficients = ()
+    if not coefficients or not all(math.isfinite(a) for a in coefficients):
+        raise ConfigError("times", f"no quintic through times {list(times)} s fits floating point: "
+                          "a path's times, lengths or speed out of range")
+    return coefficients
 
 
 class QuinticAxis:

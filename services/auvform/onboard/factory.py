@@ -52,7 +52,24 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
     except ConfigError as exc:
         if exc.field.startswith("leader_trajectory"):
             raise
-        raise ConfigError(f"leader_trajectory.{exc.field}", exc.detail) from None
+        raise ConfigError(f"leader_trajectory.{_trajectory_field(spec, exc.field)}", exc.detail) from None
+
+
+# The spec field behind a field the path classes name: their start point is (x, y), and the quintic
+# pieces they are made of know only their own times, positions and velocities (which the spec's speed
+# and lengths, points or waypoints make).
+_PATH_FIELDS = {"x": "start[0]", "y": "start[1]"}
+_PIECE_FIELDS = {"line": "speed", "blended": "segments", "quintic": "points", "waypoints": "waypoints"}
+
+
+def _trajectory_field(spec: TrajectorySpec, field: str) -> str:
+    if field in _PATH_FIELDS and spec.type in ("line", "blended"):
+        return _PATH_FIELDS[field]
+    if field.startswith("positions") and spec.type in ("line", "blended"):
+        return "start"
+    if field.startswith(("times", "positions", "velocities")):
+        return _PIECE_FIELDS[spec.type]
+    return field
 
 
 def _make_trajectory(spec: TrajectorySpec) -> Trajectory:
