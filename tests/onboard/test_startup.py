@@ -7,6 +7,7 @@ parameters, in a mission that gives no `model.limits`: only the vehicle's own st
 
 from __future__ import annotations
 
+import math
 import textwrap
 import time
 from pathlib import Path
@@ -146,3 +147,43 @@ def test_a_leader_trajectory_that_cannot_be_flown_names_its_full_field(missions_
     with pytest.raises(ConfigError) as info:
         factory.check_vehicles(mission)
     assert (info.value.field, info.value.detail) == (field, message)
+
+
+@pytest.mark.parametrize(("overrides", "field", "message"), [
+    (["vehicles.f1.initial.x=1e8"], "vehicles[f1].initial.x",
+     "x0 = 1e+08 is outside the range the Unicycle FMU declares for it, [-1e+07, 1e+07]"),
+    (["vehicles.f1.model=Remus100", "vehicles.f1.initial.u=3.5"], "vehicles[f1].initial.u",
+     "u0 = 3.5 is outside the range the Remus100 FMU declares for it, [0, 3]"),
+    (["vehicles.f2.parameters.tau_r=0"], "vehicles[f2].parameters.tau_r",
+     "tau_r = 0 is outside the range the Unicycle FMU declares for it, [0.001, 100]"),
+])
+def test_a_start_value_outside_the_fmus_range_names_its_field(missions_dir: Path, overrides: list[str],
+                                                               field: str, message: str) -> None:
+    # The FMU refuses it too, but only once the run has started and its log is open.
+    mission = load_mission(missions_dir / "formation_change.yaml", overrides)
+    with pytest.raises(ConfigError) as info:
+        factory.check_vehicles(mission)
+    assert (info.value.field, info.value.detail) == (field, message)
+
+
+def test_a_mapped_fmus_start_ranges_apply_in_its_own_frame_and_units() -> None:
+    import dataclasses as dc
+
+    from auvform.vehicle.fmu_build import fmu_path
+    from auvform.vehicle.mapping import ResolvedModel, check_start_values
+
+    # The Unicycle read as an ENU vehicle whose heading is in degrees: north (x) goes to its y0, and
+    # a heading of 0.2 rad (11.5 degrees) is 90 - 11.5 = 78.5 "degrees", outside its +-2 pi.
+    enu = ResolvedModel(path=fmu_path("Unicycle"), fmi_version="2.0", interface="CoSimulation",
+                        model_identifier="Unicycle", inputs={}, outputs={},
+                        initial={"x": "x0", "y": "y0", "z": "z0", "psi": "psi0", "u": "u0"},
+                        scale={"x0": 1.0, "y0": 1.0, "z0": 1.0, "psi0": math.pi / 180, "u0": 1.0},
+                        frame="ENU")
+    start = {"x": 2e7, "y": 0.0, "z": 0.0, "psi": 0.2, "u": 1.0}
+    with pytest.raises(ConfigError, match=r"^v\.initial\.x: y0 = 2e\+07 is outside the range Unicycle"):
+        check_start_values(enu, start, {}, "v")
+    with pytest.raises(ConfigError, match=r"^v\.initial\.psi: psi0 = 78\.5\d* is outside"):
+        check_start_values(enu, {**start, "x": 0.0}, {}, "v")
+    z_up = dc.replace(enu, scale={**enu.scale, "psi0": 1.0})
+    with pytest.raises(ConfigError, match=r"^v\.initial\.z: z0 = -1 is outside the range"):
+        check_start_values(z_up, {**start, "x": 0.0, "z": 1.0, "psi": 1.5}, {}, "v")

@@ -14,7 +14,8 @@ from auvform.vehicle.description import read_builtin_description
 from auvform.vehicle.fmu_build import MODELS, fmu_path
 from auvform.vehicle.fmu_vehicle import FmuVehicle
 
-FIELDS = ("name", "valueReference", "type", "causality", "variability", "start", "unit", "declaredType")
+FIELDS = ("name", "valueReference", "type", "causality", "variability", "start", "unit", "min", "max",
+          "declaredType")
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

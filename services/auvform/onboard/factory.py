@@ -10,6 +10,7 @@ whether a vehicle can start.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,7 @@ from auvform.control.trajectory import (
 )
 from auvform.errors import ConfigError
 from auvform.onboard.navigation import OnboardNavigation, make_onboard_navigation
-from auvform.vehicle.mapping import ResolvedModel, read_description, resolve_model
+from auvform.vehicle.mapping import ResolvedModel, check_start_values, read_description, resolve_model
 from auvform.vehicle.model_spec import ModelMapping, Ros2Model
 
 # The planner's limits, each read from the mission (model.limits), else from the FMU's parameter
@@ -166,9 +167,8 @@ def make_vehicle(spec: VehicleSpec, *, clock: bool = True):
         return FmuVehicle(fmu_path(model.builtin), fmu_parameters(spec), instance_name=spec.id)
     from auvform.vehicle.mapped import MappedVehicle
 
-    i = spec.initial
     return MappedVehicle(resolved_model(spec), spec.parameters, instance_name=spec.id,
-                         initial={"x": i.x, "y": i.y, "z": i.z, "psi": i.psi, "u": i.u})
+                         initial=dataclasses.asdict(spec.initial))
 
 
 def ros2_namespace(spec: VehicleSpec) -> str | None:
@@ -331,6 +331,8 @@ def vehicle_start(mission: Mission, vehicle_id: str, *, connect: bool = True) ->
     the agent `connect`s: elsewhere a ROS 2 controller is checked, not started (see make_follower)."""
     spec = mission.vehicle(vehicle_id)
     model = None if isinstance(spec.model, Ros2Model) else resolved_model(spec)
+    if model is not None:
+        check_start_values(model, dataclasses.asdict(spec.initial), spec.parameters, f"vehicles[{spec.id}]")
     guidance = controller = None
     if spec.role == "leader":
         guidance = make_guidance(mission, spec, make_trajectory(mission.leader_trajectory))

@@ -34,6 +34,8 @@ class Variable:
     variability: str
     start: str | None
     unit: str | None
+    min: str | None = None
+    max: str | None = None
     declaredType: None = None
 
 
@@ -77,6 +79,8 @@ def _variable(element: ET.Element, fmi3: bool) -> Variable:
         variability=variability,
         start=typed.get("start"),
         unit=typed.get("unit"),
+        min=typed.get("min"),
+        max=typed.get("max"),
     )
 
 

@@ -26,8 +26,8 @@ from auvform.vehicle.mapping import (
     ResolvedModel,
     commands_from_ned,
     current_in_frame,
-    initial_from_ned,
     read_description,
+    start_values,
     state_to_ned,
 )
 from auvform.vehicle.model_spec import INPUT_ROLES, OUTPUT_ROLES
@@ -88,13 +88,8 @@ class MappedVehicle:
                 raise FmuError(f"{model.path.name} ({instance_name}): cannot instantiate: {exc}") from exc
         try:
             self._fmu.instanceName = instance_name
-            values: dict[str, float] = {}
-            if initial is not None:
-                in_frame = initial_from_ned(model.frame, **initial)
-                for role, name in model.initial.items():
-                    values[name] = in_frame[role] / model.scale[name]
-            values.update(parameters)
-            self._start_values = values
+            self._start_values = (start_values(model, initial, parameters) if initial is not None
+                                  else dict(parameters))
             self._input_roles = tuple(r for r in INPUT_ROLES if r in model.inputs)
             self._input_vrs = [variables[model.inputs[r]].valueReference for r in self._input_roles]
             self._input_scale = [model.scale[model.inputs[r]] for r in self._input_roles]

@@ -117,6 +117,47 @@ def declared_unit(variable: Any) -> str | None:
     return str(declared.unit) if declared is not None and getattr(declared, "unit", None) else None
 
 
+def declared_range(variable: Any) -> tuple[float, float]:
+    """The [min, max] a variable declares, directly or through its declared type (unbounded where it
+    declares none)."""
+    declared = getattr(variable, "declaredType", None)
+    bounds = []
+    for attribute, default in (("min", -math.inf), ("max", math.inf)):
+        value = getattr(variable, attribute, None)
+        if value is None and declared is not None:
+            value = getattr(declared, attribute, None)
+        bounds.append(default if value is None else float(value))
+    return bounds[0], bounds[1]
+
+
+def start_values(model: ResolvedModel, initial: Mapping[str, float],
+                 parameters: Mapping[str, float]) -> dict[str, float]:
+    """The start values a vehicle's FMU gets: its initial NED state (x y z psi u, SI) in the FMU's
+    frame and units, by the initial roles, then `parameters:`."""
+    in_frame = initial_from_ned(model.frame, **initial)
+    values = {name: in_frame[role] / model.scale[name] for role, name in model.initial.items()}
+    values.update(parameters)
+    return values
+
+
+def check_start_values(model: ResolvedModel, initial: Mapping[str, float], parameters: Mapping[str, float],
+                       where: str) -> None:
+    """ConfigError naming `where.initial.<role>` or `where.parameters.<name>` (`where`: the vehicle)
+    if a start value is outside the range its FMU declares, which the FMU would refuse as it starts."""
+    md = read_description(model.path, validate=model.builtin is None, builtin=model.builtin is not None)
+    variables = {v.name: v for v in md.modelVariables}
+    # The initial roles are the FMU's frame's: in ENU its x is the mission's y (east), and its y the x.
+    swapped = {"x": "y", "y": "x"} if model.frame == "ENU" else {}
+    field_of = {name: f"initial.{swapped.get(role, role)}" for role, name in model.initial.items()}
+    for name, value in start_values(model, initial, parameters).items():
+        lo, hi = declared_range(variables[name])
+        if not lo <= value <= hi:
+            field = field_of.get(name, f"parameters.{name}")
+            fmu = f"the {model.builtin} FMU" if model.builtin else model.path.name
+            raise ConfigError(f"{where}.{field}", f"{name} = {value:g} is outside the range {fmu} "
+                              f"declares for it, [{lo:g}, {hi:g}]")
+
+
 def builtin_fmu(name: str, fmi: int) -> Path:
     """The cached built-in FMU (built on first use)."""
     from auvform.vehicle.fmu_build import fmu_path
