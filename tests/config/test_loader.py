@@ -45,6 +45,12 @@ def test_angles_accept_radians_pi_expressions_and_degrees() -> None:
         parse_angle("north", "a")
 
 
+@pytest.mark.parametrize("text", ["1e400deg", "nandeg", "-infdeg", math.inf, math.nan, "inf"])
+def test_an_angle_that_is_not_finite_is_refused_by_name(text: object) -> None:
+    with pytest.raises(ConfigError, match=r"^a: expected a finite angle, got "):
+        parse_angle(text, "a")
+
+
 def test_defaults_are_filled_in() -> None:
     m = mission_from_data(_raw())
     f1 = m.vehicle("f1")

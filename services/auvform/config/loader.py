@@ -77,11 +77,18 @@ _ANGLE_RE = re.compile(
 
 
 def parse_angle(value: Any, path: str) -> float:
-    """An angle in radians from a number, "pi/2"-style text or "90deg".
+    """A finite angle in radians from a number, "pi/2"-style text or "90deg".
 
     A bare number beyond one turn (2 pi) is refused: it is degrees written without their unit far
     more often than a multi-turn angle in radians (`alpha_d: 90` would fly at 5156.62 degrees);
     "3*pi" or "540deg" say a larger angle plainly."""
+    angle = _angle(value, path)
+    if not math.isfinite(angle):
+        raise ConfigError(path, f"expected a finite angle, got {shown(value)}")
+    return angle
+
+
+def _angle(value: Any, path: str) -> float:
     if isinstance(value, bool):
         raise ConfigError(path, f"expected an angle, got {shown(value)}")
     if isinstance(value, int | float):
