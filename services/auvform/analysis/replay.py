@@ -62,7 +62,8 @@ def replay_vehicle(replay: ReplaySpec, where: str) -> ReplayVehicle:
 
     assert replay.track is not None
     try:
-        track = read_bag_tracks(path, {"the replayed vehicle": replay.track})[0]["the replayed vehicle"]
+        who = "the replayed vehicle"  # how the bag's errors name whose track it is
+        track = read_bag_tracks(path, {who: replay.track})[0][who]
     except TopicError as exc:
         raise ConfigError(f"{where}.track", str(exc)) from None
     t = (track.t_ns - track.t_ns[0]) / 1e9
